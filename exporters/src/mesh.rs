@@ -1,0 +1,241 @@
+//! The neutral mesh every writer works from.
+//!
+//! The engine produces a [`Mesh`]; writers only read it. Every node and element carries the
+//! model entity it is classified on (thesis §1.1: each mesh entity is linked to one model
+//! entity), so writers can reproduce the model topology (Gmsh `$Entities`), physical groups
+//! and per-element fields without knowing anything of meshing.
+
+use serde::{Deserialize, Serialize};
+
+/// A model entity: dimension (0 vertex, 1 curve, 2 surface) and its tag, 1-based within its
+/// dimension (Gmsh convention).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct EntityRef {
+    /// 0, 1 or 2.
+    pub dim: u8,
+    /// Tag, ≥ 1.
+    pub tag: u32,
+}
+
+/// A model vertex of the output topology.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointEntity {
+    /// Tag (≥ 1).
+    pub tag: u32,
+    /// Index of its node in [`Mesh::nodes`].
+    pub node: u32,
+    /// Physical group tags (dimension 0) it belongs to.
+    pub physicals: Vec<u32>,
+}
+
+/// A model curve (edge) of the output topology.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurveEntity {
+    /// Tag (≥ 1).
+    pub tag: u32,
+    /// Tags of the bounding points: start and end (equal for a closed curve).
+    pub start: u32,
+    /// End point tag.
+    pub end: u32,
+    /// Physical group tags (dimension 1).
+    pub physicals: Vec<u32>,
+}
+
+/// A model surface (face, or the exterior region when it is meshed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SurfaceEntity {
+    /// Tag (≥ 1).
+    pub tag: u32,
+    /// Bounding curves, signed: positive when the curve runs with the surface's boundary
+    /// orientation (surface on its left), negative otherwise. Outer loop first, then holes.
+    pub boundary: Vec<i64>,
+    /// Physical group tags (dimension 2).
+    pub physicals: Vec<u32>,
+}
+
+/// A named physical group.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhysicalGroup {
+    /// Dimension of its entities.
+    pub dim: u8,
+    /// Tag, ≥ 1, unique within the dimension.
+    pub tag: u32,
+    /// Name (non-empty, no double quotes).
+    pub name: String,
+}
+
+/// The 3D plane the 2D mesh lies in: node `(x, y)` is at `origin + x u + y v`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plane {
+    /// Origin.
+    pub origin: [f64; 3],
+    /// Unit x direction.
+    pub u: [f64; 3],
+    /// Unit y direction.
+    pub v: [f64; 3],
+}
+
+impl Plane {
+    /// 3D coordinates of a 2D point.
+    pub fn to_3d(&self, p: [f64; 2]) -> [f64; 3] {
+        [
+            self.origin[0] + p[0] * self.u[0] + p[1] * self.v[0],
+            self.origin[1] + p[0] * self.u[1] + p[1] * self.v[1],
+            self.origin[2] + p[0] * self.u[2] + p[1] * self.v[2],
+        ]
+    }
+}
+
+/// A linear triangle mesh of a planar model, classified on the model's topology.
+///
+/// Invariants (checked by [`Mesh::validate`]): every per-node vector has `nodes.len()`
+/// entries and every per-element vector the length of its element list; node indices are
+/// in range; every referenced entity tag exists; triangles are counter-clockwise.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Mesh {
+    /// Node coordinates in the model plane, model units.
+    pub nodes: Vec<[f64; 2]>,
+    /// The entity each node is classified on (its lowest-dimensional one).
+    pub node_entity: Vec<EntityRef>,
+    /// Triangles, counter-clockwise, as node indices.
+    pub triangles: Vec<[u32; 3]>,
+    /// Surface tag of each triangle.
+    pub triangle_surface: Vec<u32>,
+    /// Line elements along model curves, oriented with the curve.
+    pub lines: Vec<[u32; 2]>,
+    /// Curve tag of each line element.
+    pub line_curve: Vec<u32>,
+    /// Model vertices (point elements), in tag order.
+    pub points: Vec<PointEntity>,
+    /// Model curves.
+    pub curves: Vec<CurveEntity>,
+    /// Model surfaces.
+    pub surfaces: Vec<SurfaceEntity>,
+    /// Physical groups.
+    pub physical_groups: Vec<PhysicalGroup>,
+    /// Per-triangle quality Q = 4√3 A / (h1² + h2² + h3²) (thesis eq. 3.1).
+    pub triangle_quality: Vec<f64>,
+    /// Per-triangle depth of the quadtree cell it was made in.
+    pub triangle_depth: Vec<u8>,
+    /// Per-triangle subdomain: the partition it belongs to (0-based), or, when the mesh is
+    /// not partitioned, 0 for all.
+    pub triangle_partition: Vec<u32>,
+    /// Number of partitions (1 when not partitioned). Partition interfaces are quadtree cell
+    /// sides, hence straight (thesis §1.5).
+    pub num_partitions: u32,
+    /// The 3D plane of the model, when it came from a 3D file.
+    pub plane: Option<Plane>,
+    /// Unit of the coordinates (`"mm"` or `""` when unknown).
+    pub unit: String,
+}
+
+/// A [`Mesh`] that breaks its own invariants (a bug in the producer).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("inconsistent mesh: {0}")]
+pub struct MeshError(pub String);
+
+impl Mesh {
+    /// Checks the invariants listed on [`Mesh`].
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let n = self.nodes.len();
+        let e = |m: String| Err(MeshError(m));
+        if self.node_entity.len() != n {
+            return e(format!("{} nodes but {} node classifications", n, self.node_entity.len()));
+        }
+        let nt = self.triangles.len();
+        for (name, len) in [
+            ("triangle_surface", self.triangle_surface.len()),
+            ("triangle_quality", self.triangle_quality.len()),
+            ("triangle_depth", self.triangle_depth.len()),
+            ("triangle_partition", self.triangle_partition.len()),
+        ] {
+            if len != nt {
+                return e(format!("{nt} triangles but {len} entries in {name}"));
+            }
+        }
+        if self.line_curve.len() != self.lines.len() {
+            return e(format!("{} lines but {} line_curve entries", self.lines.len(), self.line_curve.len()));
+        }
+        if self.num_partitions == 0 {
+            return e("num_partitions is 0".into());
+        }
+        if let Some(i) = self.nodes.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return e(format!("node {i} is not finite: {:?}", self.nodes[i]));
+        }
+        let surf: std::collections::HashSet<u32> = self.surfaces.iter().map(|s| s.tag).collect();
+        let curv: std::collections::HashSet<u32> = self.curves.iter().map(|c| c.tag).collect();
+        let pts: std::collections::HashSet<u32> = self.points.iter().map(|p| p.tag).collect();
+        for (i, t) in self.triangles.iter().enumerate() {
+            if t.iter().any(|&v| v as usize >= n) {
+                return e(format!("triangle {i} has a node out of range: {t:?}"));
+            }
+            if !surf.contains(&self.triangle_surface[i]) {
+                return e(format!("triangle {i} on unknown surface {}", self.triangle_surface[i]));
+            }
+            if self.triangle_partition[i] >= self.num_partitions {
+                return e(format!("triangle {i} in partition {} of {}", self.triangle_partition[i], self.num_partitions));
+            }
+            let [a, b, c] = t.map(|v| self.nodes[v as usize]);
+            let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            if !(area2 > 0.0) {
+                return e(format!("triangle {i} {t:?} is not counter-clockwise (2A = {area2})"));
+            }
+        }
+        for (i, l) in self.lines.iter().enumerate() {
+            if l.iter().any(|&v| v as usize >= n) {
+                return e(format!("line {i} has a node out of range: {l:?}"));
+            }
+            if !curv.contains(&self.line_curve[i]) {
+                return e(format!("line {i} on unknown curve {}", self.line_curve[i]));
+            }
+        }
+        for p in &self.points {
+            if p.node as usize >= n {
+                return e(format!("point {} has node {} out of range", p.tag, p.node));
+            }
+        }
+        for c in &self.curves {
+            if !pts.contains(&c.start) || !pts.contains(&c.end) {
+                return e(format!("curve {} bounded by unknown points {} / {}", c.tag, c.start, c.end));
+            }
+        }
+        for s in &self.surfaces {
+            if let Some(b) = s.boundary.iter().find(|b| !curv.contains(&(b.unsigned_abs() as u32))) {
+                return e(format!("surface {} bounded by unknown curve {b}", s.tag));
+            }
+        }
+        for (i, r) in self.node_entity.iter().enumerate() {
+            let ok = match r.dim {
+                0 => pts.contains(&r.tag),
+                1 => curv.contains(&r.tag),
+                2 => surf.contains(&r.tag),
+                _ => false,
+            };
+            if !ok {
+                return e(format!("node {i} classified on unknown entity {r:?}"));
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        for g in &self.physical_groups {
+            if g.name.is_empty() || g.name.contains('"') {
+                return e(format!("physical group {} has an unusable name {:?}", g.tag, g.name));
+            }
+            if !seen.insert((g.dim, g.tag)) {
+                return e(format!("physical group dim {} tag {} defined twice", g.dim, g.tag));
+            }
+        }
+        Ok(())
+    }
+
+    /// Bounding box of the nodes, `[min, max]`.
+    pub fn bbox(&self) -> [[f64; 2]; 2] {
+        let mut b = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
+        for p in &self.nodes {
+            for k in 0..2 {
+                b[0][k] = b[0][k].min(p[k]);
+                b[1][k] = b[1][k].max(p[k]);
+            }
+        }
+        b
+    }
+}

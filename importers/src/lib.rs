@@ -1,0 +1,135 @@
+//! File readers: each turns one CAD file into a [`Drawing`].
+//!
+//! One module per format, a table from file extension to format ([`Format::from_path`]),
+//! and one error type that names the file, the entity and what is wrong. Importers know
+//! file formats and nothing of meshing.
+
+mod drawing;
+mod error;
+
+pub use drawing::{Drawing, Entity, FillRule, ImportReport, LengthUnit, Meta, Plane3, PointEntity, Region};
+pub use error::ImportError;
+
+use std::path::Path;
+
+/// How SVG strokes become geometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum StrokeMode {
+    /// A stroked path becomes the region its stroke paints (width, caps, joins): a KiCad
+    /// trace becomes copper area.
+    #[default]
+    Outline,
+    /// A stroked path keeps only its centre curve, as an (embedded) edge.
+    Centerline,
+    /// Strokes are ignored; only fills make geometry.
+    Ignore,
+}
+
+/// Which plane of a 3D (STEP/IGES) model to mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum PlaneChoice {
+    /// The plane of the largest planar face area (the board or plate face).
+    #[default]
+    Auto,
+    /// Cut the solids with the plane `z = value`.
+    Z(f64),
+    /// Cut the solids with the plane through `origin` with normal `normal`.
+    Plane {
+        /// A point of the plane.
+        origin: [f64; 3],
+        /// Its normal.
+        normal: [f64; 3],
+    },
+}
+
+/// Options shared by the readers. Defaults are those of the `qdconvert` command.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportOptions {
+    /// SVG: what strokes become. Default: [`StrokeMode::Outline`].
+    pub strokes: StrokeMode,
+    /// SVG: pixels per inch for `px` and unitless lengths. Default 96 (CSS).
+    pub dpi: f64,
+    /// STEP/IGES: the plane to mesh. Default [`PlaneChoice::Auto`].
+    pub plane: PlaneChoice,
+    /// STEP/IGES: faces to keep, by index (0-based, file order) or name; empty keeps the
+    /// faces of the chosen plane.
+    pub faces: Vec<String>,
+    /// STEP/IGES: sewing/fixing tolerance in model units; `None` uses the file's own.
+    pub heal_tol: Option<f64>,
+    /// Largest input accepted, bytes. Default 1 GiB.
+    pub max_file_size: u64,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        ImportOptions {
+            strokes: StrokeMode::default(),
+            dpi: 96.0,
+            plane: PlaneChoice::default(),
+            faces: Vec::new(),
+            heal_tol: None,
+            max_file_size: 1 << 30,
+        }
+    }
+}
+
+/// Reads the file at `path` with the reader its extension names.
+pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
+    let format = Format::from_path(path)?;
+    let meta = std::fs::metadata(path).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })?;
+    if meta.len() > opts.max_file_size {
+        return Err(ImportError::invalid(
+            path,
+            None,
+            format!("file is {} bytes, more than the limit of {} bytes", meta.len(), opts.max_file_size),
+        ));
+    }
+    match format {
+        Format::Dxf | Format::Dwg | Format::Svg | Format::Step | Format::Iges => Err(ImportError::Unsupported {
+            path: path.to_path_buf(),
+            message: format!("no {format:?} reader in this build"),
+        }),
+    }
+}
+
+/// Input formats, chosen by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// AutoCAD DXF, ASCII or binary (`.dxf`).
+    Dxf,
+    /// AutoCAD DWG R11–2018 (`.dwg`).
+    Dwg,
+    /// SVG 1.1 (`.svg`).
+    Svg,
+    /// STEP AP203/AP214/AP242 (`.step`, `.stp`, `.p21`).
+    Step,
+    /// IGES (`.iges`, `.igs`).
+    Iges,
+}
+
+/// Extensions and their formats.
+pub const FORMATS: &[(&str, Format)] = &[
+    ("dxf", Format::Dxf),
+    ("dwg", Format::Dwg),
+    ("svg", Format::Svg),
+    ("step", Format::Step),
+    ("stp", Format::Step),
+    ("p21", Format::Step),
+    ("iges", Format::Iges),
+    ("igs", Format::Iges),
+];
+
+impl Format {
+    /// The format of a path from its extension (case-insensitive); the error lists the
+    /// known extensions.
+    pub fn from_path(path: &Path) -> Result<Format, ImportError> {
+        let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+        match ext.as_deref().and_then(|e| FORMATS.iter().find(|(x, _)| *x == e)) {
+            Some((_, f)) => Ok(*f),
+            None => Err(ImportError::UnknownFormat {
+                path: path.to_path_buf(),
+                known: FORMATS.iter().map(|(e, _)| format!(".{e}")).collect::<Vec<_>>().join(", "),
+            }),
+        }
+    }
+}
