@@ -140,7 +140,11 @@ impl Mesh {
         let n = self.nodes.len();
         let e = |m: String| Err(MeshError(m));
         if self.node_entity.len() != n {
-            return e(format!("{} nodes but {} node classifications", n, self.node_entity.len()));
+            return e(format!(
+                "{} nodes but {} node classifications",
+                n,
+                self.node_entity.len()
+            ));
         }
         let nt = self.triangles.len();
         for (name, len) in [
@@ -154,12 +158,20 @@ impl Mesh {
             }
         }
         if self.line_curve.len() != self.lines.len() {
-            return e(format!("{} lines but {} line_curve entries", self.lines.len(), self.line_curve.len()));
+            return e(format!(
+                "{} lines but {} line_curve entries",
+                self.lines.len(),
+                self.line_curve.len()
+            ));
         }
         if self.num_partitions == 0 {
             return e("num_partitions is 0".into());
         }
-        if let Some(i) = self.nodes.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        if let Some(i) = self
+            .nodes
+            .iter()
+            .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
             return e(format!("node {i} is not finite: {:?}", self.nodes[i]));
         }
         let surf: std::collections::HashSet<u32> = self.surfaces.iter().map(|s| s.tag).collect();
@@ -170,15 +182,23 @@ impl Mesh {
                 return e(format!("triangle {i} has a node out of range: {t:?}"));
             }
             if !surf.contains(&self.triangle_surface[i]) {
-                return e(format!("triangle {i} on unknown surface {}", self.triangle_surface[i]));
+                return e(format!(
+                    "triangle {i} on unknown surface {}",
+                    self.triangle_surface[i]
+                ));
             }
             if self.triangle_partition[i] >= self.num_partitions {
-                return e(format!("triangle {i} in partition {} of {}", self.triangle_partition[i], self.num_partitions));
+                return e(format!(
+                    "triangle {i} in partition {} of {}",
+                    self.triangle_partition[i], self.num_partitions
+                ));
             }
             let [a, b, c] = t.map(|v| self.nodes[v as usize]);
             let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
             if !(area2 > 0.0) {
-                return e(format!("triangle {i} {t:?} is not counter-clockwise (2A = {area2})"));
+                return e(format!(
+                    "triangle {i} {t:?} is not counter-clockwise (2A = {area2})"
+                ));
             }
         }
         for (i, l) in self.lines.iter().enumerate() {
@@ -196,11 +216,18 @@ impl Mesh {
         }
         for c in &self.curves {
             if !pts.contains(&c.start) || !pts.contains(&c.end) {
-                return e(format!("curve {} bounded by unknown points {} / {}", c.tag, c.start, c.end));
+                return e(format!(
+                    "curve {} bounded by unknown points {} / {}",
+                    c.tag, c.start, c.end
+                ));
             }
         }
         for s in &self.surfaces {
-            if let Some(b) = s.boundary.iter().find(|b| !curv.contains(&(b.unsigned_abs() as u32))) {
+            if let Some(b) = s
+                .boundary
+                .iter()
+                .find(|b| !curv.contains(&(b.unsigned_abs() as u32)))
+            {
                 return e(format!("surface {} bounded by unknown curve {b}", s.tag));
             }
         }
@@ -218,10 +245,16 @@ impl Mesh {
         let mut seen = std::collections::HashSet::new();
         for g in &self.physical_groups {
             if g.name.is_empty() || g.name.contains('"') {
-                return e(format!("physical group {} has an unusable name {:?}", g.tag, g.name));
+                return e(format!(
+                    "physical group {} has an unusable name {:?}",
+                    g.tag, g.name
+                ));
             }
             if !seen.insert((g.dim, g.tag)) {
-                return e(format!("physical group dim {} tag {} defined twice", g.dim, g.tag));
+                return e(format!(
+                    "physical group dim {} tag {} defined twice",
+                    g.dim, g.tag
+                ));
             }
         }
         Ok(())

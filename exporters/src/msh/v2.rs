@@ -1,0 +1,219 @@
+//! MSH 2.2 sections (see the module documentation of `msh`).
+
+use std::io;
+
+use crate::error::ExportError;
+use crate::index::MeshIndex;
+use crate::mesh::EntityRef;
+use crate::out::Out;
+
+/// One element record before encoding.
+struct Record<'a> {
+    kind: i32,
+    entity: EntityRef,
+    partition: u32,
+    nodes: &'a [u32],
+}
+
+/// Writes a complete MSH 2.2 file.
+pub(super) fn write(index: &MeshIndex, binary: bool, out: &mut Out) -> Result<(), ExportError> {
+    let io = ExportError::stream;
+    let m = index.mesh;
+    if m.nodes.len() > i32::MAX as usize {
+        return Err(ExportError::BadOptions(format!(
+            "{} nodes do not fit MSH 2.2's 32-bit node tags",
+            m.nodes.len()
+        )));
+    }
+    super::header(index, "2.2", binary, out).map_err(io)?;
+
+    out.s("$Nodes\n").map_err(io)?;
+    out.int(m.nodes.len()).map_err(io)?;
+    out.byte(b'\n').map_err(io)?;
+    for v in 0..m.nodes.len() {
+        let p = index.xyz(v);
+        if binary {
+            out.i32_le(v as i32 + 1).map_err(io)?;
+            for x in p {
+                out.f64_le(x).map_err(io)?;
+            }
+        } else {
+            out.int(v + 1).map_err(io)?;
+            for x in p {
+                out.byte(b' ').map_err(io)?;
+                out.float(x).map_err(io)?;
+            }
+            out.byte(b'\n').map_err(io)?;
+        }
+    }
+    if binary {
+        out.byte(b'\n').map_err(io)?;
+    }
+    out.s("$EndNodes\n").map_err(io)?;
+
+    // Partition of each element: triangles their own; lines and points the smallest
+    // partition among the triangles touching their nodes (1 when none).
+    let partitioned = m.num_partitions > 1;
+    let node_partition: Vec<u32> = if partitioned {
+        let mut np = vec![u32::MAX; m.nodes.len()];
+        for (t, tri) in m.triangles.iter().enumerate() {
+            for &v in tri {
+                np[v as usize] = np[v as usize].min(m.triangle_partition[t] + 1);
+            }
+        }
+        np.iter()
+            .map(|&p| if p == u32::MAX { 1 } else { p })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let part_of_line = |l: &[u32; 2]| -> u32 {
+        if partitioned {
+            node_partition[l[0] as usize].min(node_partition[l[1] as usize])
+        } else {
+            0
+        }
+    };
+    let ntags: i32 = if partitioned { 4 } else { 2 };
+
+    let lines = index.lines_by_curve()?;
+    let tris = index.triangles_by_surface()?;
+    let mut count = 0usize;
+    let copies = |e: EntityRef| index.physicals(e).len().max(1);
+    for r in 0..index.points.len() {
+        count += copies(EntityRef {
+            dim: 0,
+            tag: index.points.tags[r],
+        });
+    }
+    for r in 0..index.curves.len() {
+        count += copies(EntityRef {
+            dim: 1,
+            tag: index.curves.tags[r],
+        }) * lines.group(r).len();
+    }
+    for r in 0..index.surfaces.len() {
+        count += copies(EntityRef {
+            dim: 2,
+            tag: index.surfaces.tags[r],
+        }) * tris.group(r).len();
+    }
+    if count > i32::MAX as usize {
+        return Err(ExportError::BadOptions(format!(
+            "{count} elements do not fit MSH 2.2's 32-bit element tags"
+        )));
+    }
+
+    out.s("$Elements\n").map_err(io)?;
+    out.int(count).map_err(io)?;
+    out.byte(b'\n').map_err(io)?;
+    let mut tag = 0i32;
+    let mut block = |out: &mut Out,
+                     records: &mut dyn Iterator<Item = Record>,
+                     n: usize,
+                     kind: i32,
+                     e: EntityRef|
+     -> io::Result<()> {
+        let phys = index.physicals(e);
+        let phys: Vec<u32> = if phys.is_empty() { vec![0] } else { phys };
+        if binary && n > 0 {
+            out.i32_le(kind)?;
+            out.i32_le((n * phys.len()) as i32)?;
+            out.i32_le(ntags)?;
+        }
+        for rec in records {
+            for &ph in &phys {
+                tag += 1;
+                if binary {
+                    out.i32_le(tag)?;
+                    out.i32_le(ph as i32)?;
+                    out.i32_le(rec.entity.tag as i32)?;
+                    if partitioned {
+                        out.i32_le(1)?;
+                        out.i32_le(rec.partition as i32)?;
+                    }
+                    for &v in rec.nodes {
+                        out.i32_le(v as i32 + 1)?;
+                    }
+                } else {
+                    out.int(tag)?;
+                    out.byte(b' ')?;
+                    out.int(rec.kind)?;
+                    out.byte(b' ')?;
+                    out.int(ntags)?;
+                    out.byte(b' ')?;
+                    out.int(ph)?;
+                    out.byte(b' ')?;
+                    out.int(rec.entity.tag)?;
+                    if partitioned {
+                        out.s(" 1 ")?;
+                        out.int(rec.partition)?;
+                    }
+                    for &v in rec.nodes {
+                        out.byte(b' ')?;
+                        out.int(v + 1)?;
+                    }
+                    out.byte(b'\n')?;
+                }
+            }
+        }
+        Ok(())
+    };
+    for r in 0..index.points.len() {
+        let p = &m.points[index.points.index[r]];
+        let e = EntityRef { dim: 0, tag: p.tag };
+        let partition = if partitioned {
+            node_partition[p.node as usize]
+        } else {
+            0
+        };
+        let nodes = std::slice::from_ref(&p.node);
+        let mut it = std::iter::once(Record {
+            kind: 15,
+            entity: e,
+            partition,
+            nodes,
+        });
+        block(out, &mut it, 1, 15, e).map_err(io)?;
+    }
+    for r in 0..index.curves.len() {
+        let e = EntityRef {
+            dim: 1,
+            tag: index.curves.tags[r],
+        };
+        let g = lines.group(r);
+        let mut it = g.iter().map(|&l| {
+            let l = &m.lines[l as usize];
+            Record {
+                kind: 1,
+                entity: e,
+                partition: part_of_line(l),
+                nodes: l,
+            }
+        });
+        block(out, &mut it, g.len(), 1, e).map_err(io)?;
+    }
+    for r in 0..index.surfaces.len() {
+        let e = EntityRef {
+            dim: 2,
+            tag: index.surfaces.tags[r],
+        };
+        let g = tris.group(r);
+        let mut it = g.iter().map(|&t| Record {
+            kind: 2,
+            entity: e,
+            partition: if partitioned {
+                m.triangle_partition[t as usize] + 1
+            } else {
+                0
+            },
+            nodes: &m.triangles[t as usize],
+        });
+        block(out, &mut it, g.len(), 2, e).map_err(io)?;
+    }
+    if binary {
+        out.byte(b'\n').map_err(io)?;
+    }
+    out.s("$EndElements\n").map_err(io)?;
+    Ok(())
+}
