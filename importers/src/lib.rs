@@ -6,6 +6,7 @@
 
 mod drawing;
 mod error;
+pub mod svg;
 
 pub use drawing::{Drawing, Entity, FillRule, ImportReport, LengthUnit, Meta, Plane3, PointEntity, Region};
 pub use error::ImportError;
@@ -85,7 +86,8 @@ pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
         ));
     }
     match format {
-        Format::Dxf | Format::Dwg | Format::Svg | Format::Step | Format::Iges => Err(ImportError::Unsupported {
+        Format::Svg => svg::read_svg(path, opts),
+        Format::Dxf | Format::Dwg | Format::Step | Format::Iges => Err(ImportError::Unsupported {
             path: path.to_path_buf(),
             message: format!("no {format:?} reader in this build"),
         }),
