@@ -168,6 +168,10 @@ pub struct WriteOptions {
     pub encoding: Option<Encoding>,
     /// Gmsh version for `.msh`; default 4.1.
     pub msh_version: MshVersion,
+    /// `.msh`: write only the elements of entities in a physical group, as Gmsh does by
+    /// default (`Mesh.SaveAll = 0`). Default `false`: every element is written, those in no
+    /// group with no physical tag (2.2: physical tag 0).
+    pub msh_physical_only: bool,
     /// 2D (default) or 3D coordinates.
     pub coordinates: Coordinates,
     /// `.vtu`/`.pvtu`: also write the line elements along model curves as `VTK_LINE` cells

@@ -19,6 +19,10 @@
 //! Point data: `classification_dim` (UInt8) and `classification_tag` (Int32), the model
 //! entity each node is classified on (0 vertex, 1 curve, 2 surface).
 //!
+//! In the appended data the arrays are stored in the reverse of their document order
+//! (each at its declared offset), which sidesteps an offset mix-up in meshio 5.3.5's
+//! raw-data reader.
+//!
 //! A `.pvtu` refers to one piece per partition, `<stem>_<p>.vtu` beside it (p from 0),
 //! each a complete `.vtu` with the triangles of partition p (and the lines assigned to it),
 //! the nodes they use renumbered in increasing global order, and the point array
@@ -532,7 +536,21 @@ fn write_piece(
     let io = ExportError::stream;
     let (point_data, cell_data, points, cells) = arrays(index, piece);
     let mut out = Out::new(w);
-    let mut offset = 0usize;
+    // The appended data holds the arrays in reverse document order. Readers go by the
+    // offsets and do not care; meshio 5.3.5, which looks arrays up by offset while it
+    // rewrites the offsets, can then never mistake a rewritten one for the next.
+    let sizes: Vec<usize> = point_data
+        .iter()
+        .chain(&cell_data)
+        .chain(std::iter::once(&points))
+        .chain(&cells)
+        .map(|a| 8 + a.values * a.kind.size())
+        .collect();
+    let mut offsets = vec![0usize; sizes.len()];
+    for k in (0..sizes.len().saturating_sub(1)).rev() {
+        offsets[k] = offsets[k + 1] + sizes[k + 1];
+    }
+    let mut next = 0usize;
     let mut decl = |out: &mut Out, a: &Array, indent: &str| -> io::Result<()> {
         out.s(indent)?;
         out.s("<DataArray type=\"")?;
@@ -547,9 +565,9 @@ fn write_piece(
         }
         if binary {
             out.s(" format=\"appended\" offset=\"")?;
-            out.int(offset)?;
+            out.int(offsets[next])?;
             out.s("\"/>\n")?;
-            offset += 8 + a.values * a.kind.size();
+            next += 1;
         } else {
             out.s(" format=\"ascii\">\n")?;
             let per_line = if a.components > 1 { a.components } else { 12 };
@@ -599,7 +617,9 @@ fn write_piece(
         out.s("  </UnstructuredGrid>\n")?;
         if binary {
             out.s("  <AppendedData encoding=\"raw\">\n   _")?;
-            for a in point_data.iter().chain(&cell_data).chain(std::iter::once(&points)).chain(&cells) {
+            let all: Vec<&Array> =
+                point_data.iter().chain(&cell_data).chain(std::iter::once(&points)).chain(&cells).collect();
+            for a in all.into_iter().rev() {
                 out.u64_le((a.values * a.kind.size()) as u64)?;
                 let mut s = Sink { out: &mut out, binary: true, per_line: 1, count: 0 };
                 (a.fill)(&mut s)?;

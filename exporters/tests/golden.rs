@@ -12,7 +12,13 @@ fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/golden/exporters")
 }
 
-fn check(name: &str, mesh: &qdconvert_exporters::Mesh, variants: &[common::Variant], bless: bool, failures: &mut Vec<String>) {
+fn check(
+    name: &str,
+    mesh: &qdconvert_exporters::Mesh,
+    variants: &[common::Variant],
+    bless: bool,
+    failures: &mut Vec<String>,
+) {
     let dir = tempfile::tempdir().unwrap();
     for v in variants {
         for path in common::write_variant(mesh, dir.path(), name, v) {
@@ -26,8 +32,14 @@ fn check(name: &str, mesh: &qdconvert_exporters::Mesh, variants: &[common::Varia
             }
             match std::fs::read(&golden) {
                 Ok(want) if want == got => {}
-                Ok(_) => failures.push(format!("{} differs from its golden file", file.to_string_lossy())),
-                Err(e) => failures.push(format!("golden file {} cannot be read: {e}", golden.display())),
+                Ok(_) => failures.push(format!(
+                    "{} differs from its golden file",
+                    file.to_string_lossy()
+                )),
+                Err(e) => failures.push(format!(
+                    "golden file {} cannot be read: {e}",
+                    golden.display()
+                )),
             }
         }
     }
@@ -61,7 +73,12 @@ fn output_is_identical_on_every_run() {
             let fb = common::write_variant(&mesh.clone(), b.path(), name, &v);
             assert_eq!(fa.len(), fb.len());
             for (x, y) in fa.iter().zip(&fb) {
-                assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap(), "{} differs between runs", x.display());
+                assert_eq!(
+                    std::fs::read(x).unwrap(),
+                    std::fs::read(y).unwrap(),
+                    "{} differs between runs",
+                    x.display()
+                );
             }
         }
     }

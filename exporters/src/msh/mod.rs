@@ -20,6 +20,12 @@
 //! Gmsh does, an element whose entity is in several physical groups is written once per
 //! group (with consecutive element tags), and with physical tag 0 when it is in none.
 //!
+//! With [`WriteOptions::msh_physical_only`], only the elements of entities in a physical
+//! group are written (Gmsh's own default, `Mesh.SaveAll = 0`); all nodes are written
+//! either way. Reader note: meshio 5.3.5 cannot read a 4.1 file in which some element
+//! blocks have physical tags and others have none (nor any partitioned 4.1 file, Gmsh's
+//! own included); for meshio, write with `msh_physical_only` or as 2.2.
+//!
 //! Numbering, both versions: node tag = index in [`Mesh::nodes`] + 1. Element tags run from
 //! 1: point elements (by point tag), then lines (by curve tag, mesh order within a curve),
 //! then triangles (by surface tag, mesh order within a surface). Binary files are
@@ -45,9 +51,7 @@ pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBu
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let encoding = opts.encoding_for(Format::Msh)?;
     let mut files = FileSet::new();
-    files.write_file(path, |w| {
-        write_indexed(&index, opts.msh_version, encoding, w)
-    })?;
+    files.write_file(path, |w| write_indexed(&index, opts, encoding, w))?;
     files.commit()
 }
 
@@ -55,20 +59,21 @@ pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBu
 pub fn write_to(mesh: &Mesh, w: &mut dyn Write, opts: &WriteOptions) -> Result<(), ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let encoding = opts.encoding_for(Format::Msh)?;
-    write_indexed(&index, opts.msh_version, encoding, w)
+    write_indexed(&index, opts, encoding, w)
 }
 
 fn write_indexed(
     index: &MeshIndex,
-    version: MshVersion,
+    opts: &WriteOptions,
     encoding: Encoding,
     w: &mut dyn Write,
 ) -> Result<(), ExportError> {
     let binary = encoding == Encoding::Binary;
+    let physical_only = opts.msh_physical_only;
     let mut out = Out::new(w);
-    match version {
-        MshVersion::V4_1 => v4::write(index, binary, &mut out)?,
-        MshVersion::V2_2 => v2::write(index, binary, &mut out)?,
+    match opts.msh_version {
+        MshVersion::V4_1 => v4::write(index, binary, physical_only, &mut out)?,
+        MshVersion::V2_2 => v2::write(index, binary, physical_only, &mut out)?,
     }
     out.finish().map_err(ExportError::stream)
 }

@@ -16,7 +16,12 @@ struct Record<'a> {
 }
 
 /// Writes a complete MSH 2.2 file.
-pub(super) fn write(index: &MeshIndex, binary: bool, out: &mut Out) -> Result<(), ExportError> {
+pub(super) fn write(
+    index: &MeshIndex,
+    binary: bool,
+    physical_only: bool,
+    out: &mut Out,
+) -> Result<(), ExportError> {
     let io = ExportError::stream;
     let m = index.mesh;
     if m.nodes.len() > i32::MAX as usize {
@@ -79,7 +84,10 @@ pub(super) fn write(index: &MeshIndex, binary: bool, out: &mut Out) -> Result<()
     let lines = index.lines_by_curve()?;
     let tris = index.triangles_by_surface()?;
     let mut count = 0usize;
-    let copies = |e: EntityRef| index.physicals(e).len().max(1);
+    let copies = |e: EntityRef| match index.physicals(e).len() {
+        0 if physical_only => 0,
+        n => n.max(1),
+    };
     for r in 0..index.points.len() {
         count += copies(EntityRef {
             dim: 0,
@@ -115,7 +123,11 @@ pub(super) fn write(index: &MeshIndex, binary: bool, out: &mut Out) -> Result<()
                      e: EntityRef|
      -> io::Result<()> {
         let phys = index.physicals(e);
-        let phys: Vec<u32> = if phys.is_empty() { vec![0] } else { phys };
+        let phys: Vec<u32> = match phys.is_empty() {
+            true if physical_only => return Ok(()),
+            true => vec![0],
+            false => phys,
+        };
         if binary && n > 0 {
             out.i32_le(kind)?;
             out.i32_le((n * phys.len()) as i32)?;

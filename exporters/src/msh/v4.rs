@@ -1,5 +1,6 @@
 //! MSH 4.1 sections (see the module documentation of `msh`).
 
+use std::collections::BTreeSet;
 use std::io;
 
 use super::partition::{PartEntity, PartitionTopology};
@@ -97,10 +98,21 @@ struct Layout {
     lines: Groups,
     triangle_entities: Vec<u32>,
     triangles: Groups,
+    /// Entities whose elements are written; `None`: all.
+    written: Option<BTreeSet<(u8, u32)>>,
 }
 
 impl Layout {
-    fn model(index: &MeshIndex) -> Result<Self, ExportError> {
+    #[inline]
+    fn writes(&self, dim: u8, tag: u32) -> bool {
+        self.written
+            .as_ref()
+            .is_none_or(|w| w.contains(&(dim, tag)))
+    }
+}
+
+impl Layout {
+    fn model(index: &MeshIndex, physical_only: bool) -> Result<Self, ExportError> {
         let node_entities = (0..index.num_entities())
             .map(|r| index.entity_at(r))
             .collect();
@@ -115,10 +127,17 @@ impl Layout {
             lines: index.lines_by_curve()?,
             triangle_entities: index.surfaces.tags.clone(),
             triangles: index.triangles_by_surface()?,
+            written: physical_only.then(|| {
+                (0..index.num_entities())
+                    .map(|r| index.entity_at(r))
+                    .filter(|&e| !index.physicals(e).is_empty())
+                    .map(|e| (e.dim, e.tag))
+                    .collect()
+            }),
         })
     }
 
-    fn partitioned(index: &MeshIndex, topo: &PartitionTopology) -> Self {
+    fn partitioned(index: &MeshIndex, topo: &PartitionTopology, physical_only: bool) -> Self {
         let m = index.mesh;
         let [pts, crv, srf] = &topo.entities;
         let node_entities: Vec<EntityRef> = pts
@@ -159,12 +178,25 @@ impl Layout {
             triangles: Groups::new(m.triangles.len(), srf.len(), |t| {
                 (topo.triangle_entity[t] - s0) as usize
             }),
+            written: physical_only.then(|| {
+                pts.iter()
+                    .chain(crv)
+                    .chain(srf)
+                    .filter(|e| !e.physicals.is_empty())
+                    .map(|e| (e.dim, e.tag))
+                    .collect()
+            }),
         }
     }
 }
 
 /// Writes a complete MSH 4.1 file.
-pub(super) fn write(index: &MeshIndex, binary: bool, out: &mut Out) -> Result<(), ExportError> {
+pub(super) fn write(
+    index: &MeshIndex,
+    binary: bool,
+    physical_only: bool,
+    out: &mut Out,
+) -> Result<(), ExportError> {
     let io = ExportError::stream;
     super::header(index, "4.1", binary, out).map_err(io)?;
     let mut e = Enc {
@@ -176,9 +208,9 @@ pub(super) fn write(index: &MeshIndex, binary: bool, out: &mut Out) -> Result<()
     let layout = if index.mesh.num_partitions > 1 {
         let topo = PartitionTopology::new(index)?;
         partitioned_entities(&topo, &mut e).map_err(io)?;
-        Layout::partitioned(index, &topo)
+        Layout::partitioned(index, &topo, physical_only)
     } else {
-        Layout::model(index)?
+        Layout::model(index, physical_only)?
     };
     nodes(index, &layout, &mut e).map_err(io)?;
     elements(index, &layout, &mut e).map_err(io)?;
@@ -371,49 +403,51 @@ fn nodes(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
 
 fn elements(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
     let m = index.mesh;
-    let total = m.points.len() + m.lines.len() + m.triangles.len();
-    let nonempty = |g: &Groups| (0..g.len()).filter(|&i| !g.group(i).is_empty()).count();
-    let mut blocks = nonempty(&layout.lines) + nonempty(&layout.triangles);
+    // Point elements: runs of equal entity tag in `layout.points`.
+    let mut point_blocks: Vec<(u32, &[(u32, u32)])> = Vec::new();
     let mut i = 0;
     while i < layout.points.len() {
         let mut j = i;
         while j < layout.points.len() && layout.points[j].0 == layout.points[i].0 {
             j += 1;
         }
-        blocks += 1;
+        if layout.writes(0, layout.points[i].0) {
+            point_blocks.push((layout.points[i].0, &layout.points[i..j]));
+        }
         i = j;
     }
+    let line_blocks: Vec<(u32, &[u32])> = (0..layout.line_entities.len())
+        .map(|g| (layout.line_entities[g], layout.lines.group(g)))
+        .filter(|&(t, g)| !g.is_empty() && layout.writes(1, t))
+        .collect();
+    let triangle_blocks: Vec<(u32, &[u32])> = (0..layout.triangle_entities.len())
+        .map(|g| (layout.triangle_entities[g], layout.triangles.group(g)))
+        .filter(|&(t, g)| !g.is_empty() && layout.writes(2, t))
+        .collect();
+    let total: usize = point_blocks.iter().map(|b| b.1.len()).sum::<usize>()
+        + line_blocks.iter().map(|b| b.1.len()).sum::<usize>()
+        + triangle_blocks.iter().map(|b| b.1.len()).sum::<usize>();
     e.keyword("$Elements")?;
-    e.size(blocks)?;
+    e.size(point_blocks.len() + line_blocks.len() + triangle_blocks.len())?;
     e.size(total)?;
     e.size(total.min(1))?;
     e.size(total)?;
     e.nl()?;
     let mut tag = 0usize;
-    let mut i = 0;
-    while i < layout.points.len() {
-        let mut j = i;
-        while j < layout.points.len() && layout.points[j].0 == layout.points[i].0 {
-            j += 1;
-        }
+    for (ent, block) in point_blocks {
         e.int(0)?;
-        e.int(i64::from(layout.points[i].0))?;
+        e.int(i64::from(ent))?;
         e.int(15)?;
-        e.size(j - i)?;
+        e.size(block.len())?;
         e.nl()?;
-        for &(_, p) in &layout.points[i..j] {
+        for &(_, p) in block {
             tag += 1;
             e.size(tag)?;
             e.size(m.points[p as usize].node as usize + 1)?;
             e.nl()?;
         }
-        i = j;
     }
-    for (g, &ent) in layout.line_entities.iter().enumerate() {
-        let group = layout.lines.group(g);
-        if group.is_empty() {
-            continue;
-        }
+    for (ent, group) in line_blocks {
         e.int(1)?;
         e.int(i64::from(ent))?;
         e.int(1)?;
@@ -428,11 +462,7 @@ fn elements(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
             e.nl()?;
         }
     }
-    for (g, &ent) in layout.triangle_entities.iter().enumerate() {
-        let group = layout.triangles.group(g);
-        if group.is_empty() {
-            continue;
-        }
+    for (ent, group) in triangle_blocks {
         e.int(2)?;
         e.int(i64::from(ent))?;
         e.int(2)?;

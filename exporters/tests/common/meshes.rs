@@ -17,7 +17,9 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
-use qdconvert_exporters::{CurveEntity, EntityRef, Mesh, PhysicalGroup, Plane, PointEntity, SurfaceEntity};
+use qdconvert_exporters::{
+    CurveEntity, EntityRef, Mesh, PhysicalGroup, Plane, PointEntity, SurfaceEntity,
+};
 
 /// What to build.
 pub struct Grid {
@@ -62,16 +64,29 @@ impl Grid {
     /// Builds the mesh.
     pub fn build(&self) -> Mesh {
         let (nx, ny) = (self.nx, self.ny);
-        let in_hole_cell = |i: u32, j: u32| self.hole.is_some_and(|[i0, i1, j0, j1]| i >= i0 && i < i1 && j >= j0 && j < j1);
-        let in_hole_node = |i: u32, j: u32| self.hole.is_some_and(|[i0, i1, j0, j1]| i > i0 && i < i1 && j > j0 && j < j1);
+        let in_hole_cell = |i: u32, j: u32| {
+            self.hole
+                .is_some_and(|[i0, i1, j0, j1]| i >= i0 && i < i1 && j >= j0 && j < j1)
+        };
+        let in_hole_node = |i: u32, j: u32| {
+            self.hole
+                .is_some_and(|[i0, i1, j0, j1]| i > i0 && i < i1 && j > j0 && j < j1)
+        };
         let mut id: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut m = Mesh { num_partitions: self.num_partitions, unit: "mm".into(), ..Mesh::default() };
+        let mut m = Mesh {
+            num_partitions: self.num_partitions,
+            unit: "mm".into(),
+            ..Mesh::default()
+        };
         let mut grid_of: Vec<(u32, u32)> = Vec::new();
         for j in 0..=ny {
             for i in 0..=nx {
                 if !in_hole_node(i, j) {
                     id.insert((i, j), m.nodes.len() as u32);
-                    m.nodes.push([self.origin[0] + self.h * i as f64, self.origin[1] + self.h * j as f64]);
+                    m.nodes.push([
+                        self.origin[0] + self.h * i as f64,
+                        self.origin[1] + self.h * j as f64,
+                    ]);
                     grid_of.push((i, j));
                 }
             }
@@ -86,7 +101,12 @@ impl Grid {
                 if in_hole_cell(i, j) {
                     continue;
                 }
-                let (a, b, c, d) = (id[&(i, j)], id[&(i + 1, j)], id[&(i + 1, j + 1)], id[&(i, j + 1)]);
+                let (a, b, c, d) = (
+                    id[&(i, j)],
+                    id[&(i + 1, j)],
+                    id[&(i + 1, j + 1)],
+                    id[&(i, j + 1)],
+                );
                 let s = surface_of(i);
                 for t in [[a, b, c], [a, c, d]] {
                     let p = t.map(|v| m.nodes[v as usize]);
@@ -108,7 +128,13 @@ impl Grid {
             let n = a.0.abs_diff(b.0).max(a.1.abs_diff(b.1));
             (0..=n)
                 .map(|s| {
-                    let t = |p: u32, q: u32| if q >= p { p + s * (q - p) / n } else { p - s * (p - q) / n };
+                    let t = |p: u32, q: u32| {
+                        if q >= p {
+                            p + s * (q - p) / n
+                        } else {
+                            p - s * (p - q) / n
+                        }
+                    };
                     (t(a.0, b.0), t(a.1, b.1))
                 })
                 .collect()
@@ -153,7 +179,11 @@ impl Grid {
             }
         }
         for (k, &v) in point_order.iter().enumerate() {
-            m.points.push(PointEntity { tag: k as u32 + 1, node: v, physicals: vec![] });
+            m.points.push(PointEntity {
+                tag: k as u32 + 1,
+                node: v,
+                physicals: vec![],
+            });
         }
         let mut curve_of_node: HashMap<u32, u32> = HashMap::new();
         for (c, r) in runs.iter().enumerate() {
@@ -179,7 +209,10 @@ impl Grid {
             } else if let Some(&c) = curve_of_node.get(&v) {
                 EntityRef { dim: 1, tag: c }
             } else {
-                EntityRef { dim: 2, tag: cell_of_node_surface.get(&v).copied().unwrap_or(1) }
+                EntityRef {
+                    dim: 2,
+                    tag: cell_of_node_surface.get(&v).copied().unwrap_or(1),
+                }
             };
             m.node_entity.push(e);
         }
@@ -208,7 +241,11 @@ impl Grid {
                     boundary.push(-(c as i64 + 1));
                 }
             }
-            m.surfaces.push(SurfaceEntity { tag: s, boundary, physicals: vec![] });
+            m.surfaces.push(SurfaceEntity {
+                tag: s,
+                boundary,
+                physicals: vec![],
+            });
         }
         m
     }
@@ -216,12 +253,37 @@ impl Grid {
 
 /// Adds a physical group over the given entities.
 pub fn group(m: &mut Mesh, dim: u8, tag: u32, name: &str, entities: &[u32]) {
-    m.physical_groups.push(PhysicalGroup { dim, tag, name: name.into() });
+    m.physical_groups.push(PhysicalGroup {
+        dim,
+        tag,
+        name: name.into(),
+    });
     for &e in entities {
         let list = match dim {
-            0 => &mut m.points.iter_mut().find(|p| p.tag == e).expect("point").physicals,
-            1 => &mut m.curves.iter_mut().find(|c| c.tag == e).expect("curve").physicals,
-            _ => &mut m.surfaces.iter_mut().find(|s| s.tag == e).expect("surface").physicals,
+            0 => {
+                &mut m
+                    .points
+                    .iter_mut()
+                    .find(|p| p.tag == e)
+                    .expect("point")
+                    .physicals
+            }
+            1 => {
+                &mut m
+                    .curves
+                    .iter_mut()
+                    .find(|c| c.tag == e)
+                    .expect("curve")
+                    .physicals
+            }
+            _ => {
+                &mut m
+                    .surfaces
+                    .iter_mut()
+                    .find(|s| s.tag == e)
+                    .expect("surface")
+                    .physicals
+            }
         };
         list.push(tag);
     }
@@ -235,7 +297,15 @@ pub fn two_triangles() -> Mesh {
 /// A 3 × 3 square with a 1 × 1 hole and an embedded edge below it; groups on the face,
 /// the hole's curves and one end of the embedded edge.
 pub fn square_with_hole() -> Mesh {
-    let mut m = Grid { nx: 6, ny: 6, h: 0.5, hole: Some([2, 4, 2, 4]), embedded: Some((1, 1, 4)), ..Grid::default() }.build();
+    let mut m = Grid {
+        nx: 6,
+        ny: 6,
+        h: 0.5,
+        hole: Some([2, 4, 2, 4]),
+        embedded: Some((1, 1, 4)),
+        ..Grid::default()
+    }
+    .build();
     group(&mut m, 2, 1, "copper plate", &[1]);
     group(&mut m, 1, 10, "hole_wall", &[5, 6, 7, 8]);
     let probe = m.curves[8].start;
@@ -245,13 +315,23 @@ pub fn square_with_hole() -> Mesh {
 
 /// Two faces sharing an edge, with physical names; the board group holds both faces.
 pub fn two_faces() -> Mesh {
-    let mut m = Grid { nx: 4, ny: 2, split: Some(2), ..Grid::default() }.build();
+    let mut m = Grid {
+        nx: 4,
+        ny: 2,
+        split: Some(2),
+        ..Grid::default()
+    }
+    .build();
     group(&mut m, 2, 1, "left", &[1]);
     group(&mut m, 2, 2, "right", &[2]);
     group(&mut m, 2, 3, "board", &[1, 2]);
     group(&mut m, 1, 4, "interface", &[7]);
     group(&mut m, 1, 5, "outer", &[1, 2, 3, 4, 5, 6]);
-    m.plane = Some(Plane { origin: [10.0, 20.0, 5.0], u: [1.0, 0.0, 0.0], v: [0.0, 0.6, 0.8] });
+    m.plane = Some(Plane {
+        origin: [10.0, 20.0, 5.0],
+        u: [1.0, 0.0, 0.0],
+        v: [0.0, 0.6, 0.8],
+    });
     m
 }
 

@@ -1,15 +1,12 @@
 """Read a mesh file with meshio and report points, cell blocks and cell data as one JSON line.
 
-Usage: python meshio_read.py FILE
+Usage: python meshio_read.py FILE...  (prints {"FILE": report, ...})
 """
 import json
 import sys
 
 import meshio
 import numpy as np
-
-mesh = meshio.read(sys.argv[1])
-
 
 def plain(a):
     a = np.asarray(a)
@@ -18,10 +15,15 @@ def plain(a):
     return a.ravel().tolist()
 
 
-print(json.dumps({
+def read(path):
+    mesh = meshio.read(path)
+    return {
     "points": np.asarray(mesh.points, dtype=float).tolist(),
     "cells": [{"type": b.type, "connectivity": np.asarray(b.data).tolist()} for b in mesh.cells],
     "cell_data": {k: [plain(v) for v in blocks] for k, blocks in mesh.cell_data.items()},
     "point_data": {k: plain(v) for k, v in mesh.point_data.items()},
     "field_data": {k: np.asarray(v).tolist() for k, v in mesh.field_data.items()},
-}))
+}
+
+
+print(json.dumps({p: read(p) for p in sys.argv[1:]}))
