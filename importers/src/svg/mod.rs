@@ -204,8 +204,9 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
             let loops: Vec<Vec<Curve>> = shape
                 .user
                 .iter()
+                .filter(|sp| sp.encloses_area())
                 .map(|sp| sp.curves(&shape.ctm, true))
-                .filter(|c| c.len() >= 2 || c.first().is_some_and(|c| !matches!(c, Curve::Line(_))))
+                .filter(|c| !c.is_empty())
                 .collect();
             if !loops.is_empty() {
                 add_region(&mut d, loops, rule, shape.meta.clone());
@@ -274,6 +275,9 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
     }
     if unpainted > 0 {
         d.report.warn(format!("{unpainted} shapes with neither fill nor stroke: not drawn"));
+    }
+    if d.curves.is_empty() {
+        d.report.warn("the drawing is empty: nothing in the file gives geometry".to_string());
     }
     Ok(d)
 }

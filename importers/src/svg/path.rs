@@ -80,6 +80,20 @@ impl Subpath {
         true
     }
 
+    /// False for a subpath that cannot enclose area when filled: straight segments whose
+    /// points all lie on one line (to a relative `1e-12`), such as a lone segment.
+    pub(crate) fn encloses_area(&self) -> bool {
+        if self.segs.iter().any(|s| !matches!(s, Seg::Line(_))) {
+            return true;
+        }
+        let a = self.start;
+        let pts = || self.segs.iter().map(Seg::end);
+        let Some(b) = pts().max_by(|p, q| p.dist(a).total_cmp(&q.dist(a))) else { return false };
+        let ab = b - a;
+        let l2 = ab.dot(ab);
+        l2 > 0.0 && pts().any(|p| ab.cross(p - a).abs() > 1e-12 * l2)
+    }
+
     /// The exact images of the segments under `m`, without degenerate ones; with `close`,
     /// a straight closing segment is added when the subpath does not end at its start.
     /// Consecutive curves share their end points bit for bit, except where an elliptic
@@ -502,6 +516,15 @@ mod tests {
         assert_eq!(e.byte, 9, "{e:?}");
         assert!(parse_path_data("L 1 2").is_err());
         assert!(parse_path_data("M 1 2 L 1e999 0").is_err());
+    }
+
+    #[test]
+    fn collinear_subpaths_enclose_nothing() {
+        let sps =
+            parse_path_data("M 30 40 L 100 150 M 0 0 L 1 1 L 2 2 L 0 0 M 0 0 L 1 1 L 1 0 L 0 1 Z M 0 0 Q 1 1 2 0")
+                .unwrap();
+        let a: Vec<bool> = sps.iter().map(Subpath::encloses_area).collect();
+        assert_eq!(a, [false, false, true, true], "a bow tie has zero signed area but encloses two triangles");
     }
 
     #[test]

@@ -99,6 +99,7 @@ fn convert(path: &kurbo::BezPath, m: &Affine2, width: f64) -> Vec<Vec<Curve>> {
                 }
             }
         }
+        merge_collinear(pieces, width);
         let lp = to_curves(pieces, m);
         if lp.len() >= 2 || lp.first().is_some_and(|c| !matches!(c, Curve::Line(_))) {
             loops.push(lp);
@@ -132,6 +133,36 @@ fn convert(path: &kurbo::BezPath, m: &Affine2, width: f64) -> Vec<Vec<Curve>> {
     }
     finish(&mut pieces, start, &mut loops);
     loops
+}
+
+/// Merges consecutive straight pieces of a closed loop whose shared point lies on the
+/// segment joining their outer ends, within `SNAP × width` (kurbo leaves such points
+/// after every miter and bevel join).
+fn merge_collinear(pieces: &mut Vec<Piece>, width: f64) {
+    let tol = SNAP * width;
+    let straight_through = |a: kurbo::Point, b: kurbo::Point, c: kurbo::Point| {
+        let ac = c - a;
+        let l = ac.hypot();
+        l > 0.0 && ((b - a).cross(ac)).abs() <= tol * l && (b - a).dot(ac) > 0.0 && (c - b).dot(ac) > 0.0
+    };
+    let mut k = 0;
+    while pieces.len() > 2 && k < pieces.len() {
+        let n = pieces.len();
+        let next = (k + 1) % n;
+        let (p, q) = (&pieces[k], &pieces[next]);
+        if p.len() == 2 && q.len() == 2 && straight_through(p[0], p[1], q[1]) {
+            let merged = vec![p[0], q[1]];
+            pieces[k] = merged;
+            pieces.remove(next);
+            if next < k {
+                k -= 1;
+            }
+            // re-check the merged piece with its predecessor
+            k = k.saturating_sub(1);
+        } else {
+            k += 1;
+        }
+    }
 }
 
 /// The pieces as curves under `m`, degenerate ones (a single point) dropped. Shared end
