@@ -4,6 +4,7 @@
 //! and one error type that names the file, the entity and what is wrong. Importers know
 //! file formats and nothing of meshing.
 
+pub mod dxf;
 mod drawing;
 mod error;
 pub mod svg;
@@ -86,8 +87,10 @@ pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
         ));
     }
     match format {
+        Format::Dxf => dxf::read_dxf(path, opts),
+        Format::Dwg => dxf::read_dwg(path, opts),
         Format::Svg => svg::read_svg(path, opts),
-        Format::Dxf | Format::Dwg | Format::Step | Format::Iges => Err(ImportError::Unsupported {
+        Format::Step | Format::Iges => Err(ImportError::Unsupported {
             path: path.to_path_buf(),
             message: format!("no {format:?} reader in this build"),
         }),
