@@ -1,4 +1,19 @@
-//! qdconvert: CAD files to finite-element meshes by the combined quadtree/Delaunay method.
+//! qdconvert: CAD files to finite-element meshes by the combined quadtree/Delaunay method
+//! (thesis "A combined quadtree/Delaunay method for 2D mesh generation"; see
+//! ARCHITECTURE.md for the module graph).
+//!
+//! Library use: build a [`model::Model`] (by hand with [`model::ModelBuilder`], or from a
+//! CAD file through the importers and the healing builder), then [`engine::mesh_model`],
+//! then write the [`qdconvert_exporters::Mesh`] with the exporters crate.
 
+pub mod check;
+mod classify;
+pub mod engine;
+pub mod geometry;
 pub mod model;
 pub mod predicates;
+pub mod quadtree;
+pub mod quality;
+pub mod triangulate;
+
+pub use engine::{mesh_model, EngineError, MeshOptions, MeshStats, Meshed};

@@ -328,7 +328,10 @@ pub struct ModelBuilder {
 impl ModelBuilder {
     /// An empty builder. Curve ends must reach their vertices within 1e-9 of the model size.
     pub fn new() -> Self {
-        ModelBuilder { endpoint_tol: 1e-9, ..Default::default() }
+        ModelBuilder {
+            endpoint_tol: 1e-9,
+            ..Default::default()
+        }
     }
     /// Sets the relative tolerance (of the model's bounding-box diagonal) within which an
     /// edge's curve must reach its end vertices.
@@ -338,7 +341,11 @@ impl ModelBuilder {
     }
     /// Adds a vertex.
     pub fn vertex(&mut self, pos: P2) -> VertexId {
-        self.vertices.push(Vertex { pos, attrs: Attrs::default(), origin: Origin::default() });
+        self.vertices.push(Vertex {
+            pos,
+            attrs: Attrs::default(),
+            origin: Origin::default(),
+        });
         VertexId(self.vertices.len() as u32 - 1)
     }
     /// Adds a curve to be shared by edges.
@@ -353,13 +360,31 @@ impl ModelBuilder {
         self.edge_on(c, t0, t1, start, end)
     }
     /// Adds an edge along `[t0, t1]` of an existing curve.
-    pub fn edge_on(&mut self, curve: CurveId, t0: f64, t1: f64, start: VertexId, end: VertexId) -> EdgeId {
-        self.edges.push(Edge { curve, t0, t1, start, end, attrs: Attrs::default(), origin: Origin::default() });
+    pub fn edge_on(
+        &mut self,
+        curve: CurveId,
+        t0: f64,
+        t1: f64,
+        start: VertexId,
+        end: VertexId,
+    ) -> EdgeId {
+        self.edges.push(Edge {
+            curve,
+            t0,
+            t1,
+            start,
+            end,
+            attrs: Attrs::default(),
+            origin: Origin::default(),
+        });
         EdgeId(self.edges.len() as u32 - 1)
     }
     /// Adds a straight edge between two vertices.
     pub fn line(&mut self, a: VertexId, b: VertexId) -> EdgeId {
-        let (pa, pb) = (self.vertices[a.0 as usize].pos, self.vertices[b.0 as usize].pos);
+        let (pa, pb) = (
+            self.vertices[a.0 as usize].pos,
+            self.vertices[b.0 as usize].pos,
+        );
         self.edge(Curve::line(pa, pb), a, b)
     }
     /// Adds a closed polygon of straight edges through `pts`; returns its loop (in the
@@ -369,7 +394,10 @@ impl ModelBuilder {
         let mut uses = Vec::new();
         for i in 0..vs.len() {
             let e = self.line(vs[i], vs[(i + 1) % vs.len()]);
-            uses.push(Use { edge: e, forward: true });
+            uses.push(Use {
+                edge: e,
+                forward: true,
+            });
         }
         (Loop { uses }, vs)
     }
@@ -377,7 +405,12 @@ impl ModelBuilder {
     pub fn circle(&mut self, center: P2, radius: f64) -> Loop {
         let v = self.vertex(center + P2::new(radius, 0.0));
         let e = self.edge(Curve::circle(center, radius), v, v);
-        Loop { uses: vec![Use { edge: e, forward: true }] }
+        Loop {
+            uses: vec![Use {
+                edge: e,
+                forward: true,
+            }],
+        }
     }
     /// Adds a face; loops may run either way (the build orients them).
     pub fn face(&mut self, outer: Loop, holes: Vec<Loop>) -> FaceId {
@@ -422,17 +455,30 @@ impl ModelBuilder {
 
     /// Validates and returns the model (see the module documentation for what is checked).
     pub fn build(self) -> Result<Model, ModelError> {
-        let ModelBuilder { curves, vertices, edges, mut faces, refine_points, endpoint_tol } = self;
+        let ModelBuilder {
+            curves,
+            vertices,
+            edges,
+            mut faces,
+            refine_points,
+            endpoint_tol,
+        } = self;
         if vertices.is_empty() && edges.is_empty() {
             return Err(ModelError::Empty);
         }
         for (i, v) in vertices.iter().enumerate() {
             if !v.pos.is_finite() {
-                return Err(ModelError::NonFinite { what: format!("vertex {i}"), value: format!("{:?}", v.pos) });
+                return Err(ModelError::NonFinite {
+                    what: format!("vertex {i}"),
+                    value: format!("{:?}", v.pos),
+                });
             }
         }
         for (i, c) in curves.iter().enumerate() {
-            c.validate().map_err(|e| ModelError::InvalidCurve { curve: i as u32, message: e.to_string() })?;
+            c.validate().map_err(|e| ModelError::InvalidCurve {
+                curve: i as u32,
+                message: e.to_string(),
+            })?;
         }
         let mut bbox = BBox::of_points(vertices.iter().map(|v| v.pos));
         for e in &edges {
@@ -446,18 +492,33 @@ impl ModelBuilder {
             let what = format!("edge {i}");
             let c = curves
                 .get(e.curve.0 as usize)
-                .ok_or_else(|| ModelError::UnknownId { what: what.clone(), target: format!("curve {}", e.curve.0) })?;
+                .ok_or_else(|| ModelError::UnknownId {
+                    what: what.clone(),
+                    target: format!("curve {}", e.curve.0),
+                })?;
             for v in [e.start, e.end] {
                 if v.0 as usize >= vertices.len() {
-                    return Err(ModelError::UnknownId { what: what.clone(), target: format!("vertex {}", v.0) });
+                    return Err(ModelError::UnknownId {
+                        what: what.clone(),
+                        target: format!("vertex {}", v.0),
+                    });
                 }
             }
             let (lo, hi) = c.range();
             if !(e.t0.is_finite() && e.t1.is_finite()) {
-                return Err(ModelError::NonFinite { what, value: format!("[{}, {}]", e.t0, e.t1) });
+                return Err(ModelError::NonFinite {
+                    what,
+                    value: format!("[{}, {}]", e.t0, e.t1),
+                });
             }
             if !(e.t0 < e.t1) || e.t0 < lo || e.t1 > hi {
-                return Err(ModelError::BadInterval { edge: i as u32, t0: e.t0, t1: e.t1, lo, hi });
+                return Err(ModelError::BadInterval {
+                    edge: i as u32,
+                    t0: e.t0,
+                    t1: e.t1,
+                    lo,
+                    hi,
+                });
             }
             for (end, t, v) in [("start", e.t0, e.start), ("end", e.t1, e.end)] {
                 let p = c.eval(t);
@@ -476,11 +537,19 @@ impl ModelBuilder {
             }
             let len = c.length(e.t0, e.t1);
             if !(len > tol.max(1e-12 * scale)) {
-                return Err(ModelError::ZeroLength { edge: i as u32, length: len, a: c.eval(e.t0), b: c.eval(e.t1) });
+                return Err(ModelError::ZeroLength {
+                    edge: i as u32,
+                    length: len,
+                    a: c.eval(e.t0),
+                    b: c.eval(e.t1),
+                });
             }
             if let Some(m) = e.attrs.merge_tol {
                 if !(0.0..0.5).contains(&m) {
-                    return Err(ModelError::MergeTolerance { what: format!("edge {i}"), value: m });
+                    return Err(ModelError::MergeTolerance {
+                        what: format!("edge {i}"),
+                        value: m,
+                    });
                 }
             }
         }
@@ -489,12 +558,19 @@ impl ModelBuilder {
         for (fi, f) in faces.iter_mut().enumerate() {
             if let Some(m) = f.attrs.merge_tol {
                 if !(0.0..0.5).contains(&m) {
-                    return Err(ModelError::MergeTolerance { what: format!("face {fi}"), value: m });
+                    return Err(ModelError::MergeTolerance {
+                        what: format!("face {fi}"),
+                        value: m,
+                    });
                 }
             }
             let nloops = 1 + f.holes.len();
             for li in 0..nloops {
-                let lp = if li == 0 { &mut f.outer } else { &mut f.holes[li - 1] };
+                let lp = if li == 0 {
+                    &mut f.outer
+                } else {
+                    &mut f.holes[li - 1]
+                };
                 for u in &lp.uses {
                     if u.edge.0 as usize >= edges.len() {
                         return Err(ModelError::UnknownId {
@@ -504,7 +580,10 @@ impl ModelBuilder {
                     }
                 }
                 if lp.uses.is_empty() {
-                    return Err(ModelError::DegenerateLoop { face: fi as u32, lp: li });
+                    return Err(ModelError::DegenerateLoop {
+                        face: fi as u32,
+                        lp: li,
+                    });
                 }
                 for k in 0..lp.uses.len() {
                     let u = lp.uses[k];
@@ -512,12 +591,21 @@ impl ModelBuilder {
                     let (_, ue) = use_ends(&edges[u.edge.0 as usize], u.forward);
                     let (ns, _) = use_ends(&edges[n.edge.0 as usize], n.forward);
                     if ue != ns {
-                        return Err(ModelError::OpenLoop { face: fi as u32, lp: li, edge: u.edge.0, at: ue.0, next: ns.0 });
+                        return Err(ModelError::OpenLoop {
+                            face: fi as u32,
+                            lp: li,
+                            edge: u.edge.0,
+                            at: ue.0,
+                            next: ns.0,
+                        });
                     }
                 }
                 let area = loop_area(&curves, &edges, lp);
                 if !(area.abs() > 0.0) {
-                    return Err(ModelError::DegenerateLoop { face: fi as u32, lp: li });
+                    return Err(ModelError::DegenerateLoop {
+                        face: fi as u32,
+                        lp: li,
+                    });
                 }
                 let want_ccw = li == 0;
                 if (area > 0.0) != want_ccw {
@@ -531,7 +619,11 @@ impl ModelBuilder {
                     let s = &mut sides[u.edge.0 as usize][slot];
                     match s {
                         Some(other) if other.0 as usize != fi => {
-                            return Err(ModelError::Overlap { edge: u.edge.0, f1: other.0, f2: fi as u32 });
+                            return Err(ModelError::Overlap {
+                                edge: u.edge.0,
+                                f1: other.0,
+                                f2: fi as u32,
+                            });
                         }
                         _ => *s = Some(FaceId(fi as u32)),
                     }
@@ -539,26 +631,38 @@ impl ModelBuilder {
             }
             for &e in &f.embedded_edges {
                 if e.0 as usize >= edges.len() {
-                    return Err(ModelError::UnknownId { what: format!("face {fi}"), target: format!("edge {}", e.0) });
+                    return Err(ModelError::UnknownId {
+                        what: format!("face {fi}"),
+                        target: format!("edge {}", e.0),
+                    });
                 }
                 sides[e.0 as usize] = [Some(FaceId(fi as u32)); 2];
             }
             for &v in &f.embedded_vertices {
                 if v.0 as usize >= vertices.len() {
-                    return Err(ModelError::UnknownId { what: format!("face {fi}"), target: format!("vertex {}", v.0) });
+                    return Err(ModelError::UnknownId {
+                        what: format!("face {fi}"),
+                        target: format!("vertex {}", v.0),
+                    });
                 }
             }
         }
         for (i, v) in vertices.iter().enumerate() {
             if let Some(m) = v.attrs.merge_tol {
                 if !(0.0..0.5).contains(&m) {
-                    return Err(ModelError::MergeTolerance { what: format!("vertex {i}"), value: m });
+                    return Err(ModelError::MergeTolerance {
+                        what: format!("vertex {i}"),
+                        value: m,
+                    });
                 }
             }
         }
         for r in &refine_points {
             if !r.at.is_finite() {
-                return Err(ModelError::NonFinite { what: "refinement point".into(), value: format!("{:?}", r.at) });
+                return Err(ModelError::NonFinite {
+                    what: "refinement point".into(),
+                    value: format!("{:?}", r.at),
+                });
             }
         }
         if let Some((a, b, at)) = find_crossing(&curves, &edges, &vertices, scale) {
@@ -566,9 +670,21 @@ impl ModelBuilder {
         }
         let sides = sides
             .into_iter()
-            .map(|[l, r]| [l.map_or(Side::Exterior, Side::Face), r.map_or(Side::Exterior, Side::Face)])
+            .map(|[l, r]| {
+                [
+                    l.map_or(Side::Exterior, Side::Face),
+                    r.map_or(Side::Exterior, Side::Face),
+                ]
+            })
             .collect();
-        Ok(Model { curves, vertices, edges, faces, refine_points, sides })
+        Ok(Model {
+            curves,
+            vertices,
+            edges,
+            faces,
+            refine_points,
+            sides,
+        })
     }
 }
 
@@ -588,7 +704,11 @@ fn loop_area(curves: &[Curve], edges: &[Edge], lp: &Loop) -> f64 {
         let e = &edges[u.edge.0 as usize];
         let c = &curves[e.curve.0 as usize];
         let tol = c.bbox().diagonal() * 1e-4;
-        let mut f: Vec<P2> = c.flatten(e.t0, e.t1, tol).into_iter().map(|(_, p)| p).collect();
+        let mut f: Vec<P2> = c
+            .flatten(e.t0, e.t1, tol)
+            .into_iter()
+            .map(|(_, p)| p)
+            .collect();
         if !u.forward {
             f.reverse();
         }
@@ -614,7 +734,12 @@ pub fn polygon_area(pts: &[P2]) -> f64 {
 /// Finds a pair of edges whose flattened polylines cross or touch away from a vertex they
 /// share. Flattening is fine (1e-6 of the model size) so near-tangent curves that do not
 /// meet may be reported; that is deliberate: the engine could not separate them either.
-fn find_crossing(curves: &[Curve], edges: &[Edge], vertices: &[Vertex], scale: f64) -> Option<(EdgeId, EdgeId, P2)> {
+fn find_crossing(
+    curves: &[Curve],
+    edges: &[Edge],
+    vertices: &[Vertex],
+    scale: f64,
+) -> Option<(EdgeId, EdgeId, P2)> {
     struct Seg {
         edge: u32,
         idx: u32,
@@ -625,12 +750,22 @@ fn find_crossing(curves: &[Curve], edges: &[Edge], vertices: &[Vertex], scale: f
     let mut segs: Vec<Seg> = Vec::new();
     for (i, e) in edges.iter().enumerate() {
         let c = &curves[e.curve.0 as usize];
-        let mut pts: Vec<P2> = c.flatten(e.t0, e.t1, scale * 1e-6).into_iter().map(|(_, p)| p).collect();
+        let mut pts: Vec<P2> = c
+            .flatten(e.t0, e.t1, scale * 1e-6)
+            .into_iter()
+            .map(|(_, p)| p)
+            .collect();
         let n = pts.len();
         pts[0] = vertices[e.start.0 as usize].pos;
         pts[n - 1] = vertices[e.end.0 as usize].pos;
         for k in 0..n - 1 {
-            segs.push(Seg { edge: i as u32, idx: k as u32, last: (n - 2) as u32, a: pts[k], b: pts[k + 1] });
+            segs.push(Seg {
+                edge: i as u32,
+                idx: k as u32,
+                last: (n - 2) as u32,
+                a: pts[k],
+                b: pts[k + 1],
+            });
         }
     }
     if segs.is_empty() {
@@ -644,8 +779,14 @@ fn find_crossing(curves: &[Curve], edges: &[Edge], vertices: &[Vertex], scale: f
     let idx = |v: f64, o: f64| (((v - o) / cell).floor().max(0.0) as usize).min(g - 1);
     let mut grid: HashMap<(usize, usize), Vec<u32>> = HashMap::new();
     for (si, s) in segs.iter().enumerate() {
-        let (x0, x1) = (idx(s.a.x.min(s.b.x), bb.min.x), idx(s.a.x.max(s.b.x), bb.min.x));
-        let (y0, y1) = (idx(s.a.y.min(s.b.y), bb.min.y), idx(s.a.y.max(s.b.y), bb.min.y));
+        let (x0, x1) = (
+            idx(s.a.x.min(s.b.x), bb.min.x),
+            idx(s.a.x.max(s.b.x), bb.min.x),
+        );
+        let (y0, y1) = (
+            idx(s.a.y.min(s.b.y), bb.min.y),
+            idx(s.a.y.max(s.b.y), bb.min.y),
+        );
         for gx in x0..=x1 {
             for gy in y0..=y1 {
                 grid.entry((gx, gy)).or_default().push(si as u32);
@@ -662,7 +803,9 @@ fn find_crossing(curves: &[Curve], edges: &[Edge], vertices: &[Vertex], scale: f
                 if p.edge == q.edge && (p.idx as i64 - q.idx as i64).abs() <= 1 {
                     continue;
                 }
-                if p.edge == q.edge && ((p.idx == 0 && q.idx == q.last) || (q.idx == 0 && p.idx == p.last)) {
+                if p.edge == q.edge
+                    && ((p.idx == 0 && q.idx == q.last) || (q.idx == 0 && p.idx == p.last))
+                {
                     let e = &edges[p.edge as usize];
                     if e.start == e.end {
                         continue; // closed edge: first and last segments meet at its vertex
@@ -670,7 +813,9 @@ fn find_crossing(curves: &[Curve], edges: &[Edge], vertices: &[Vertex], scale: f
                 }
                 if let Some(at) = segments_meet(p.a, p.b, q.a, q.b) {
                     // allowed: meeting exactly at a shared end point of both segments
-                    let shared = [p.a, p.b].iter().any(|x| (*x == q.a || *x == q.b) && *x == at);
+                    let shared = [p.a, p.b]
+                        .iter()
+                        .any(|x| (*x == q.a || *x == q.b) && *x == at);
                     if shared {
                         continue;
                     }
@@ -691,7 +836,9 @@ fn segments_meet(a: P2, b: P2, c: P2, d: P2) -> Option<P2> {
     let o2 = orient(a, b, d);
     let o3 = orient(c, d, a);
     let o4 = orient(c, d, b);
-    let on = |p: P2, q: P2, r: P2| r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y);
+    let on = |p: P2, q: P2, r: P2| {
+        r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
+    };
     if o1 == 0.0 && on(a, b, c) {
         return Some(c);
     }
@@ -704,7 +851,13 @@ fn segments_meet(a: P2, b: P2, c: P2, d: P2) -> Option<P2> {
     if o4 == 0.0 && on(c, d, b) {
         return Some(b);
     }
-    if (o1 > 0.0) != (o2 > 0.0) && (o3 > 0.0) != (o4 > 0.0) && o1 != 0.0 && o2 != 0.0 && o3 != 0.0 && o4 != 0.0 {
+    if (o1 > 0.0) != (o2 > 0.0)
+        && (o3 > 0.0) != (o4 > 0.0)
+        && o1 != 0.0
+        && o2 != 0.0
+        && o3 != 0.0
+        && o4 != 0.0
+    {
         let t = o3 / (o3 - o4);
         return Some(a.lerp(b, t));
     }
@@ -745,7 +898,13 @@ mod tests {
     use super::*;
 
     fn square(b: &mut ModelBuilder, x0: f64, y0: f64, s: f64) -> Loop {
-        b.polygon(&[P2::new(x0, y0), P2::new(x0 + s, y0), P2::new(x0 + s, y0 + s), P2::new(x0, y0 + s)]).0
+        b.polygon(&[
+            P2::new(x0, y0),
+            P2::new(x0 + s, y0),
+            P2::new(x0 + s, y0 + s),
+            P2::new(x0, y0 + s),
+        ])
+        .0
     }
 
     #[test]
@@ -771,7 +930,10 @@ mod tests {
         let v1 = b.vertex(P2::new(1.0, 0.0));
         let v2 = b.vertex(P2::new(f64::NAN, 0.0));
         b.line(v0, v1);
-        assert!(matches!(b.clone().build(), Err(ModelError::NonFinite { .. })));
+        assert!(matches!(
+            b.clone().build(),
+            Err(ModelError::NonFinite { .. })
+        ));
         let _ = v2;
 
         let mut b = ModelBuilder::new();
@@ -780,7 +942,21 @@ mod tests {
         let v2 = b.vertex(P2::new(1.0, 1.0));
         let e0 = b.line(v0, v1);
         let e1 = b.line(v1, v2);
-        b.face(Loop { uses: vec![Use { edge: e0, forward: true }, Use { edge: e1, forward: true }] }, vec![]);
+        b.face(
+            Loop {
+                uses: vec![
+                    Use {
+                        edge: e0,
+                        forward: true,
+                    },
+                    Use {
+                        edge: e1,
+                        forward: true,
+                    },
+                ],
+            },
+            vec![],
+        );
         assert!(matches!(b.build(), Err(ModelError::OpenLoop { .. })));
 
         let mut b = ModelBuilder::new();
@@ -803,18 +979,47 @@ mod tests {
         let v0 = b.vertex(P2::new(0.0, 0.0));
         let v1 = b.vertex(P2::new(1.0, 0.0));
         b.edge(Curve::line(P2::new(0.0, 0.0), P2::new(1.0, 0.1)), v0, v1);
-        assert!(matches!(b.build(), Err(ModelError::EndpointMismatch { .. })));
+        assert!(matches!(
+            b.build(),
+            Err(ModelError::EndpointMismatch { .. })
+        ));
     }
 
     #[test]
     fn shared_edge_two_faces() {
         let mut b = ModelBuilder::new();
         let p = |x, y| P2::new(x, y);
-        let vs: Vec<_> = [p(0., 0.), p(1., 0.), p(2., 0.), p(2., 1.), p(1., 1.), p(0., 1.)].iter().map(|&q| b.vertex(q)).collect();
-        let e: Vec<_> = [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (5, 0), (1, 4)].iter().map(|&(i, j)| b.line(vs[i], vs[j])).collect();
-        let u = |i: usize, f: bool| Use { edge: e[i], forward: f };
-        b.face(Loop { uses: vec![u(0, true), u(6, true), u(4, true), u(5, true)] }, vec![]);
-        b.face(Loop { uses: vec![u(1, true), u(2, true), u(3, true), u(6, false)] }, vec![]);
+        let vs: Vec<_> = [
+            p(0., 0.),
+            p(1., 0.),
+            p(2., 0.),
+            p(2., 1.),
+            p(1., 1.),
+            p(0., 1.),
+        ]
+        .iter()
+        .map(|&q| b.vertex(q))
+        .collect();
+        let e: Vec<_> = [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (5, 0), (1, 4)]
+            .iter()
+            .map(|&(i, j)| b.line(vs[i], vs[j]))
+            .collect();
+        let u = |i: usize, f: bool| Use {
+            edge: e[i],
+            forward: f,
+        };
+        b.face(
+            Loop {
+                uses: vec![u(0, true), u(6, true), u(4, true), u(5, true)],
+            },
+            vec![],
+        );
+        b.face(
+            Loop {
+                uses: vec![u(1, true), u(2, true), u(3, true), u(6, false)],
+            },
+            vec![],
+        );
         let m = b.build().unwrap();
         assert_eq!(m.sides[6], [Side::Face(FaceId(0)), Side::Face(FaceId(1))]);
     }

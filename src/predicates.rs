@@ -39,8 +39,14 @@ pub fn segments_conflict(a: P2, b: P2, cc: P2, d: P2) -> bool {
     };
     if o1 == 0.0 && o2 == 0.0 {
         // collinear: conflict when they overlap in more than a shared end point
-        let overlap_pts = [cc, d].iter().filter(|&&p| within(a, b, p) && !(p == a || p == b)).count()
-            + [a, b].iter().filter(|&&p| within(cc, d, p) && !shares(p)).count();
+        let overlap_pts = [cc, d]
+            .iter()
+            .filter(|&&p| within(a, b, p) && !(p == a || p == b))
+            .count()
+            + [a, b]
+                .iter()
+                .filter(|&&p| within(cc, d, p) && !shares(p))
+                .count();
         if overlap_pts > 0 {
             return true;
         }
@@ -70,11 +76,30 @@ mod tests {
     #[test]
     fn conflicts() {
         let p = P2::new;
-        assert!(segments_conflict(p(0., 0.), p(2., 2.), p(0., 2.), p(2., 0.)));
-        assert!(!segments_conflict(p(0., 0.), p(1., 0.), p(1., 0.), p(1., 1.)));
-        assert!(segments_conflict(p(0., 0.), p(2., 0.), p(1., 0.), p(1., 1.)), "T contact");
-        assert!(segments_conflict(p(0., 0.), p(2., 0.), p(1., 0.), p(3., 0.)), "overlap");
-        assert!(!segments_conflict(p(0., 0.), p(1., 0.), p(1., 0.), p(2., 0.)), "collinear chain");
+        assert!(segments_conflict(
+            p(0., 0.),
+            p(2., 2.),
+            p(0., 2.),
+            p(2., 0.)
+        ));
+        assert!(!segments_conflict(
+            p(0., 0.),
+            p(1., 0.),
+            p(1., 0.),
+            p(1., 1.)
+        ));
+        assert!(
+            segments_conflict(p(0., 0.), p(2., 0.), p(1., 0.), p(1., 1.)),
+            "T contact"
+        );
+        assert!(
+            segments_conflict(p(0., 0.), p(2., 0.), p(1., 0.), p(3., 0.)),
+            "overlap"
+        );
+        assert!(
+            !segments_conflict(p(0., 0.), p(1., 0.), p(1., 0.), p(2., 0.)),
+            "collinear chain"
+        );
         assert!(incircle(p(0., 0.), p(1., 0.), p(0., 1.), p(0.5, 0.5)) > 0.0);
     }
 }

@@ -1,0 +1,130 @@
+//! Cutting an edge piece with a bisector (thesis Algorithm 2, step vi).
+//!
+//! A piece `[ta, tb]` from node `a` to node `b` is cut by the line `axis = c`. Each end
+//! node's side of the line is decided exactly from its stored coordinate (−1, 0 on the
+//! line, +1). Crossings come from the curve's analytic or isolated roots; roots within a
+//! relative 1e-12 of the parameter span of an end node that lies exactly on the line are
+//! that node (no duplicate crossing at a shared vertex). Every new crossing node gets the
+//! bisector's coordinate bit for bit, so it lies exactly on the shared cell side. If two
+//! consecutive nodes lie strictly on opposite sides with no root between them (a root lost
+//! to rounding), the crossing is recovered by bisection. Each resulting sub-piece is
+//! tagged with its side; a sub-piece with both ends on the line whose middle is also on it
+//! runs along the line and belongs to both sides.
+
+use super::{NodeKind, Piece, Tree};
+use crate::quadtree::PartitionError;
+use qdconvert_geom::{Axis, P2};
+
+fn side(v: f64, c: f64) -> i8 {
+    if v < c {
+        -1
+    } else if v > c {
+        1
+    } else {
+        0
+    }
+}
+
+impl Tree {
+    /// Cuts `p` with the line `axis = c`; returns the sub-pieces in parameter order with
+    /// their side of the line (−1, 0 along the line, +1).
+    pub(crate) fn split_piece(
+        &mut self,
+        p: &Piece,
+        axis: Axis,
+        c: f64,
+    ) -> Result<Vec<(Piece, i8)>, PartitionError> {
+        let k = axis.index();
+        let curve_idx = self.edge_curve[p.edge as usize] as usize;
+        let (pa, pb) = (self.nodes[p.a as usize], self.nodes[p.b as usize]);
+        let (sa, sb) = (side(pa.coord(k), c), side(pb.coord(k), c));
+        let span = p.tb - p.ta;
+        let eps = span.abs() * 1e-12;
+        // Quick reject: the whole piece on one side when its curve's box is.
+        let roots: Vec<f64> = {
+            let curve = &self.curves[curve_idx];
+            let bb = curve.bbox();
+            let (lo, hi) = (bb.min.coord(k), bb.max.coord(k));
+            if (lo > c || hi < c) && sa != 0 && sb != 0 {
+                Vec::new()
+            } else {
+                curve.axis_crossings(axis, c, p.ta, p.tb)
+            }
+        };
+        let mut stops: Vec<(f64, u32, i8)> = Vec::with_capacity(roots.len() + 2);
+        stops.push((p.ta, p.a, sa));
+        for t in roots {
+            if (sa == 0 && t - p.ta <= eps) || (sb == 0 && p.tb - t <= eps) {
+                continue;
+            }
+            let q = self.curves[curve_idx].eval(t).with_coord(k, c);
+            let n = self.node(q, NodeKind::OnEdge(p.edge, t));
+            if n == p.a || n == p.b || stops.last().is_some_and(|s| s.1 == n) {
+                continue;
+            }
+            stops.push((t, n, 0));
+        }
+        stops.push((p.tb, p.b, sb));
+        // Recover crossings lost between nodes strictly on opposite sides.
+        let mut i = 0;
+        while i + 1 < stops.len() {
+            let (t1, _, s1) = stops[i];
+            let (t2, _, s2) = stops[i + 1];
+            if s1 * s2 == -1 {
+                let t = self.bisect(curve_idx, k, c, t1, t2, s1);
+                let q = self.curves[curve_idx].eval(t).with_coord(k, c);
+                let n = self.node(q, NodeKind::OnEdge(p.edge, t));
+                stops.insert(i + 1, (t, n, 0));
+            }
+            i += 1;
+        }
+        let mut out = Vec::with_capacity(stops.len() - 1);
+        for w in stops.windows(2) {
+            let ((t1, n1, s1), (t2, n2, s2)) = (w[0], w[1]);
+            if n1 == n2 && stops.len() > 2 {
+                continue; // degenerate sub-piece between two roots that became one node
+            }
+            let s = if s1 != 0 {
+                s1
+            } else if s2 != 0 {
+                s2
+            } else {
+                let m: P2 = self.curves[curve_idx].eval(0.5 * (t1 + t2));
+                side(m.coord(k), c)
+            };
+            out.push((
+                Piece {
+                    edge: p.edge,
+                    ta: t1,
+                    tb: t2,
+                    a: n1,
+                    b: n2,
+                },
+                s,
+            ));
+        }
+        Ok(out)
+    }
+
+    /// A parameter in `(t1, t2)` where the curve's coordinate `k` reaches `c`, given that
+    /// it is on side `s1` at `t1` and on the other side at `t2`.
+    fn bisect(&self, curve: usize, k: usize, c: f64, mut t1: f64, mut t2: f64, s1: i8) -> f64 {
+        let cv = &self.curves[curve];
+        for _ in 0..100 {
+            let m = 0.5 * (t1 + t2);
+            if m <= t1 || m >= t2 {
+                break;
+            }
+            let s = side(cv.eval(m).coord(k), c);
+            if s == 0 {
+                return m;
+            }
+            if s == s1 {
+                t1 = m;
+            } else {
+                t2 = m;
+            }
+        }
+        0.5 * (t1 + t2)
+    }
+}
