@@ -88,7 +88,9 @@ impl Subpath {
         }
         let a = self.start;
         let pts = || self.segs.iter().map(Seg::end);
-        let Some(b) = pts().max_by(|p, q| p.dist(a).total_cmp(&q.dist(a))) else { return false };
+        let Some(b) = pts().max_by(|p, q| p.dist(a).total_cmp(&q.dist(a))) else {
+            return false;
+        };
         let ab = b - a;
         let l2 = ab.dot(ab);
         l2 > 0.0 && pts().any(|p| ab.cross(p - a).abs() > 1e-12 * l2)
@@ -191,7 +193,13 @@ pub(crate) fn parse_path_data(d: &str) -> Result<Vec<Subpath>, PathDataError> {
     for seg in PathParser::from(d) {
         let seg = seg.map_err(|e| path_error(d, &e))?;
         let abs = seg.is_abs();
-        let rel = |x: f64, y: f64, cur: P2| if abs { P2::new(x, y) } else { P2::new(cur.x + x, cur.y + y) };
+        let rel = |x: f64, y: f64, cur: P2| {
+            if abs {
+                P2::new(x, y)
+            } else {
+                P2::new(cur.x + x, cur.y + y)
+            }
+        };
         if let PathSegment::MoveTo { x, y, .. } = seg {
             if let Some(sp) = cur_sp.take() {
                 push_subpath(&mut out, sp);

@@ -315,7 +315,9 @@ impl<'a, 'input> Walk<'a, 'input> {
     /// The element's `transform`, exact for rotations by multiples of 90° and skews by
     /// multiples of 45°.
     fn transform(&self, node: Node<'_, '_>) -> Result<Affine2, ImportError> {
-        let Some(text) = node.attribute("transform") else { return Ok(Affine2::IDENTITY) };
+        let Some(text) = node.attribute("transform") else {
+            return Ok(Affine2::IDENTITY);
+        };
         let mut m = Affine2::IDENTITY;
         for t in TransformListParser::from(text) {
             let t = t.map_err(|e| self.err(node, format!("bad transform {text:?}: {}", svg_error(&e))))?;
@@ -534,7 +536,13 @@ impl<'a, 'input> Walk<'a, 'input> {
         parent_vp: Viewport,
         user: Node<'_, '_>,
     ) -> Result<(), ImportError> {
-        let pick = |attr: &str| if user.attribute(attr).is_some() { user } else { symbol };
+        let pick = |attr: &str| {
+            if user.attribute(attr).is_some() {
+                user
+            } else {
+                symbol
+            }
+        };
         let w = self.len(pick("width"), "width", Dir::X, parent_vp, parent_vp.w)?;
         let h = self.len(pick("height"), "height", Dir::Y, parent_vp, parent_vp.h)?;
         if let Some(vb) = self.view_box(symbol)? {

@@ -74,7 +74,9 @@ pub(crate) enum RootSize {
 
 /// The root `width` or `height` attribute as a size in millimetres.
 pub(crate) fn root_size(len: Option<Length>, dpi: f64) -> RootSize {
-    let Some(len) = len else { return RootSize::Unknown };
+    let Some(len) = len else {
+        return RootSize::Unknown;
+    };
     if !(len.number > 0.0) {
         return RootSize::Unknown;
     }
