@@ -23,12 +23,14 @@
 //! (each at its declared offset), which sidesteps an offset mix-up in meshio 5.3.5's
 //! raw-data reader.
 //!
-//! A `.pvtu` refers to one piece per partition, `<stem>_<p>.vtu` beside it (p from 0),
-//! each a complete `.vtu` with the triangles of partition p (and the lines assigned to it),
+//! A `.pvtu` refers to one piece per partition, `<stem>_<p>.vtu` beside it (p from 0; a
+//! partition without cells has no piece), each a complete `.vtu` with the triangles of
+//! partition p (and, with [`WriteOptions::vtk_lines`], the lines assigned to it),
 //! the nodes they use renumbered in increasing global order, and the point array
 //! `global_node_id` (Int64, 0-based index into [`Mesh::nodes`]). An unpartitioned mesh
 //! gives a `.pvtu` with one piece. The pieces are renamed into place before the `.pvtu`.
 
+use std::collections::BTreeMap;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
@@ -79,7 +81,7 @@ pub fn write_parallel(
     let mut files = FileSet::new();
     let mut names = Vec::new();
     let mut local = vec![u32::MAX; mesh.nodes.len()];
-    for (p, (tris, lines)) in Piece::split(&index, opts.vtk_lines).into_iter().enumerate() {
+    for (p, (tris, lines)) in Piece::split(&index, opts.vtk_lines) {
         let name = format!("{stem}_{p}.vtu");
         let piece = Piece::part(mesh, tris, lines, local);
         files.write_file(&dir.join(&name), |w| write_piece(&index, &piece, binary, w))?;
@@ -120,18 +122,21 @@ impl Piece {
         }
     }
 
-    /// Triangles and lines of each partition.
-    fn split(index: &MeshIndex, with_lines: bool) -> Vec<(Vec<u32>, Vec<u32>)> {
+    /// Triangles and lines of each partition that has any, by partition; one empty
+    /// partition 0 when the mesh has no cells.
+    fn split(index: &MeshIndex, with_lines: bool) -> BTreeMap<u32, (Vec<u32>, Vec<u32>)> {
         let m = index.mesh;
-        let np = m.num_partitions as usize;
-        let mut parts: Vec<(Vec<u32>, Vec<u32>)> = vec![(Vec::new(), Vec::new()); np];
+        let mut parts: BTreeMap<u32, (Vec<u32>, Vec<u32>)> = BTreeMap::new();
         for (t, &p) in m.triangle_partition.iter().enumerate() {
-            parts[p as usize].0.push(t as u32);
+            parts.entry(p).or_default().0.push(t as u32);
         }
         if with_lines {
             for (l, &p) in line_partitions(m).iter().enumerate() {
-                parts[p as usize].1.push(l as u32);
+                parts.entry(p).or_default().1.push(l as u32);
             }
+        }
+        if parts.is_empty() {
+            parts.insert(0, (Vec::new(), Vec::new()));
         }
         parts
     }

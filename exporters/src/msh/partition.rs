@@ -64,40 +64,60 @@ pub(crate) struct PartitionTopology {
     pub(crate) triangle_entity: Vec<u32>,
 }
 
-/// Interned partition sets: ids are stable for a given mesh (singletons `{p}` get `p - 1`).
+/// Interned partition sets. A singleton `{p}` has id `p`; larger sets get ids from 2^32
+/// on, in the order first seen (deterministic for a given mesh). Nothing is allocated per
+/// partition, so the number of partitions may be anything.
 struct Sets {
-    list: Vec<Vec<u32>>,
-    ids: BTreeMap<Vec<u32>, u32>,
+    multi: Vec<Vec<u32>>,
+    ids: BTreeMap<Vec<u32>, u64>,
 }
 
+const MULTI: u64 = 1 << 32;
+
 impl Sets {
-    fn new(num_partitions: u32) -> Self {
-        let mut s = Sets {
-            list: Vec::new(),
+    fn new() -> Self {
+        Sets {
+            multi: Vec::new(),
             ids: BTreeMap::new(),
-        };
-        for p in 1..=num_partitions {
-            s.intern(vec![p]);
         }
-        s
     }
-    fn intern(&mut self, v: Vec<u32>) -> u32 {
+    fn intern(&mut self, v: Vec<u32>) -> u64 {
+        if v.len() == 1 {
+            return u64::from(v[0]);
+        }
         if let Some(&id) = self.ids.get(&v) {
             return id;
         }
-        let id = self.list.len() as u32;
+        let id = MULTI + self.multi.len() as u64;
         self.ids.insert(v.clone(), id);
-        self.list.push(v);
+        self.multi.push(v);
         id
     }
     #[inline]
-    fn single(p: u32) -> u32 {
-        p - 1
+    fn single(p: u32) -> u64 {
+        u64::from(p)
+    }
+    fn len(&self, id: u64) -> usize {
+        if id < MULTI {
+            1
+        } else {
+            self.multi.get((id - MULTI) as usize).map_or(0, Vec::len)
+        }
+    }
+    fn to_vec(&self, id: u64) -> Vec<u32> {
+        if id < MULTI {
+            vec![id as u32]
+        } else {
+            self.multi
+                .get((id - MULTI) as usize)
+                .cloned()
+                .unwrap_or_default()
+        }
     }
 }
 
 /// Key of a piece: parent entity, partition set id, and the node for partition points.
-type Key = (EntityRef, u32, Option<u32>);
+type Key = (EntityRef, u64, Option<u32>);
 
 #[derive(Default)]
 struct KeySet {
@@ -138,7 +158,7 @@ impl PartitionTopology {
                 *f = 1;
             }
         }
-        let mut sets = Sets::new(nparts);
+        let mut sets = Sets::new();
         let mut around: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
         for (t, tri) in m.triangles.iter().enumerate() {
             for &v in tri {
@@ -150,7 +170,7 @@ impl PartitionTopology {
                 }
             }
         }
-        let mut node_set: Vec<u32> = first.iter().map(|&p| Sets::single(p)).collect();
+        let mut node_set: Vec<u64> = first.iter().map(|&p| Sets::single(p)).collect();
         for (v, mut ps) in around {
             ps.sort_unstable();
             ps.dedup();
@@ -210,7 +230,7 @@ impl PartitionTopology {
         }
 
         // Interface edges inside surfaces.
-        let mut iface: Vec<(u32, u32, EntityRef, u32)> = Vec::new();
+        let mut iface: Vec<(u32, u32, EntityRef, u64)> = Vec::new();
         let mut iface_count: BTreeMap<u32, u32> = BTreeMap::new();
         let mut i = 0;
         while i < edges.len() {
@@ -268,9 +288,7 @@ impl PartitionTopology {
                 _ => {
                     if !multi[v] {
                         (2, (e, sid, None))
-                    } else if sets.list[sid as usize].len() == 2
-                        && iface_count.get(&(v as u32)) == Some(&2)
-                    {
+                    } else if sets.len(sid) == 2 && iface_count.get(&(v as u32)) == Some(&2) {
                         (1, (e, sid, None))
                     } else {
                         point
@@ -346,7 +364,7 @@ impl PartitionTopology {
                     dim: d as u8,
                     tag,
                     parent,
-                    partitions: sets.list[k.1 as usize].clone(),
+                    partitions: sets.to_vec(k.1),
                     physicals: if parent.dim as usize == d {
                         index.physicals(parent)
                     } else {

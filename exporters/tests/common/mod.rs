@@ -108,14 +108,20 @@ pub fn freecadcmd() -> PathBuf {
     panic!("freecadcmd is not on PATH (Debian package `freecad`; {SETUP})");
 }
 
-/// Runs a FreeCAD script from `tests/reference/` headless; it reads its input path from
-/// env `QDC_INPUT` and writes its JSON result to the file named by env `QDC_OUTPUT`.
-pub fn run_freecad(script: &str, input: &Path) -> serde_json::Value {
+/// Runs a FreeCAD script from `tests/reference/` headless on `inputs`; the script reads
+/// its input paths from env `QDC_INPUTS` (one per line) and writes `{path: report}` as JSON
+/// to the file named by env `QDC_OUTPUT`. Returns each input's report. FreeCAD runs with a
+/// temporary `HOME`, so it leaves no settings behind.
+pub fn run_freecad(script: &str, inputs: &[&Path]) -> Vec<serde_json::Value> {
     let dir = tempfile::tempdir().expect("temp dir");
     let result = dir.path().join("result.json");
+    let list: Vec<&str> = inputs
+        .iter()
+        .map(|p| p.to_str().expect("UTF-8 temp path"))
+        .collect();
     let out = Command::new(freecadcmd())
         .arg(reference_dir().join(script))
-        .env("QDC_INPUT", input)
+        .env("QDC_INPUTS", list.join("\n"))
         .env("QDC_OUTPUT", &result)
         .env("HOME", dir.path())
         .output()
@@ -128,8 +134,15 @@ pub fn run_freecad(script: &str, input: &Path) -> serde_json::Value {
             String::from_utf8_lossy(&out.stderr)
         )
     });
-    serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("FreeCAD script {script} wrote bad JSON ({e}): {text}"))
+    let all: serde_json::Value = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("FreeCAD script {script} wrote bad JSON ({e}): {text}"));
+    list.iter()
+        .map(|p| {
+            all.get(*p)
+                .unwrap_or_else(|| panic!("{script} reported nothing for {p}"))
+                .clone()
+        })
+        .collect()
 }
 
 use qdconvert_exporters::{

@@ -1,10 +1,14 @@
-# Import a VTK .vtu with FreeCAD's FEM module (run with freecadcmd).
-# Input path: env QDC_INPUT; JSON result written to the file named by env QDC_OUTPUT.
+# Import VTK .vtu files with FreeCAD's FEM module (run with freecadcmd).
+# Input paths: env QDC_INPUTS, one per line; the JSON result {path: report} is written to
+# the file named by env QDC_OUTPUT.
 import json
 import os
 
 import Fem
 
-m = Fem.read(os.environ["QDC_INPUT"])
+result = {}
+for path in os.environ["QDC_INPUTS"].splitlines():
+    m = Fem.read(path)
+    result[path] = {"nodes": m.NodeCount, "triangles": m.TriangleCount}
 with open(os.environ["QDC_OUTPUT"], "w") as f:
-    json.dump({"nodes": m.NodeCount, "triangles": m.TriangleCount, "edges": m.EdgeCount}, f)
+    json.dump(result, f)
