@@ -54,7 +54,7 @@ fn every_corpus_svg_reads_or_fails_cleanly() {
                         continue;
                     }
                     assert!(!d.curves.is_empty(), "{name} ({mode:?}) gave no geometry");
-                    assert!(d.report.read.get("svg").is_some(), "{name}: root not counted");
+                    assert!(d.report.read.contains_key("svg"), "{name}: root not counted");
                     let diag = d.bbox().diagonal();
                     assert!(diag > 0.0 && diag.is_finite(), "{name}");
                     for e in &d.curves {

@@ -27,10 +27,17 @@ const SNAP: f64 = 1e-9;
 
 /// The outline loops of a shape's stroke, in drawing coordinates.
 pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>>, String> {
+    // Stroke at a scale where the width is about 1: kurbo squares lengths and would
+    // underflow or overflow on widths far from it. A power of two keeps the scaling exact.
+    let e = st.width.log2().floor().clamp(-1000.0, 1000.0) as i32;
+    let s = 2f64.powi(-e);
+    let width = st.width * s;
     let mut bp = kurbo::BezPath::new();
     for sp in &shape.user {
         sp.to_kurbo(&mut bp);
     }
+    bp.apply_affine(kurbo::Affine::scale(s));
+    let back = shape.ctm.then_after(&Affine2::scale(1.0 / s, 1.0 / s));
     let cap = |c: LineCap| match c {
         LineCap::Butt => kurbo::Cap::Butt,
         LineCap::Round => kurbo::Cap::Round,
@@ -41,20 +48,19 @@ pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>
         LineJoin::Round => kurbo::Join::Round,
         LineJoin::Bevel => kurbo::Join::Bevel,
     };
-    let mut style =
-        kurbo::Stroke::new(st.width).with_join(join).with_miter_limit(st.miter_limit).with_caps(cap(st.cap));
+    let mut style = kurbo::Stroke::new(width).with_join(join).with_miter_limit(st.miter_limit).with_caps(cap(st.cap));
     if let Some((pattern, offset)) = &st.dashes {
-        style = style.with_dashes(*offset, pattern.iter().copied());
+        style = style.with_dashes(*offset * s, pattern.iter().map(|d| d * s));
     }
     if !style.is_finite() {
         return Err(format!("stroke parameters are not finite: width {}", st.width));
     }
-    let tol = st.width * TOLERANCE;
+    let tol = width * TOLERANCE;
     let expanded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         kurbo::stroke(bp.iter(), &style, &kurbo::StrokeOpts::default(), tol)
     }))
     .map_err(|_| "stroke expansion failed".to_string())?;
-    let mut loops = convert(&expanded, &shape.ctm, st.width);
+    let mut loops = convert(&expanded, &back, width);
     // zero-length subpaths: dots
     for sp in shape.user.iter().filter(|sp| sp.is_zero_length()) {
         let c = sp.start;

@@ -583,7 +583,7 @@ impl<'a, 'input> Walk<'a, 'input> {
             }
             "circle" => {
                 let (cx, cy, r) = (l("cx", Dir::X)?, l("cy", Dir::Y)?, l("r", Dir::Diag)?);
-                if !(r > 0.0) {
+                if r <= 0.0 {
                     return Ok(Err(format!("<circle> with radius {r} draws nothing")));
                 }
                 vec![path::ellipse(cx, cy, r, r, true)]

@@ -77,7 +77,7 @@ pub(crate) fn root_size(len: Option<Length>, dpi: f64) -> RootSize {
     let Some(len) = len else {
         return RootSize::Unknown;
     };
-    if !(len.number > 0.0) {
+    if len.number <= 0.0 {
         return RootSize::Unknown;
     }
     let n = len.number;

@@ -57,7 +57,7 @@ pub fn sampled_bbox<'a>(curves: impl IntoIterator<Item = &'a Curve>) -> BBox {
 }
 
 /// The curves of a drawing's region, loop by loop.
-pub fn region_loops<'a>(d: &'a Drawing, r: usize) -> Vec<Vec<&'a Curve>> {
+pub fn region_loops(d: &Drawing, r: usize) -> Vec<Vec<&Curve>> {
     d.regions[r].loops.iter().map(|l| l.iter().map(|&i| &d.curves[i].curve).collect()).collect()
 }
 
