@@ -1,0 +1,334 @@
+//! Reproductions of the thesis's chapter 3 figures, and the engine's global properties:
+//! determinism across thread counts, transform invariance, every 2:1 template.
+
+use qdconvert::check::sanity_check;
+use qdconvert::model::{Loop, Use};
+use qdconvert::model::{Mcp, Model, ModelBuilder};
+use qdconvert::{mesh_model, MeshOptions, Meshed};
+use qdconvert_geom::{Affine2, Curve, P2};
+
+fn square_loop(b: &mut ModelBuilder, x0: f64, y0: f64, s: f64) -> qdconvert::model::Loop {
+    b.polygon(&[
+        P2::new(x0, y0),
+        P2::new(x0 + s, y0),
+        P2::new(x0 + s, y0 + s),
+        P2::new(x0, y0 + s),
+    ])
+    .0
+}
+
+/// The disk inside a box (thesis Fig. 3.5): both regions are faces.
+fn disk_in_box() -> Model {
+    let mut b = ModelBuilder::new();
+    let outer = square_loop(&mut b, 0.0, 0.0, 1.0);
+    let disk = b.circle(P2::new(0.5, 0.5), 0.3);
+    b.face(outer, vec![disk.clone()]);
+    b.face(disk, vec![]);
+    b.build().unwrap()
+}
+
+fn uniform(depth: u8) -> MeshOptions {
+    let mut o = MeshOptions::default();
+    o.partition.default_face_mcp = Some(Mcp::Depth(depth));
+    o
+}
+
+fn run(m: &Model, o: &MeshOptions) -> Meshed {
+    let r = mesh_model(m, o).unwrap();
+    sanity_check(m, &r.mesh).unwrap_or_else(|e| panic!("{e}"));
+    r
+}
+
+fn share_near(r: &Meshed, q: f64) -> f64 {
+    let n = r
+        .mesh
+        .triangle_quality
+        .iter()
+        .filter(|&&x| (x - q).abs() < 5e-4)
+        .count();
+    n as f64 / r.mesh.triangles.len() as f64
+}
+
+#[test]
+fn disk_in_box_uniform_levels() {
+    let m = disk_in_box();
+    let counts: Vec<usize> = (3..=6)
+        .map(|d| run(&m, &uniform(d)).mesh.triangles.len())
+        .collect();
+    eprintln!("disk in box, levels 3..6: {counts:?} (thesis: 152 at 3, 2152 at 5)");
+    for w in counts.windows(2) {
+        let ratio = w[1] as f64 / w[0] as f64;
+        assert!(
+            (3.4..=4.6).contains(&ratio),
+            "growth per level {ratio} from {counts:?}"
+        );
+    }
+    for d in [3u8, 5] {
+        let r = run(&m, &uniform(d));
+        let common: f64 = [0.8660, 0.6928, 0.9897]
+            .iter()
+            .map(|&q| share_near(&r, q))
+            .sum();
+        let right = share_near(&r, 0.8660);
+        eprintln!(
+            "level {d}: {} triangles, common qualities {common:.3}, 0.866 share {right:.3}",
+            r.mesh.triangles.len()
+        );
+        assert!(right > 0.5, "the 45-45-90 triangles dominate");
+        assert!(common > if d == 3 { 0.5 } else { 0.8 });
+    }
+    // the 0.866 share grows with the level (thesis §3.2)
+    assert!(share_near(&run(&m, &uniform(5)), 0.866) > share_near(&run(&m, &uniform(3)), 0.866));
+}
+
+#[test]
+fn disk_area_converges() {
+    let m = disk_in_box();
+    let exact = std::f64::consts::PI * 0.09;
+    let mut last = f64::INFINITY;
+    for d in 3..=7u8 {
+        let r = run(&m, &uniform(d));
+        let area: f64 = sanity_check(&m, &r.mesh).unwrap().surface_area[&2];
+        let err = (exact - area).abs() / exact;
+        assert!(
+            err < last,
+            "level {d}: error {err} did not decrease from {last}"
+        );
+        last = err;
+    }
+    assert!(last < 2e-3, "{last}");
+}
+
+/// The square with MCP on its vertices, its edges or its face (thesis Fig. 3.8), inside a
+/// larger root cell whose exterior is meshed too.
+#[test]
+fn square_vmcp_emcp_fmcp_ordering() {
+    let build = |which: usize| {
+        let mut b = ModelBuilder::new();
+        let (lp, vs) = b.polygon(&[
+            P2::new(0., 0.),
+            P2::new(1., 0.),
+            P2::new(1., 1.),
+            P2::new(0., 1.),
+        ]);
+        let edges: Vec<_> = lp.uses.iter().map(|u| u.edge).collect();
+        let f = b.face(lp, vec![]);
+        match which {
+            0 => vs
+                .iter()
+                .for_each(|&v| b.vertex_attrs(v).mcp = Some(Mcp::Depth(5))),
+            1 => edges
+                .iter()
+                .for_each(|&e| b.edge_attrs(e).mcp = Some(Mcp::Depth(5))),
+            _ => b.face_attrs(f).mcp = Some(Mcp::Depth(5)),
+        }
+        b.build().unwrap()
+    };
+    let mut o = MeshOptions::default();
+    o.exterior = true;
+    o.partition.margin = 0.25;
+    let counts: Vec<usize> = (0..3)
+        .map(|w| run(&build(w), &o).mesh.triangles.len())
+        .collect();
+    eprintln!("square vMCP/eMCP/fMCP: {counts:?} (thesis: 312 < 944 < 1584)");
+    assert!(counts[0] < counts[1] && counts[1] < counts[2], "{counts:?}");
+}
+
+#[test]
+fn identical_for_any_thread_count() {
+    let m = disk_in_box();
+    let o = uniform(6);
+    let meshes: Vec<_> = [1usize, 2, 8]
+        .iter()
+        .map(|&n| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap();
+            pool.install(|| mesh_model(&m, &o).unwrap().mesh)
+        })
+        .collect();
+    assert_eq!(meshes[0], meshes[1]);
+    assert_eq!(meshes[0], meshes[2]);
+    // and across runs
+    assert_eq!(meshes[0], mesh_model(&m, &o).unwrap().mesh);
+}
+
+/// A plate with an off-centre hole, a triangular hole and an embedded slot, under an
+/// affine map (curves are transformed exactly).
+fn plate(map: &Affine2) -> Model {
+    let mut b = ModelBuilder::new();
+    let pts: Vec<P2> = [(0.0, 0.0), (3.0, 0.0), (3.0, 2.0), (0.0, 2.0)]
+        .iter()
+        .map(|&(x, y)| map.apply(P2::new(x, y)))
+        .collect();
+    let (outer, _) = b.polygon(&pts);
+    let circle = Curve::circle(P2::new(0.9, 1.1), 0.45).transform(map);
+    let v = b.vertex(circle.start());
+    let e = b.edge(circle, v, v);
+    let hole = Loop {
+        uses: vec![Use {
+            edge: e,
+            forward: true,
+        }],
+    };
+    let (tri, _) =
+        b.polygon(&[P2::new(2.0, 0.5), P2::new(2.6, 0.6), P2::new(2.2, 1.4)].map(|p| map.apply(p)));
+    let f = b.face(outer, vec![hole, tri]);
+    let a = b.vertex(map.apply(P2::new(1.7, 0.3)));
+    let c = b.vertex(map.apply(P2::new(1.75, 1.7)));
+    let e = b.line(a, c);
+    b.face_mut(f).embedded_edges.push(e);
+    b.build().unwrap()
+}
+
+fn signature(r: &Meshed) -> (usize, usize, Vec<i64>) {
+    let mut q: Vec<i64> = r
+        .mesh
+        .triangle_quality
+        .iter()
+        .map(|&x| (x * 1e6).round() as i64)
+        .collect();
+    q.sort_unstable();
+    (r.mesh.nodes.len(), r.mesh.triangles.len(), q)
+}
+
+#[test]
+fn transform_invariance() {
+    let o = uniform(5);
+    let id = Affine2::IDENTITY;
+    let base = run(&plate(&id), &o);
+    let sig = signature(&base);
+    let area0: f64 = sanity_check(&plate(&id), &base.mesh).unwrap().surface_area[&1];
+    let cases = [
+        ("translate", Affine2::translate(1234.5, -678.25), 1.0),
+        (
+            "rotate 90",
+            Affine2 {
+                m: [0.0, -1.0, 0.0, 1.0, 0.0, 0.0],
+            },
+            1.0,
+        ),
+        ("scale 1e6", Affine2::scale(1e6, 1e6), 1e6),
+        ("scale 1e-6", Affine2::scale(1e-6, 1e-6), 1e-6),
+    ];
+    for (name, map, s) in cases {
+        let m = plate(&map);
+        let r = run(&m, &o);
+        let sg = signature(&r);
+        assert_eq!((sg.0, sg.1), (sig.0, sig.1), "{name}: node/triangle counts");
+        let diff =
+            sg.2.iter()
+                .zip(&sig.2)
+                .filter(|(a, b)| (*a - *b).abs() > 2)
+                .count();
+        eprintln!("{name}: {diff} of {} sorted qualities differ", sg.2.len());
+        // nodes are the same set, mapped
+        let inv = map.inverse().unwrap();
+        let key = |p: P2| ((p.x * 1e7).round() as i64, (p.y * 1e7).round() as i64);
+        let mut a: Vec<_> = base
+            .mesh
+            .nodes
+            .iter()
+            .map(|p| key(P2::new(p[0], p[1])))
+            .collect();
+        let mut b: Vec<_> = r
+            .mesh
+            .nodes
+            .iter()
+            .map(|p| key(inv.apply(P2::new(p[0], p[1]))))
+            .collect();
+        a.sort_unstable();
+        b.sort_unstable();
+        let moved = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+        assert_eq!(moved, 0, "{name}: {moved} nodes are not the mapped nodes");
+        // the quality multiset is the same (a rotated template's diagonal differs, its
+        // triangles do not)
+        assert_eq!(diff, 0, "{name}: qualities differ");
+        let area: f64 = sanity_check(&m, &r.mesh).unwrap().surface_area[&1];
+        assert!(
+            (area / (s * s) - area0).abs() < 1e-9 * area0,
+            "{name}: area {area} vs {area0}"
+        );
+    }
+}
+
+/// Every 2:1 configuration of an empty cell: the neighbours on a chosen subset of its four
+/// sides are one level finer.
+#[test]
+fn every_balanced_template() {
+    for mask in 0u32..16 {
+        let mut b = ModelBuilder::new();
+        let lp = square_loop(&mut b, 0.0, 0.0, 1.0);
+        b.face(lp, vec![]);
+        // centre cell (1,1) of the 4x4 grid; neighbours W, E, S, N
+        let nbr = [
+            (0.125, 0.375),
+            (0.625, 0.375),
+            (0.375, 0.125),
+            (0.375, 0.625),
+        ];
+        for (k, &(x, y)) in nbr.iter().enumerate() {
+            if mask & (1 << k) != 0 {
+                b.refine_at(P2::new(x, y), Mcp::Depth(3));
+            }
+        }
+        let m = b.build().unwrap();
+        let r = run(&m, &uniform(2));
+        // triangles inside the centre cell [0.25, 0.5]^2
+        let inside: Vec<f64> = r
+            .mesh
+            .triangles
+            .iter()
+            .zip(&r.mesh.triangle_quality)
+            .filter(|(t, _)| {
+                let c = t.iter().fold([0.0, 0.0], |acc, &v| {
+                    [
+                        acc[0] + r.mesh.nodes[v as usize][0] / 3.0,
+                        acc[1] + r.mesh.nodes[v as usize][1] / 3.0,
+                    ]
+                });
+                c[0] > 0.25 && c[0] < 0.5 && c[1] > 0.25 && c[1] < 0.5
+            })
+            .map(|(_, &q)| q)
+            .collect();
+        let k = mask.count_ones() as usize;
+        let expect = match k {
+            0 => 2,
+            1 => 3,
+            _ => 4 + k,
+        };
+        assert_eq!(inside.len(), expect, "mask {mask:04b}");
+        let allowed = [0.8660, 0.6928, 0.9897];
+        for q in inside {
+            assert!(
+                allowed.iter().any(|&a| (q - a).abs() < 1e-4),
+                "mask {mask:04b}: quality {q}"
+            );
+        }
+    }
+}
+
+#[test]
+fn removed_face_and_exterior() {
+    let mut b = ModelBuilder::new();
+    let outer = square_loop(&mut b, 0.0, 0.0, 2.0);
+    let hole = b.circle(P2::new(1.0, 1.0), 0.5);
+    b.face(outer, vec![hole.clone()]);
+    let f = b.face(hole, vec![]);
+    b.face_attrs(f).remove = true;
+    let m = b.build().unwrap();
+    let r = run(&m, &uniform(4));
+    assert_eq!(r.mesh.surfaces.len(), 1);
+    let mut o = uniform(4);
+    o.exterior = true;
+    o.partition.margin = 0.2;
+    let r = run(&m, &o);
+    assert_eq!(r.mesh.surfaces.len(), 2, "plate and air");
+    assert!(r
+        .mesh
+        .physical_groups
+        .iter()
+        .any(|g| g.name == "exterior_boundary"));
+    assert!(r.mesh.physical_groups.iter().any(|g| g.name == "exterior"));
+}
