@@ -160,7 +160,7 @@ impl Affine3 {
         let [ex, ey, _] = self.cols;
         let o = self.apply([0.0, 0.0, elevation]);
         let (lx, ly) = (norm(ex), norm(ey));
-        if !(lx > 0.0 && ly > 0.0) || !self.is_finite() || !o.iter().all(|v| v.is_finite()) {
+        if !(lx > 0.0 && ly > 0.0 && self.is_finite() && o.iter().all(|v| v.is_finite())) {
             return None;
         }
         if ex[2].abs() > PLANAR_TOL * lx || ey[2].abs() > PLANAR_TOL * ly {
@@ -170,7 +170,7 @@ impl Affine3 {
             m: [ex[0], ey[0], o[0], ex[1], ey[1], o[1]],
         };
         let det = m.det();
-        if !(det.abs() > PLANAR_TOL * lx * ly) {
+        if det.is_nan() || det.abs() <= PLANAR_TOL * lx * ly {
             return None;
         }
         Some((m, o[2]))

@@ -32,7 +32,7 @@ pub(crate) fn from_control_points(
     weights: &[f64],
     periodic: bool,
 ) -> SplineResult {
-    if degree < 1 || degree > 25 {
+    if !(1..=25).contains(&degree) {
         return Err(format!("degree {degree} is outside 1..=25"));
     }
     let p = degree as usize;
@@ -293,7 +293,7 @@ fn solve_banded(rows: &[(usize, Vec<f64>)], rhs: &[P2]) -> Option<Vec<P2>> {
         let piv =
             (col..=last).max_by(|&x, &y| at(&a, x, col).abs().total_cmp(&at(&a, y, col).abs()))?;
         let pv = at(&a, piv, col);
-        if !(pv.abs() > 1e-14 * scale) {
+        if pv.is_nan() || pv.abs() <= 1e-14 * scale {
             return None;
         }
         if piv != col {
@@ -323,8 +323,8 @@ fn solve_banded(rows: &[(usize, Vec<f64>)], rhs: &[P2]) -> Option<Vec<P2>> {
     for i in (0..n).rev() {
         let hi = (i + kl + ku).min(n - 1);
         let mut s = b[i];
-        for j in i + 1..=hi {
-            s = s - x[j] * at(&a, i, j);
+        for (j, &xj) in x.iter().enumerate().take(hi + 1).skip(i + 1) {
+            s = s - xj * at(&a, i, j);
         }
         x[i] = s * (1.0 / at(&a, i, i));
         if !x[i].is_finite() {

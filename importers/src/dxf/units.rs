@@ -23,7 +23,7 @@ pub(crate) fn insunits_to_mm(code: i16) -> Option<(f64, &'static str)> {
         17 => (1.0e12, "gigametres"),
         18 => (1.495_978_707e14, "astronomical units"),
         19 => (9.460_730_472_580_8e18, "light years"),
-        20 => (3.085_677_581_491_367_3e19, "parsecs"),
+        20 => (3.085_677_581_491_367e19, "parsecs"),
         21 => (1_200_000.0 / 3937.0, "US survey feet"),
         22 => (100_000.0 / 3937.0, "US survey inches"),
         23 => (3_600_000.0 / 3937.0, "US survey yards"),
