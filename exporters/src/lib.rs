@@ -2,7 +2,7 @@
 //!
 //! Each format is one module with a `write` function that works only from the neutral
 //! [`Mesh`] (the engine produces it; nothing here knows about meshing).
-//! [`Format::from_path`] maps file extensions to formats, and [`write`] dispatches on it:
+//! [`Format::from_path`] maps file extensions to formats, and [`write()`] dispatches on it:
 //!
 //! | extension | module | content |
 //! |---|---|---|
@@ -17,13 +17,15 @@
 //!   before anything is written; an inconsistent mesh is an [`ExportError::InvalidMesh`],
 //!   never a panic or a partial file.
 //! - **Atomic.** Files are written to a temporary file in the destination directory,
-//!   synced and renamed into place (see [`atomic`](crate::atomic) for multi-file outputs).
+//!   synced and renamed into place (multi-file outputs: each file so, the main file last).
 //! - **Deterministic.** The bytes depend only on the mesh and the options: no time stamps,
 //!   no hash order, floats in shortest round-trip form.
 //! - **Fast.** Output is buffered and written without allocating per element; the extra
 //!   memory is a few integer arrays of the size of the mesh.
 //!
 //! Refusing to overwrite one of the program's inputs is the caller's job.
+
+#![warn(missing_docs)]
 
 mod atomic;
 mod base64;
@@ -157,7 +159,7 @@ pub enum GltfBuffer {
     Sidecar,
 }
 
-/// Options of [`write`]. `WriteOptions::default()` gives each format's usual form.
+/// Options of [`write()`]. `WriteOptions::default()` gives each format's usual form.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct WriteOptions {
     /// Output format; `None` (default): from the path's extension.

@@ -195,6 +195,8 @@ impl Mesh {
             }
             let [a, b, c] = t.map(|v| self.nodes[v as usize]);
             let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            // Written so that a NaN area fails too.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(area2 > 0.0) {
                 return e(format!(
                     "triangle {i} {t:?} is not counter-clockwise (2A = {area2})"

@@ -30,7 +30,7 @@ pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBu
     files.commit()
 }
 
-/// Writes `mesh` in `.obj` form to a stream. Same content as [`write`].
+/// Writes `mesh` in `.obj` form to a stream. Same content as [`write()`].
 pub fn write_to(mesh: &Mesh, w: &mut dyn Write, opts: &WriteOptions) -> Result<(), ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     opts.encoding_for(Format::Obj)?;

@@ -55,7 +55,7 @@ pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBu
     files.commit()
 }
 
-/// Writes `mesh` in `.msh` form to a stream (for in-memory use). Same content as [`write`].
+/// Writes `mesh` in `.msh` form to a stream (for in-memory use). Same content as [`write()`].
 pub fn write_to(mesh: &Mesh, w: &mut dyn Write, opts: &WriteOptions) -> Result<(), ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let encoding = opts.encoding_for(Format::Msh)?;

@@ -303,20 +303,20 @@ fn entities(index: &MeshIndex, e: &mut Enc) -> io::Result<()> {
         e.physicals(&index.physicals(EntityRef { dim: 0, tag: p.tag }))?;
         e.nl()?;
     }
-    for r in 0..index.curves.len() {
-        let c = &m.curves[index.curves.index[r]];
+    for (&i, bbox) in index.curves.index.iter().zip(&curve_boxes) {
+        let c = &m.curves[i];
         e.int(i64::from(c.tag))?;
-        e.bbox(&curve_boxes[r])?;
+        e.bbox(bbox)?;
         e.physicals(&index.physicals(EntityRef { dim: 1, tag: c.tag }))?;
         e.size(2)?;
         e.int(i64::from(c.start))?;
         e.int(-i64::from(c.end))?;
         e.nl()?;
     }
-    for r in 0..index.surfaces.len() {
-        let s = &m.surfaces[index.surfaces.index[r]];
+    for (&i, bbox) in index.surfaces.index.iter().zip(&surface_boxes) {
+        let s = &m.surfaces[i];
         e.int(i64::from(s.tag))?;
-        e.bbox(&surface_boxes[r])?;
+        e.bbox(bbox)?;
         e.physicals(&index.physicals(EntityRef { dim: 2, tag: s.tag }))?;
         e.size(s.boundary.len())?;
         for &b in &s.boundary {

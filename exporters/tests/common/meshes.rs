@@ -78,7 +78,6 @@ impl Grid {
             unit: "mm".into(),
             ..Mesh::default()
         };
-        let mut grid_of: Vec<(u32, u32)> = Vec::new();
         for j in 0..=ny {
             for i in 0..=nx {
                 if !in_hole_node(i, j) {
@@ -87,7 +86,6 @@ impl Grid {
                         self.origin[0] + self.h * i as f64,
                         self.origin[1] + self.h * j as f64,
                     ]);
-                    grid_of.push((i, j));
                 }
             }
         }
@@ -172,8 +170,8 @@ impl Grid {
         for r in &runs {
             for end in [r[0], r[r.len() - 1]] {
                 let v = id[&end];
-                if !point_tag.contains_key(&v) {
-                    point_tag.insert(v, point_order.len() as u32 + 1);
+                if let std::collections::btree_map::Entry::Vacant(e) = point_tag.entry(v) {
+                    e.insert(point_order.len() as u32 + 1);
                     point_order.push(v);
                 }
             }
@@ -216,7 +214,6 @@ impl Grid {
             };
             m.node_entity.push(e);
         }
-        let _ = grid_of;
 
         // Surface boundaries from the side each curve's first line has each surface on.
         let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
