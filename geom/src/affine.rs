@@ -19,20 +19,28 @@ impl Default for Affine2 {
 
 impl Affine2 {
     /// The identity map.
-    pub const IDENTITY: Affine2 = Affine2 { m: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0] };
+    pub const IDENTITY: Affine2 = Affine2 {
+        m: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+    };
 
     /// Translation by `(tx, ty)`.
     pub fn translate(tx: f64, ty: f64) -> Self {
-        Affine2 { m: [1.0, 0.0, tx, 0.0, 1.0, ty] }
+        Affine2 {
+            m: [1.0, 0.0, tx, 0.0, 1.0, ty],
+        }
     }
     /// Scaling about the origin.
     pub fn scale(sx: f64, sy: f64) -> Self {
-        Affine2 { m: [sx, 0.0, 0.0, 0.0, sy, 0.0] }
+        Affine2 {
+            m: [sx, 0.0, 0.0, 0.0, sy, 0.0],
+        }
     }
     /// Counter-clockwise rotation about the origin by `angle` radians.
     pub fn rotate(angle: f64) -> Self {
         let (s, c) = angle.sin_cos();
-        Affine2 { m: [c, -s, 0.0, s, c, 0.0] }
+        Affine2 {
+            m: [c, -s, 0.0, s, c, 0.0],
+        }
     }
     /// `self ∘ other`: first `other`, then `self`.
     pub fn then_after(&self, other: &Affine2) -> Affine2 {
@@ -92,7 +100,9 @@ impl Affine2 {
         let ib = -b / det;
         let id = -d / det;
         let ie = a / det;
-        Some(Affine2 { m: [ia, ib, -(ia * c + ib * f), id, ie, -(id * c + ie * f)] })
+        Some(Affine2 {
+            m: [ia, ib, -(ia * c + ib * f), id, ie, -(id * c + ie * f)],
+        })
     }
     /// True when every coefficient is finite.
     pub fn is_finite(&self) -> bool {
@@ -106,7 +116,9 @@ mod tests {
 
     #[test]
     fn compose_and_invert() {
-        let t = Affine2::translate(3.0, -2.0).then_after(&Affine2::rotate(0.7)).then_after(&Affine2::scale(2.0, 0.5));
+        let t = Affine2::translate(3.0, -2.0)
+            .then_after(&Affine2::rotate(0.7))
+            .then_after(&Affine2::scale(2.0, 0.5));
         let p = P2::new(1.25, -4.0);
         let q = t.apply(p);
         let back = t.inverse().unwrap().apply(q);

@@ -111,7 +111,12 @@ impl Curve {
     }
     /// A circular arc from angle `start` sweeping `sweep` radians.
     pub fn arc(center: P2, radius: f64, start: f64, sweep: f64) -> Curve {
-        Curve::Arc(Arc { center, radius, start, sweep })
+        Curve::Arc(Arc {
+            center,
+            radius,
+            start,
+            sweep,
+        })
     }
     /// A full counter-clockwise circle starting at angle 0.
     pub fn circle(center: P2, radius: f64) -> Curve {
@@ -135,11 +140,18 @@ impl Curve {
         match self {
             Curve::Line(l) => {
                 if !(l.a.is_finite() && l.b.is_finite()) {
-                    return bad(format!("line with a non-finite end point {:?} -> {:?}", l.a, l.b));
+                    return bad(format!(
+                        "line with a non-finite end point {:?} -> {:?}",
+                        l.a, l.b
+                    ));
                 }
             }
             Curve::Arc(a) => {
-                if !(a.center.is_finite() && a.start.is_finite() && a.sweep.is_finite() && a.radius.is_finite()) {
+                if !(a.center.is_finite()
+                    && a.start.is_finite()
+                    && a.sweep.is_finite()
+                    && a.radius.is_finite())
+                {
                     return bad(format!("arc with a non-finite value: {a:?}"));
                 }
                 if a.radius <= 0.0 {
@@ -150,11 +162,19 @@ impl Curve {
                 }
             }
             Curve::Elliptic(e) => {
-                if !(e.center.is_finite() && e.u.is_finite() && e.v.is_finite() && e.start.is_finite() && e.sweep.is_finite()) {
+                if !(e.center.is_finite()
+                    && e.u.is_finite()
+                    && e.v.is_finite()
+                    && e.start.is_finite()
+                    && e.sweep.is_finite())
+                {
                     return bad(format!("elliptic arc with a non-finite value: {e:?}"));
                 }
                 if e.u.cross(e.v) == 0.0 {
-                    return bad(format!("elliptic arc with collinear axes {:?}, {:?}", e.u, e.v));
+                    return bad(format!(
+                        "elliptic arc with collinear axes {:?}, {:?}",
+                        e.u, e.v
+                    ));
                 }
                 if e.sweep == 0.0 || e.sweep.abs() > TAU * (1.0 + 1e-12) {
                     return bad(format!("elliptic arc sweep {} is outside (0, 2π]", e.sweep));
@@ -271,10 +291,19 @@ impl Curve {
     fn extrema(&self, axis: Axis) -> Vec<f64> {
         let (a, b, start, sweep) = match self {
             Curve::Arc(a) => {
-                let (ux, vx) = if axis == Axis::X { (a.radius, 0.0) } else { (0.0, a.radius) };
+                let (ux, vx) = if axis == Axis::X {
+                    (a.radius, 0.0)
+                } else {
+                    (0.0, a.radius)
+                };
                 (ux, vx, a.start, a.sweep)
             }
-            Curve::Elliptic(e) => (e.u.coord(axis.index()), e.v.coord(axis.index()), e.start, e.sweep),
+            Curve::Elliptic(e) => (
+                e.u.coord(axis.index()),
+                e.v.coord(axis.index()),
+                e.start,
+                e.sweep,
+            ),
             _ => return Vec::new(),
         };
         // coordinate = a cos φ + b sin φ, extreme where -a sin φ + b cos φ = 0
@@ -320,7 +349,11 @@ impl Curve {
             Curve::Arc(a) => {
                 let kk = snap_unit((c - a.center.coord(k)) / a.radius);
                 if kk.abs() <= 1.0 {
-                    let base = if axis == Axis::X { kk.acos() } else { kk.asin() };
+                    let base = if axis == Axis::X {
+                        kk.acos()
+                    } else {
+                        kk.asin()
+                    };
                     let sols: Vec<f64> = if kk.abs() == 1.0 {
                         vec![base]
                     } else if axis == Axis::X {
@@ -340,7 +373,11 @@ impl Curve {
                     if kk.abs() <= 1.0 {
                         let alpha = vk.atan2(uk);
                         let g = kk.acos();
-                        let sols = if kk.abs() == 1.0 { vec![alpha + g] } else { vec![alpha + g, alpha - g] };
+                        let sols = if kk.abs() == 1.0 {
+                            vec![alpha + g]
+                        } else {
+                            vec![alpha + g, alpha - g]
+                        };
                         out = angle_solutions(&sols, e.start, e.sweep, t_lo, t_hi);
                     }
                 }
@@ -435,7 +472,11 @@ impl Curve {
                     let n0 = 4;
                     for j in 0..n0 {
                         let a = w[0] + (w[1] - w[0]) * j as f64 / n0 as f64;
-                        let b = if j + 1 == n0 { w[1] } else { w[0] + (w[1] - w[0]) * (j + 1) as f64 / n0 as f64 };
+                        let b = if j + 1 == n0 {
+                            w[1]
+                        } else {
+                            w[0] + (w[1] - w[0]) * (j + 1) as f64 / n0 as f64
+                        };
                         self.flatten_rec(a, self.eval(a), b, self.eval(b), tol, 0, &mut out);
                     }
                 }
@@ -444,12 +485,23 @@ impl Curve {
         }
     }
 
-    fn flatten_rec(&self, a: f64, pa: P2, b: f64, pb: P2, tol: f64, depth: u32, out: &mut Vec<(f64, P2)>) {
+    fn flatten_rec(
+        &self,
+        a: f64,
+        pa: P2,
+        b: f64,
+        pb: P2,
+        tol: f64,
+        depth: u32,
+        out: &mut Vec<(f64, P2)>,
+    ) {
         let m = 0.5 * (a + b);
         let pm = self.eval(m);
         let q1 = self.eval(0.5 * (a + m));
         let q3 = self.eval(0.5 * (m + b));
-        let dev = dist_to_segment(pm, pa, pb).max(dist_to_segment(q1, pa, pb)).max(dist_to_segment(q3, pa, pb));
+        let dev = dist_to_segment(pm, pa, pb)
+            .max(dist_to_segment(q1, pa, pb))
+            .max(dist_to_segment(q3, pa, pb));
         if dev > tol && depth < 40 {
             self.flatten_rec(a, pa, m, pm, tol, depth + 1, out);
             self.flatten_rec(m, pm, b, pb, tol, depth + 1, out);
@@ -482,7 +534,11 @@ impl Curve {
             let (tb, b) = w[1];
             let ab = b - a;
             let l2 = ab.dot(ab);
-            let s = if l2 > 0.0 { ((p - a).dot(ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            let s = if l2 > 0.0 {
+                ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let d = (a + ab * s).dist(p);
             if d < best.1 {
                 best = (ta + s * (tb - ta), d);
@@ -495,7 +551,8 @@ impl Curve {
                 let q = self.eval(t);
                 let d1 = self.deriv(t);
                 let h = ((t1 - t0) * 1e-7).max(1e-12);
-                let d2 = (self.deriv((t + h).min(t1)) - self.deriv((t - h).max(t0))) * (1.0 / (2.0 * h));
+                let d2 =
+                    (self.deriv((t + h).min(t1)) - self.deriv((t - h).max(t0))) * (1.0 / (2.0 * h));
                 let f = (q - p).dot(d1);
                 let fp = d1.dot(d1) + (q - p).dot(d2);
                 if fp <= 0.0 || !fp.is_finite() {
@@ -602,7 +659,10 @@ mod tests {
     fn line_crossings_exact_at_ends() {
         let l = Curve::line(P2::new(0.0, 0.0), P2::new(1.0, 0.5));
         check_crossings(&l, Axis::X, 0.25, 1);
-        assert!(l.axis_crossings(Axis::X, 1.0, 0.0, 1.0).is_empty(), "end is not interior");
+        assert!(
+            l.axis_crossings(Axis::X, 1.0, 0.0, 1.0).is_empty(),
+            "end is not interior"
+        );
         check_crossings(&l, Axis::Y, 0.6, 0);
     }
 
@@ -644,7 +704,13 @@ mod tests {
         let n = Curve::Nurbs(Nurbs {
             degree: 2,
             knots: vec![0.0, 0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 2.0],
-            ctrl: vec![P2::new(1.0, 0.0), P2::new(1.0, 1.0), P2::new(0.0, 1.0), P2::new(-1.0, 1.0), P2::new(-1.0, 0.0)],
+            ctrl: vec![
+                P2::new(1.0, 0.0),
+                P2::new(1.0, 1.0),
+                P2::new(0.0, 1.0),
+                P2::new(-1.0, 1.0),
+                P2::new(-1.0, 0.0),
+            ],
             weights: Some(vec![1.0, w, 1.0, w, 1.0]),
         });
         check_crossings(&n, Axis::Y, 0.5, 2);
@@ -654,7 +720,12 @@ mod tests {
 
     #[test]
     fn polyline_vertex_exact() {
-        let p = Curve::Polyline(vec![P2::new(0.0, 0.0), P2::new(0.5, 1.0), P2::new(1.0, 0.0), P2::new(1.0, 1.0)]);
+        let p = Curve::Polyline(vec![
+            P2::new(0.0, 0.0),
+            P2::new(0.5, 1.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, 1.0),
+        ]);
         let ts = p.axis_crossings(Axis::X, 0.5, 0.0, 3.0);
         assert_eq!(ts, vec![1.0]);
         assert_eq!(p.eval(1.0), P2::new(0.5, 1.0));
@@ -666,7 +737,9 @@ mod tests {
     #[test]
     fn transform_keeps_arcs_exact() {
         let a = Curve::arc(P2::new(1.0, 2.0), 2.0, 0.3, 1.2);
-        let m = Affine2::translate(5.0, -1.0).then_after(&Affine2::rotate(0.4)).then_after(&Affine2::scale(-3.0, 3.0));
+        let m = Affine2::translate(5.0, -1.0)
+            .then_after(&Affine2::rotate(0.4))
+            .then_after(&Affine2::scale(-3.0, 3.0));
         let b = a.transform(&m);
         assert!(matches!(b, Curve::Arc(_)));
         for i in 0..=8 {

@@ -39,7 +39,10 @@ impl Nurbs {
             return bad("NURBS degree 0".into());
         }
         if n < p + 1 {
-            return bad(format!("NURBS of degree {p} needs at least {} control points, has {n}", p + 1));
+            return bad(format!(
+                "NURBS of degree {p} needs at least {} control points, has {n}",
+                p + 1
+            ));
         }
         if self.knots.len() != n + p + 1 {
             return bad(format!(
@@ -52,14 +55,25 @@ impl Nurbs {
             return bad("NURBS knot is not finite".into());
         }
         if let Some(i) = self.knots.windows(2).position(|w| w[1] < w[0]) {
-            return bad(format!("NURBS knots decrease at index {}: {} > {}", i, self.knots[i], self.knots[i + 1]));
+            return bad(format!(
+                "NURBS knots decrease at index {}: {} > {}",
+                i,
+                self.knots[i],
+                self.knots[i + 1]
+            ));
         }
         if let Some(i) = self.ctrl.iter().position(|c| !c.is_finite()) {
-            return bad(format!("NURBS control point {i} is not finite: {:?}", self.ctrl[i]));
+            return bad(format!(
+                "NURBS control point {i} is not finite: {:?}",
+                self.ctrl[i]
+            ));
         }
         if let Some(w) = &self.weights {
             if w.len() != n {
-                return bad(format!("NURBS has {n} control points but {} weights", w.len()));
+                return bad(format!(
+                    "NURBS has {n} control points but {} weights",
+                    w.len()
+                ));
             }
             if let Some(i) = w.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
                 return bad(format!("NURBS weight {i} is not positive: {}", w[i]));
@@ -128,7 +142,11 @@ impl Nurbs {
             for j in (r..=p).rev() {
                 let i = j + k - p;
                 let den = knots[i + p + 1 - r] - knots[i];
-                let a = if den == 0.0 { 0.0 } else { (t - knots[i]) / den };
+                let a = if den == 0.0 {
+                    0.0
+                } else {
+                    (t - knots[i]) / den
+                };
                 for c in 0..3 {
                     d[j][c] = (1.0 - a) * d[j - 1][c] + a * d[j][c];
                 }
@@ -160,7 +178,11 @@ impl Nurbs {
             .map(|i| {
                 let den = self.knots[i + p + 1] - self.knots[i + 1];
                 let s = if den == 0.0 { 0.0 } else { p as f64 / den };
-                [(h[i + 1][0] - h[i][0]) * s, (h[i + 1][1] - h[i][1]) * s, (h[i + 1][2] - h[i][2]) * s]
+                [
+                    (h[i + 1][0] - h[i][0]) * s,
+                    (h[i + 1][1] - h[i][1]) * s,
+                    (h[i + 1][2] - h[i][2]) * s,
+                ]
             })
             .collect();
         let dc = if p == 1 {
@@ -169,7 +191,10 @@ impl Nurbs {
             Self::deboor(p - 1, &self.knots[1..self.knots.len() - 1], &q, k - 1, t)
         };
         let w = c[2];
-        P2::new((dc[0] * w - c[0] * dc[2]) / (w * w), (dc[1] * w - c[1] * dc[2]) / (w * w))
+        P2::new(
+            (dc[0] * w - c[0] * dc[2]) / (w * w),
+            (dc[1] * w - c[1] * dc[2]) / (w * w),
+        )
     }
 
     /// Rational Bézier pieces covering the domain, in parameter order.
@@ -179,7 +204,11 @@ impl Nurbs {
         let mut h = self.homogeneous();
         let (a, b) = self.domain();
         // Distinct knot values in [a, b], each raised to multiplicity >= p.
-        let mut values: Vec<f64> = knots.iter().copied().filter(|&k| k >= a && k <= b).collect();
+        let mut values: Vec<f64> = knots
+            .iter()
+            .copied()
+            .filter(|&k| k >= a && k <= b)
+            .collect();
         values.dedup();
         for u in values {
             let mult = knots.iter().filter(|&&k| k == u).count();
@@ -191,7 +220,11 @@ impl Nurbs {
         let mut out = Vec::new();
         for k in p..n {
             if knots[k] < knots[k + 1] && knots[k] >= a && knots[k + 1] <= b {
-                out.push(BezierPiece { t0: knots[k], t1: knots[k + 1], h: h[k - p..=k].to_vec() });
+                out.push(BezierPiece {
+                    t0: knots[k],
+                    t1: knots[k + 1],
+                    h: h[k - p..=k].to_vec(),
+                });
             }
         }
         out
@@ -199,7 +232,10 @@ impl Nurbs {
 
     /// Applies a point map to the control points (exact for affine maps).
     pub fn map_points(&self, f: impl Fn(P2) -> P2) -> Nurbs {
-        Nurbs { ctrl: self.ctrl.iter().map(|&c| f(c)).collect(), ..self.clone() }
+        Nurbs {
+            ctrl: self.ctrl.iter().map(|&c| f(c)).collect(),
+            ..self.clone()
+        }
     }
 }
 
@@ -226,7 +262,11 @@ fn insert_knot(p: usize, knots: &mut Vec<f64>, h: &mut Vec<[f64; 3]>, u: f64) {
             newh.push(h[i - 1]);
         } else {
             let den = knots[i + p] - knots[i];
-            let a = if den == 0.0 { 0.0 } else { (u - knots[i]) / den };
+            let a = if den == 0.0 {
+                0.0
+            } else {
+                (u - knots[i]) / den
+            };
             let mut q = [0.0; 3];
             for c in 0..3 {
                 q[c] = (1.0 - a) * h[i - 1][c] + a * h[i][c];
@@ -270,7 +310,9 @@ mod tests {
         let c = Nurbs {
             degree: 3,
             knots: vec![0.0, 0.0, 0.0, 0.0, 0.3, 0.6, 1.0, 1.0, 1.0, 1.0],
-            ctrl: (0..6).map(|i| P2::new(i as f64, ((i * 7) % 5) as f64)).collect(),
+            ctrl: (0..6)
+                .map(|i| P2::new(i as f64, ((i * 7) % 5) as f64))
+                .collect(),
             weights: Some(vec![1.0, 2.0, 0.5, 1.0, 1.5, 1.0]),
         };
         c.validate().unwrap();
@@ -284,7 +326,10 @@ mod tests {
                 let y: Vec<f64> = pc.h.iter().map(|h| h[1]).collect();
                 let w: Vec<f64> = pc.h.iter().map(|h| h[2]).collect();
                 let ww = crate::roots::bernstein_eval(&w, s);
-                let q = P2::new(crate::roots::bernstein_eval(&x, s) / ww, crate::roots::bernstein_eval(&y, s) / ww);
+                let q = P2::new(
+                    crate::roots::bernstein_eval(&x, s) / ww,
+                    crate::roots::bernstein_eval(&y, s) / ww,
+                );
                 assert!(q.dist(c.eval(t)) < 1e-12, "{q:?} vs {:?}", c.eval(t));
             }
         }
@@ -295,7 +340,12 @@ mod tests {
         let c = Nurbs {
             degree: 2,
             knots: vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
-            ctrl: vec![P2::new(0.0, 0.0), P2::new(1.0, 2.0), P2::new(2.0, 0.0), P2::new(3.0, 2.0)],
+            ctrl: vec![
+                P2::new(0.0, 0.0),
+                P2::new(1.0, 2.0),
+                P2::new(2.0, 0.0),
+                P2::new(3.0, 2.0),
+            ],
             weights: None,
         };
         c.validate().unwrap();

@@ -148,11 +148,17 @@ impl BBox {
     }
     /// True when the closed boxes share at least one point.
     pub fn overlaps(&self, o: &BBox) -> bool {
-        self.min.x <= o.max.x && o.min.x <= self.max.x && self.min.y <= o.max.y && o.min.y <= self.max.y
+        self.min.x <= o.max.x
+            && o.min.x <= self.max.x
+            && self.min.y <= o.max.y
+            && o.min.y <= self.max.y
     }
     /// The box grown by `d` on every side.
     pub fn inflate(&self, d: f64) -> BBox {
-        BBox { min: self.min - P2::new(d, d), max: self.max + P2::new(d, d) }
+        BBox {
+            min: self.min - P2::new(d, d),
+            max: self.max + P2::new(d, d),
+        }
     }
     /// Length of the diagonal (0 for an empty box).
     pub fn diagonal(&self) -> f64 {

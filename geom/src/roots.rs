@@ -102,7 +102,11 @@ fn illinois(c: &[f64]) -> f64 {
     let mut side = 0i32;
     for _ in 0..200 {
         let s = (a * fb - b * fa) / (fb - fa);
-        let s = if s.is_finite() && s > a && s < b { s } else { 0.5 * (a + b) };
+        let s = if s.is_finite() && s > a && s < b {
+            s
+        } else {
+            0.5 * (a + b)
+        };
         let fs = bernstein_eval(c, s);
         if fs == 0.0 || b - a < 1e-16 {
             return s;
