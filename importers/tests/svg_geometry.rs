@@ -66,7 +66,12 @@ fn nested_transforms_match_hand_computation() {
     let d = parse(&text, StrokeMode::Centerline);
     assert_eq!(d.curves.len(), 2);
     let line = &d.curves[0].curve;
-    assert!(near(line.start(), f(P2::new(1.0, 2.0)), 1e-12), "{:?} vs {:?}", line.start(), f(P2::new(1.0, 2.0)));
+    assert!(
+        near(line.start(), f(P2::new(1.0, 2.0)), 1e-12),
+        "{:?} vs {:?}",
+        line.start(),
+        f(P2::new(1.0, 2.0))
+    );
     assert!(near(line.end(), f(P2::new(7.0, -3.0)), 1e-12));
     // the half circle from (0,0) to (20,0) about (10,0), angles π → 2π, maps point by
     // point: an exact elliptic arc under a shear
@@ -82,8 +87,11 @@ fn nested_transforms_match_hand_computation() {
 
 #[test]
 fn rotations_by_right_angles_are_exact() {
-    let text =
-        doc_mm(100.0, 100.0, r#"<path d="M 10 0 L 20 0" transform="rotate(90) rotate(-180 50 50)" stroke="red"/>"#);
+    let text = doc_mm(
+        100.0,
+        100.0,
+        r#"<path d="M 10 0 L 20 0" transform="rotate(90) rotate(-180 50 50)" stroke="red"/>"#,
+    );
     let d = parse(&text, StrokeMode::Centerline);
     // first rotate(-180 about (50, 50)): (x, y) -> (100 - x, 100 - y), then rotate(90):
     // (x, y) -> (-y, x); then the flip y -> 100 - y. Bit-exact, no cos(π/2) residue.
@@ -103,35 +111,64 @@ fn units_and_the_y_flip() {
     let t = r#"<svg xmlns="http://www.w3.org/2000/svg" width="4in" height="2in" viewBox="0 0 400 200"><line x1="0" y1="0" x2="400" y2="200" stroke="k"/></svg>"#
         .replace("\"k\"", "\"black\"");
     let c = pt(&t, &o);
-    assert!(near(c.start(), P2::new(0.0, 50.8), 1e-12) && near(c.end(), P2::new(101.6, 0.0), 1e-12), "{c:?}");
+    assert!(
+        near(c.start(), P2::new(0.0, 50.8), 1e-12) && near(c.end(), P2::new(101.6, 0.0), 1e-12),
+        "{c:?}"
+    );
     // meet: a 100 x 50 viewBox in a 100mm square is centred vertically
     let t = r#"<svg xmlns="http://www.w3.org/2000/svg" width="10cm" height="100mm" viewBox="0 0 100 50"><line x1="0" y1="0" x2="100" y2="50" stroke="black"/></svg>"#;
     let c = pt(t, &o);
-    assert!(near(c.start(), P2::new(0.0, 75.0), 1e-12) && near(c.end(), P2::new(100.0, 25.0), 1e-12), "{c:?}");
+    assert!(
+        near(c.start(), P2::new(0.0, 75.0), 1e-12) && near(c.end(), P2::new(100.0, 25.0), 1e-12),
+        "{c:?}"
+    );
     // no viewBox: user units are px at the dpi (72 here); 72pt = 1in
-    let o72 = ImportOptions { dpi: 72.0, ..ImportOptions::default() };
+    let o72 = ImportOptions {
+        dpi: 72.0,
+        ..ImportOptions::default()
+    };
     let t = r#"<svg xmlns="http://www.w3.org/2000/svg" width="72pt" height="144pt"><line x1="0" y1="0" x2="72" y2="72" stroke="black"/></svg>"#;
     let c = pt(t, &o72);
-    assert!(near(c.start(), P2::new(0.0, 50.8), 1e-12) && near(c.end(), P2::new(25.4, 25.4), 1e-12), "{c:?}");
+    assert!(
+        near(c.start(), P2::new(0.0, 50.8), 1e-12) && near(c.end(), P2::new(25.4, 25.4), 1e-12),
+        "{c:?}"
+    );
     // mm inside user space are CSS lengths at the same dpi: 10mm stays 10mm when a user
     // unit is a px at that dpi
     let t = r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><line x1="0" y1="100" x2="10mm" y2="100" stroke="black"/></svg>"#;
     for dpi in [72.0, 96.0, 300.0] {
-        let o = ImportOptions { dpi, ..ImportOptions::default() };
+        let o = ImportOptions {
+            dpi,
+            ..ImportOptions::default()
+        };
         let c = pt(t, &o);
         assert!(close(c.end().x - c.start().x, 10.0, 1e-12), "{dpi}: {c:?}");
     }
     // percentages of the viewport
-    let t = doc_mm(200.0, 100.0, r#"<rect width="50%" height="25%" fill="black"/>"#);
+    let t = doc_mm(
+        200.0,
+        100.0,
+        r#"<rect width="50%" height="25%" fill="black"/>"#,
+    );
     let d = parse(&t, StrokeMode::Outline);
     let b = sampled_bbox(d.curves.iter().map(|e| &e.curve));
-    assert!(near(b.min, P2::new(0.0, 75.0), 1e-12) && near(b.max, P2::new(100.0, 100.0), 1e-12), "{b:?}");
+    assert!(
+        near(b.min, P2::new(0.0, 75.0), 1e-12) && near(b.max, P2::new(100.0, 100.0), 1e-12),
+        "{b:?}"
+    );
     // the report says when the size is not physical
     let d = parse(
         r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><rect width="1" height="1"/></svg>"#,
         StrokeMode::Outline,
     );
-    assert!(d.report.warnings.iter().any(|w| w.contains("no physical size")), "{:?}", d.report.warnings);
+    assert!(
+        d.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("no physical size")),
+        "{:?}",
+        d.report.warnings
+    );
 }
 
 #[test]
@@ -152,22 +189,47 @@ fn use_symbol_and_defs() {
            <rect width="3" height="3" style="display:none"/>"##,
     );
     let d = parse(&text, StrokeMode::Outline);
-    let rects: Vec<usize> = (0..d.regions.len()).filter(|&r| d.regions[r].meta.kind == "rect").collect();
-    assert_eq!(rects.len(), 3, "two instances of #r and the gradient-filled one");
-    let mins: Vec<P2> = rects[..2].iter().map(|&r| sampled_bbox(region_loops(&d, r)[0].iter().copied()).min).collect();
+    let rects: Vec<usize> = (0..d.regions.len())
+        .filter(|&r| d.regions[r].meta.kind == "rect")
+        .collect();
+    assert_eq!(
+        rects.len(),
+        3,
+        "two instances of #r and the gradient-filled one"
+    );
+    let mins: Vec<P2> = rects[..2]
+        .iter()
+        .map(|&r| sampled_bbox(region_loops(&d, r)[0].iter().copied()).min)
+        .collect();
     // rect (0,0)-(10,5) placed at (100,50) and (120,50), y flipped: its bottom edge at 45
-    assert!(near(mins[0], P2::new(100.0, 45.0), 1e-12) && near(mins[1], P2::new(120.0, 45.0), 1e-12), "{mins:?}");
+    assert!(
+        near(mins[0], P2::new(100.0, 45.0), 1e-12) && near(mins[1], P2::new(120.0, 45.0), 1e-12),
+        "{mins:?}"
+    );
     assert_eq!(d.regions[rects[0]].meta.layer.as_deref(), Some("pair"));
     let circle = d.regions.iter().find(|r| r.meta.kind == "circle").unwrap();
-    let Curve::Arc(a) = &d.curves[circle.loops[0][0]].curve else { panic!() };
+    let Curve::Arc(a) = &d.curves[circle.loops[0][0]].curve else {
+        panic!()
+    };
     // the 10-unit symbol drawn into 20 x 20: radius 10 about (10, 10)
-    assert!(close(a.radius, 10.0, 1e-14) && near(a.center, P2::new(10.0, 90.0), 1e-12), "{a:?}");
+    assert!(
+        close(a.radius, 10.0, 1e-14) && near(a.center, P2::new(10.0, 90.0), 1e-12),
+        "{a:?}"
+    );
     assert_eq!(d.report.read.get("use"), Some(&4));
     assert_eq!(d.report.read.get("rect"), Some(&3));
     assert_eq!(d.report.read.get("symbol"), Some(&1), "its one instance");
     assert_eq!(d.report.skipped.get("linearGradient"), Some(&1));
-    assert_eq!(d.report.skipped.get("g"), Some(&1), "the display=none group");
-    assert_eq!(d.report.skipped.get("rect"), Some(&1), "the display:none rect");
+    assert_eq!(
+        d.report.skipped.get("g"),
+        Some(&1),
+        "the display=none group"
+    );
+    assert_eq!(
+        d.report.skipped.get("rect"),
+        Some(&1),
+        "the display:none rect"
+    );
     assert_eq!(d.regions.len(), 4);
 }
 
@@ -185,7 +247,11 @@ fn filled_paths_close_implicitly_and_keep_their_rule() {
     let r = &d.regions[0];
     assert_eq!(r.fill_rule, FillRule::EvenOdd);
     assert_eq!(
-        (r.meta.name.as_deref(), r.meta.layer.as_deref(), r.meta.source_id.as_deref()),
+        (
+            r.meta.name.as_deref(),
+            r.meta.layer.as_deref(),
+            r.meta.source_id.as_deref()
+        ),
         (Some("board"), Some("Edge.Cuts"), None)
     );
     let l = region_loops(&d, 0);
@@ -193,32 +259,53 @@ fn filled_paths_close_implicitly_and_keep_their_rule() {
     assert_eq!(l[0].len(), 3, "two segments and the implicit close");
     assert!(near(l[0][2].end(), P2::new(0.0, 100.0), 0.0));
     assert_eq!(d.regions[1].fill_rule, FillRule::NonZero);
-    assert_eq!(d.regions[1].meta.color, Some([0, 255, 0]), "the id rule beats the attribute");
+    assert_eq!(
+        d.regions[1].meta.color,
+        Some([0, 255, 0]),
+        "the id rule beats the attribute"
+    );
 }
 
 /// The butt-capped outline of a straight 100 mm line of width 4 is a 100 × 4 rectangle.
 #[test]
 fn butt_stroke_of_a_line_is_a_rectangle() {
-    let text =
-        doc_mm(200.0, 100.0, r#"<line id="t" x1="10" y1="10" x2="110" y2="10" stroke="black" stroke-width="4"/>"#);
+    let text = doc_mm(
+        200.0,
+        100.0,
+        r#"<line id="t" x1="10" y1="10" x2="110" y2="10" stroke="black" stroke-width="4"/>"#,
+    );
     let d = parse(&text, StrokeMode::Outline);
     assert_eq!(d.regions.len(), 1);
     let r = &d.regions[0];
-    assert_eq!((r.meta.kind.as_str(), r.fill_rule), ("line stroke", FillRule::NonZero));
+    assert_eq!(
+        (r.meta.kind.as_str(), r.fill_rule),
+        ("line stroke", FillRule::NonZero)
+    );
     let l = region_loops(&d, 0);
     assert_eq!(l.len(), 1);
     assert_eq!(l[0].len(), 4);
     assert!(l[0].iter().all(|c| matches!(c, Curve::Line(_))));
     assert_closed_loop(&l[0], 0.0);
     let v = vertices(&d, 0);
-    for p in [P2::new(10.0, 88.0), P2::new(110.0, 88.0), P2::new(110.0, 92.0), P2::new(10.0, 92.0)] {
+    for p in [
+        P2::new(10.0, 88.0),
+        P2::new(110.0, 88.0),
+        P2::new(110.0, 92.0),
+        P2::new(10.0, 92.0),
+    ] {
         assert!(has_vertex(&v, p, 1e-12), "{p:?} not in {v:?}");
     }
     // square caps add half the width at each end
-    let text = text.replace("stroke-width=\"4\"", "stroke-width=\"4\" stroke-linecap=\"square\"");
+    let text = text.replace(
+        "stroke-width=\"4\"",
+        "stroke-width=\"4\" stroke-linecap=\"square\"",
+    );
     let d = parse(&text, StrokeMode::Outline);
     let b = sampled_bbox(d.curves.iter().map(|e| &e.curve));
-    assert!(near(b.min, P2::new(8.0, 88.0), 1e-12) && near(b.max, P2::new(112.0, 92.0), 1e-12), "{b:?}");
+    assert!(
+        near(b.min, P2::new(8.0, 88.0), 1e-12) && near(b.max, P2::new(112.0, 92.0), 1e-12),
+        "{b:?}"
+    );
 }
 
 #[test]
@@ -232,7 +319,10 @@ fn round_caps_are_arcs_within_kurbo_tolerance() {
     let l = region_loops(&d, 0);
     assert_eq!(l.len(), 1);
     assert_closed_loop(&l[0], 0.0);
-    let caps: Vec<&&Curve> = l[0].iter().filter(|c| matches!(c, Curve::Nurbs(_))).collect();
+    let caps: Vec<&&Curve> = l[0]
+        .iter()
+        .filter(|c| matches!(c, Curve::Nurbs(_)))
+        .collect();
     assert!(caps.len() >= 2, "{l:?}");
     // kurbo fits the unit circle to 1e-3: within 1e-3 of the radius (2) here
     let ends = [P2::new(10.0, 90.0), P2::new(110.0, 90.0)];
@@ -243,13 +333,21 @@ fn round_caps_are_arcs_within_kurbo_tolerance() {
         }
     }
     let b = sampled_bbox(d.curves.iter().map(|e| &e.curve));
-    assert!(near(b.min, P2::new(8.0, 88.0), 2e-3) && near(b.max, P2::new(112.0, 92.0), 2e-3), "{b:?}");
+    assert!(
+        near(b.min, P2::new(8.0, 88.0), 2e-3) && near(b.max, P2::new(112.0, 92.0), 2e-3),
+        "{b:?}"
+    );
     // a zero-length subpath with round caps is a dot: an exact circle
-    let text =
-        doc_mm(100.0, 100.0, r#"<path d="M 50 40 L 50 40" stroke="black" stroke-width="6" stroke-linecap="round"/>"#);
+    let text = doc_mm(
+        100.0,
+        100.0,
+        r#"<path d="M 50 40 L 50 40" stroke="black" stroke-width="6" stroke-linecap="round"/>"#,
+    );
     let d = parse(&text, StrokeMode::Outline);
     assert_eq!(d.regions.len(), 1);
-    let Curve::Arc(a) = &d.curves[d.regions[0].loops[0][0]].curve else { panic!("{:?}", d.curves) };
+    let Curve::Arc(a) = &d.curves[d.regions[0].loops[0][0]].curve else {
+        panic!("{:?}", d.curves)
+    };
     assert!(close(a.radius, 3.0, 1e-15) && near(a.center, P2::new(50.0, 60.0), 1e-12));
 }
 
@@ -267,11 +365,22 @@ fn joins_miter_and_bevel() {
     // the outer corner of the turn is (55, 5) in user space, (55, 95) in the drawing
     let corner = P2::new(55.0, 95.0);
     let d = parse(&body("miter"), StrokeMode::Outline);
-    assert!(has_vertex(&vertices(&d, 0), corner, 1e-12), "{:?}", vertices(&d, 0));
+    assert!(
+        has_vertex(&vertices(&d, 0), corner, 1e-12),
+        "{:?}",
+        vertices(&d, 0)
+    );
     let b = sampled_bbox(d.curves.iter().map(|e| &e.curve));
     assert!(near(b.max, corner, 1e-12), "{b:?}");
+    // a simple L-shaped hexagon: the inner corner (45, 15) is a vertex, no detour to the
+    // path's corner remains
+    let l = region_loops(&d, 0);
+    assert_eq!((l.len(), l[0].len()), (1, 6), "{l:?}");
+    assert!(has_vertex(&vertices(&d, 0), P2::new(45.0, 85.0), 1e-12));
+    assert!(!has_vertex(&vertices(&d, 0), P2::new(50.0, 90.0), 1e-9));
     let d = parse(&body("bevel"), StrokeMode::Outline);
     assert!(!has_vertex(&vertices(&d, 0), corner, 1e-6));
+    assert_eq!(region_loops(&d, 0)[0].len(), 7);
     assert!(
         has_vertex(&vertices(&d, 0), P2::new(50.0, 95.0), 1e-12)
             && has_vertex(&vertices(&d, 0), P2::new(55.0, 90.0), 1e-12)
@@ -284,12 +393,22 @@ fn joins_miter_and_bevel() {
     let d = parse(&body("round"), StrokeMode::Outline);
     let c = P2::new(50.0, 90.0);
     let diag = P2::new(1.0, 1.0) * std::f64::consts::FRAC_1_SQRT_2;
-    let reach = samples_all(&d).iter().map(|p| (*p - c).dot(diag)).fold(f64::NEG_INFINITY, f64::max);
+    let reach = samples_all(&d)
+        .iter()
+        .map(|p| (*p - c).dot(diag))
+        .fold(f64::NEG_INFINITY, f64::max);
     assert!((reach - 5.0).abs() < 5e-3, "{reach}");
+    assert!(
+        has_vertex(&vertices(&d, 0), P2::new(45.0, 85.0), 1e-12),
+        "inner corner trimmed"
+    );
 }
 
 fn samples_all(d: &Drawing) -> Vec<P2> {
-    d.curves.iter().flat_map(|e| samples(&e.curve, 64)).collect()
+    d.curves
+        .iter()
+        .flat_map(|e| samples(&e.curve, 64))
+        .collect()
 }
 
 #[test]
@@ -302,7 +421,10 @@ fn strokes_follow_the_user_space_transform_and_dashes() {
     );
     let d = parse(&text, StrokeMode::Outline);
     let b = sampled_bbox(d.curves.iter().map(|e| &e.curve));
-    assert!(close(b.size().y, 6.0, 1e-12) && close(b.size().x, 50.0, 1e-12), "{b:?}");
+    assert!(
+        close(b.size().y, 6.0, 1e-12) && close(b.size().x, 50.0, 1e-12),
+        "{b:?}"
+    );
     // dashes 10 on, 10 off over 100: five dashes, five loops
     let text = doc_mm(
         200.0,
@@ -324,17 +446,32 @@ fn stroke_modes() {
     );
     let o = parse(&text, StrokeMode::Outline);
     let kinds: Vec<&str> = o.regions.iter().map(|r| r.meta.kind.as_str()).collect();
-    assert_eq!(kinds, ["path stroke", "rect", "rect stroke"], "fill and stroke both");
+    assert_eq!(
+        kinds,
+        ["path stroke", "rect", "rect stroke"],
+        "fill and stroke both"
+    );
     assert_eq!(o.regions[2].meta.color, Some([0, 0, 255]));
     let c = parse(&text, StrokeMode::Centerline);
     assert_eq!(c.regions.len(), 1, "only the pad's fill");
-    assert_eq!(c.curves.len(), 2 + 4, "the trace's two centre lines and the pad's boundary, once");
-    let free: Vec<&str> = c.curves[..2].iter().map(|e| e.meta.source_id.as_deref().unwrap()).collect();
+    assert_eq!(
+        c.curves.len(),
+        2 + 4,
+        "the trace's two centre lines and the pad's boundary, once"
+    );
+    let free: Vec<&str> = c.curves[..2]
+        .iter()
+        .map(|e| e.meta.source_id.as_deref().unwrap())
+        .collect();
     assert_eq!(free, ["trace", "trace"]);
     let i = parse(&text, StrokeMode::Ignore);
     assert_eq!(i.regions.len(), 1);
     assert_eq!(i.report.skipped.get("path"), Some(&1));
-    assert!(i.report.warnings.iter().any(|w| w.contains("strokes ignored")));
+    assert!(i
+        .report
+        .warnings
+        .iter()
+        .any(|w| w.contains("strokes ignored")));
 }
 
 #[test]
@@ -351,8 +488,21 @@ fn skipped_content_is_counted() {
         <use href="#missing"/>
     </svg>"##;
     let d = parse(text, StrokeMode::Outline);
-    for k in ["sodipodi:namedview", "title", "text", "image", "foreignObject", "clipPath", "marker", "use"] {
-        assert!(d.report.skipped.contains_key(k), "{k} not counted: {:?}", d.report.skipped);
+    for k in [
+        "sodipodi:namedview",
+        "title",
+        "text",
+        "image",
+        "foreignObject",
+        "clipPath",
+        "marker",
+        "use",
+    ] {
+        assert!(
+            d.report.skipped.contains_key(k),
+            "{k} not counted: {:?}",
+            d.report.skipped
+        );
     }
     assert_eq!(d.report.skipped.get("use"), Some(&2));
     assert_eq!(d.report.read.get("path"), Some(&1));
@@ -374,7 +524,13 @@ fn inkscape_layers_name_the_layer() {
         <g id="layer1" inkscape:groupmode="layer" inkscape:label="Copper"><g id="grp"><rect id="r1" width="1" height="1"/></g><rect class=" pad " width="2" height="2"/></g>
     </svg>"#;
     let d = parse(text, StrokeMode::Outline);
-    let m: Vec<(Option<&str>, Option<&str>)> =
-        d.regions.iter().map(|r| (r.meta.layer.as_deref(), r.meta.name.as_deref())).collect();
-    assert_eq!(m, [(Some("grp"), Some("r1")), (Some("Copper"), Some("pad"))]);
+    let m: Vec<(Option<&str>, Option<&str>)> = d
+        .regions
+        .iter()
+        .map(|r| (r.meta.layer.as_deref(), r.meta.name.as_deref()))
+        .collect();
+    assert_eq!(
+        m,
+        [(Some("grp"), Some("r1")), (Some("Copper"), Some("pad"))]
+    );
 }

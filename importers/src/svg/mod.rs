@@ -74,7 +74,10 @@ mod units;
 
 pub use style::{LineCap, LineJoin};
 
-use crate::{Drawing, FillRule, ImportError, ImportOptions, ImportReport, LengthUnit, Meta, Region, StrokeMode};
+use crate::{
+    Drawing, FillRule, ImportError, ImportOptions, ImportReport, LengthUnit, Meta, Region,
+    StrokeMode,
+};
 use qdconvert_geom::{Affine2, Curve};
 use std::path::Path;
 
@@ -145,24 +148,37 @@ pub struct SvgScene {
 
 /// Reads the file's text, refusing what cannot be SVG text.
 fn read_text(path: &Path, opts: &ImportOptions) -> Result<String, ImportError> {
-    let io = |source| ImportError::Io { path: path.to_path_buf(), source };
+    let io = |source| ImportError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let len = std::fs::metadata(path).map_err(io)?.len();
     if len > opts.max_file_size {
         return Err(ImportError::invalid(
             path,
             None,
-            format!("file is {len} bytes, more than the limit of {} bytes", opts.max_file_size),
+            format!(
+                "file is {len} bytes, more than the limit of {} bytes",
+                opts.max_file_size
+            ),
         ));
     }
     let bytes = std::fs::read(path).map_err(io)?;
     if bytes.starts_with(&[0x1f, 0x8b]) {
-        return Err(ImportError::invalid(path, None, "compressed SVG (.svgz) is not read: decompress it first"));
+        return Err(ImportError::invalid(
+            path,
+            None,
+            "compressed SVG (.svgz) is not read: decompress it first",
+        ));
     }
     String::from_utf8(bytes).map_err(|e| {
         ImportError::invalid(
             path,
             None,
-            format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
+            format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
         )
     })
 }
@@ -174,7 +190,11 @@ pub fn read_svg_scene(path: &Path, opts: &ImportOptions) -> Result<SvgScene, Imp
 }
 
 /// Parses SVG text into its painted shapes; `source` names the file in errors.
-pub fn parse_svg_scene(text: &str, source: &Path, opts: &ImportOptions) -> Result<SvgScene, ImportError> {
+pub fn parse_svg_scene(
+    text: &str,
+    source: &Path,
+    opts: &ImportOptions,
+) -> Result<SvgScene, ImportError> {
     tree::scene(text, source, opts)
 }
 
@@ -232,15 +252,21 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
                         })?;
                     }
                     if !loops.is_empty() {
-                        let meta =
-                            Meta { kind: format!("{} stroke", shape.meta.kind), color: st.color, ..shape.meta.clone() };
+                        let meta = Meta {
+                            kind: format!("{} stroke", shape.meta.kind),
+                            color: st.color,
+                            ..shape.meta.clone()
+                        };
                         add_region(&mut d, loops, FillRule::NonZero, meta);
                         produced = true;
                     }
                 }
                 StrokeMode::Centerline => {
                     if !fill_region {
-                        let meta = Meta { color: st.color, ..shape.meta.clone() };
+                        let meta = Meta {
+                            color: st.color,
+                            ..shape.meta.clone()
+                        };
                         for c in shape.subpaths.iter().flat_map(|sp| sp.curves.iter()) {
                             d.add_curve(c.clone(), meta.clone());
                             produced = true;
@@ -271,13 +297,18 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
         }
     }
     if dropped > 0 {
-        d.report.warn(format!("{dropped} stroke-only shapes dropped (strokes ignored)"));
+        d.report.warn(format!(
+            "{dropped} stroke-only shapes dropped (strokes ignored)"
+        ));
     }
     if unpainted > 0 {
-        d.report.warn(format!("{unpainted} shapes with neither fill nor stroke: not drawn"));
+        d.report.warn(format!(
+            "{unpainted} shapes with neither fill nor stroke: not drawn"
+        ));
     }
     if d.curves.is_empty() {
-        d.report.warn("the drawing is empty: nothing in the file gives geometry".to_string());
+        d.report
+            .warn("the drawing is empty: nothing in the file gives geometry".to_string());
     }
     Ok(d)
 }
@@ -291,6 +322,17 @@ fn entity(meta: &Meta) -> String {
 }
 
 fn add_region(d: &mut Drawing, loops: Vec<Vec<Curve>>, rule: FillRule, meta: Meta) {
-    let loops = loops.into_iter().map(|l| l.into_iter().map(|c| d.add_curve(c, meta.clone())).collect()).collect();
-    d.regions.push(Region { loops, fill_rule: rule, meta });
+    let loops = loops
+        .into_iter()
+        .map(|l| {
+            l.into_iter()
+                .map(|c| d.add_curve(c, meta.clone()))
+                .collect()
+        })
+        .collect();
+    d.regions.push(Region {
+        loops,
+        fill_rule: rule,
+        meta,
+    });
 }

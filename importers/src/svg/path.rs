@@ -23,7 +23,11 @@ pub(crate) enum Seg {
     Cubic(P2, P2, P2),
     /// Elliptic arc ending at `to` (the exact end point the file gave); `circle` marks the
     /// full circles of `<circle>`, which become circular arcs.
-    Arc { arc: EllipticArc, to: P2, circle: bool },
+    Arc {
+        arc: EllipticArc,
+        to: P2,
+        circle: bool,
+    },
 }
 
 impl Seg {
@@ -59,7 +63,11 @@ pub(crate) struct Subpath {
 
 impl Subpath {
     fn new(start: P2) -> Subpath {
-        Subpath { start, segs: Vec::new(), closed: false }
+        Subpath {
+            start,
+            segs: Vec::new(),
+            closed: false,
+        }
     }
 
     /// The end point of the last segment.
@@ -169,7 +177,12 @@ pub(crate) fn bezier(ctrl: Vec<P2>) -> Curve {
     let p = ctrl.len() - 1;
     let mut knots = vec![0.0; p + 1];
     knots.extend(std::iter::repeat_n(1.0, p + 1));
-    Curve::Nurbs(Nurbs { degree: p, knots, ctrl, weights: None })
+    Curve::Nurbs(Nurbs {
+        degree: p,
+        knots,
+        ctrl,
+        weights: None,
+    })
 }
 
 /// Why path data could not be read: the byte offset into the attribute and what was
@@ -236,7 +249,15 @@ pub(crate) fn parse_path_data(d: &str) -> Result<Vec<Subpath>, PathDataError> {
                 cur = P2::new(cur.x, if abs { y } else { cur.y + y });
                 sp.segs.push(Seg::Line(cur));
             }
-            PathSegment::CurveTo { x1, y1, x2, y2, x, y, .. } => {
+            PathSegment::CurveTo {
+                x1,
+                y1,
+                x2,
+                y2,
+                x,
+                y,
+                ..
+            } => {
                 let a = rel(x1, y1, cur);
                 let b = rel(x2, y2, cur);
                 let p = rel(x, y, cur);
@@ -266,7 +287,16 @@ pub(crate) fn parse_path_data(d: &str) -> Result<Vec<Subpath>, PathDataError> {
                 next_quad = Some(a);
                 cur = p;
             }
-            PathSegment::EllipticalArc { rx, ry, x_axis_rotation, large_arc, sweep, x, y, .. } => {
+            PathSegment::EllipticalArc {
+                rx,
+                ry,
+                x_axis_rotation,
+                large_arc,
+                sweep,
+                x,
+                y,
+                ..
+            } => {
                 let p = rel(x, y, cur);
                 if let Some(s) = arc_segment(cur, rx, ry, x_axis_rotation, large_arc, sweep, p) {
                     sp.segs.push(s);
@@ -298,17 +328,36 @@ fn push_subpath(out: &mut Vec<Subpath>, sp: Subpath) {
 /// A readable message for a path parse error, with the byte offset into the data.
 fn path_error(d: &str, e: &svgtypes::Error) -> PathDataError {
     // svgtypes reports 1-based character positions
-    let byte_at = |pos: usize| d.char_indices().nth(pos.saturating_sub(1)).map_or(d.len(), |(i, _)| i);
+    let byte_at = |pos: usize| {
+        d.char_indices()
+            .nth(pos.saturating_sub(1))
+            .map_or(d.len(), |(i, _)| i)
+    };
     let (byte, what) = match e {
-        svgtypes::Error::UnexpectedEndOfStream => (d.len(), "the data ends in the middle of a command".to_string()),
+        svgtypes::Error::UnexpectedEndOfStream => (
+            d.len(),
+            "the data ends in the middle of a command".to_string(),
+        ),
         svgtypes::Error::UnexpectedData(p) => (byte_at(*p), "unexpected character".to_string()),
-        svgtypes::Error::InvalidNumber(p) => (byte_at(*p), "invalid or non-finite number".to_string()),
+        svgtypes::Error::InvalidNumber(p) => {
+            (byte_at(*p), "invalid or non-finite number".to_string())
+        }
         svgtypes::Error::InvalidChar(_, p) => (byte_at(*p), "unexpected character".to_string()),
         svgtypes::Error::InvalidString(_, p) => (byte_at(*p), "unexpected text".to_string()),
-        svgtypes::Error::InvalidValue | svgtypes::Error::InvalidIdent => (0, "invalid value".to_string()),
+        svgtypes::Error::InvalidValue | svgtypes::Error::InvalidIdent => {
+            (0, "invalid value".to_string())
+        }
     };
-    let found = d[byte.min(d.len())..].chars().next().map(|c| format!(" {c:?}")).unwrap_or_default();
-    let what = if found.is_empty() { what } else { format!("{what}{found}") };
+    let found = d[byte.min(d.len())..]
+        .chars()
+        .next()
+        .map(|c| format!(" {c:?}"))
+        .unwrap_or_default();
+    let what = if found.is_empty() {
+        what
+    } else {
+        format!("{what}{found}")
+    };
     PathDataError { byte, what }
 }
 
@@ -345,7 +394,15 @@ pub(crate) fn tan_deg(deg: f64) -> f64 {
 /// The endpoint-to-centre conversion of an SVG elliptical arc (SVG 1.1 F.6.5), with
 /// out-of-range radii scaled up (F.6.6). `None` when the end points coincide (the arc is
 /// omitted); a line when a radius is zero.
-pub(crate) fn arc_segment(p1: P2, rx: f64, ry: f64, rot_deg: f64, large: bool, sweep: bool, p2: P2) -> Option<Seg> {
+pub(crate) fn arc_segment(
+    p1: P2,
+    rx: f64,
+    ry: f64,
+    rot_deg: f64,
+    large: bool,
+    sweep: bool,
+    p2: P2,
+) -> Option<Seg> {
     if p1 == p2 {
         return None;
     }
@@ -370,14 +427,21 @@ pub(crate) fn arc_segment(p1: P2, rx: f64, ry: f64, rot_deg: f64, large: bool, s
     let (rx2, ry2) = (rx * rx, ry * ry);
     let num = rx2 * ry2 - rx2 * y1 * y1 - ry2 * x1 * x1;
     let den = rx2 * y1 * y1 + ry2 * x1 * x1;
-    let mut coef = if lambda >= 1.0 || den == 0.0 { 0.0 } else { (num / den).max(0.0).sqrt() };
+    let mut coef = if lambda >= 1.0 || den == 0.0 {
+        0.0
+    } else {
+        (num / den).max(0.0).sqrt()
+    };
     if large == sweep {
         coef = -coef;
     }
     let cx1 = coef * rx * y1 / ry;
     let cy1 = -coef * ry * x1 / rx;
     // F.6.5.3: back to user space
-    let center = P2::new(cos * cx1 - sin * cy1 + 0.5 * (p1.x + p2.x), sin * cx1 + cos * cy1 + 0.5 * (p1.y + p2.y));
+    let center = P2::new(
+        cos * cx1 - sin * cy1 + 0.5 * (p1.x + p2.x),
+        sin * cx1 + cos * cy1 + 0.5 * (p1.y + p2.y),
+    );
     // F.6.5.5-6: start angle and sweep
     let u = P2::new((x1 - cx1) / rx, (y1 - cy1) / ry);
     let v = P2::new((-x1 - cx1) / rx, (-y1 - cy1) / ry);
@@ -398,7 +462,11 @@ pub(crate) fn arc_segment(p1: P2, rx: f64, ry: f64, rot_deg: f64, large: bool, s
         start: theta1,
         sweep: dtheta,
     };
-    Some(Seg::Arc { arc, to: p2, circle: false })
+    Some(Seg::Arc {
+        arc,
+        to: p2,
+        circle: false,
+    })
 }
 
 /// A rectangle with corner radii (already clamped to half the sides), as one closed
@@ -406,14 +474,21 @@ pub(crate) fn arc_segment(p1: P2, rx: f64, ry: f64, rot_deg: f64, large: bool, s
 pub(crate) fn rect(x: f64, y: f64, w: f64, h: f64, rx: f64, ry: f64) -> Subpath {
     if rx <= 0.0 || ry <= 0.0 {
         let mut sp = Subpath::new(P2::new(x, y));
-        sp.segs.extend([P2::new(x + w, y), P2::new(x + w, y + h), P2::new(x, y + h)].map(Seg::Line));
+        sp.segs
+            .extend([P2::new(x + w, y), P2::new(x + w, y + h), P2::new(x, y + h)].map(Seg::Line));
         sp.closed = true;
         return sp;
     }
     // Each corner is a quarter ellipse from `c + u` (angle 0) to `c + v` (angle π/2), so
     // its start point is exact.
     let corner = |c: P2, u: P2, v: P2, to: P2| Seg::Arc {
-        arc: EllipticArc { center: c, u, v, start: 0.0, sweep: PI / 2.0 },
+        arc: EllipticArc {
+            center: c,
+            u,
+            v,
+            start: 0.0,
+            sweep: PI / 2.0,
+        },
         to,
         circle: false,
     };
@@ -425,13 +500,33 @@ pub(crate) fn rect(x: f64, y: f64, w: f64, h: f64, rx: f64, ry: f64) -> Subpath 
         }
     };
     line(&mut sp, P2::new(x1, y));
-    sp.segs.push(corner(P2::new(x1, y0), P2::new(0.0, -ry), P2::new(rx, 0.0), P2::new(x + w, y0)));
+    sp.segs.push(corner(
+        P2::new(x1, y0),
+        P2::new(0.0, -ry),
+        P2::new(rx, 0.0),
+        P2::new(x + w, y0),
+    ));
     line(&mut sp, P2::new(x + w, y1));
-    sp.segs.push(corner(P2::new(x1, y1), P2::new(rx, 0.0), P2::new(0.0, ry), P2::new(x1, y + h)));
+    sp.segs.push(corner(
+        P2::new(x1, y1),
+        P2::new(rx, 0.0),
+        P2::new(0.0, ry),
+        P2::new(x1, y + h),
+    ));
     line(&mut sp, P2::new(x0, y + h));
-    sp.segs.push(corner(P2::new(x0, y1), P2::new(0.0, ry), P2::new(-rx, 0.0), P2::new(x, y1)));
+    sp.segs.push(corner(
+        P2::new(x0, y1),
+        P2::new(0.0, ry),
+        P2::new(-rx, 0.0),
+        P2::new(x, y1),
+    ));
     line(&mut sp, P2::new(x, y0));
-    sp.segs.push(corner(P2::new(x0, y0), P2::new(-rx, 0.0), P2::new(0.0, -ry), P2::new(x0, y)));
+    sp.segs.push(corner(
+        P2::new(x0, y0),
+        P2::new(-rx, 0.0),
+        P2::new(0.0, -ry),
+        P2::new(x0, y),
+    ));
     sp.closed = true;
     sp
 }
@@ -440,8 +535,22 @@ pub(crate) fn rect(x: f64, y: f64, w: f64, h: f64, rx: f64, ry: f64) -> Subpath 
 /// circle when `circle` is set (`rx == ry`).
 pub(crate) fn ellipse(cx: f64, cy: f64, rx: f64, ry: f64, circle: bool) -> Subpath {
     let start = P2::new(cx + rx, cy);
-    let arc = EllipticArc { center: P2::new(cx, cy), u: P2::new(rx, 0.0), v: P2::new(0.0, ry), start: 0.0, sweep: TAU };
-    Subpath { start, segs: vec![Seg::Arc { arc, to: start, circle }], closed: true }
+    let arc = EllipticArc {
+        center: P2::new(cx, cy),
+        u: P2::new(rx, 0.0),
+        v: P2::new(0.0, ry),
+        start: 0.0,
+        sweep: TAU,
+    };
+    Subpath {
+        start,
+        segs: vec![Seg::Arc {
+            arc,
+            to: start,
+            circle,
+        }],
+        closed: true,
+    }
 }
 
 /// A polyline or polygon through the points (at least one).
@@ -492,12 +601,25 @@ mod tests {
     fn arc_centre_and_sweep() {
         // half circle from (0,0) to (20,0); sweep flag 1 runs towards increasing angles,
         // through y = -10 (upwards on screen, where y points down)
-        let s = arc_segment(P2::new(0.0, 0.0), 10.0, 10.0, 0.0, false, true, P2::new(20.0, 0.0)).unwrap();
+        let s = arc_segment(
+            P2::new(0.0, 0.0),
+            10.0,
+            10.0,
+            0.0,
+            false,
+            true,
+            P2::new(20.0, 0.0),
+        )
+        .unwrap();
         let Seg::Arc { arc, .. } = s else { panic!() };
         assert!(arc.center.dist(P2::new(10.0, 0.0)) < 1e-14);
         assert!((arc.sweep - PI).abs() < 1e-14);
         let c = Curve::Elliptic(arc);
-        assert!(c.eval(0.5).dist(P2::new(10.0, -10.0)) < 1e-13, "{:?}", c.eval(0.5));
+        assert!(
+            c.eval(0.5).dist(P2::new(10.0, -10.0)) < 1e-13,
+            "{:?}",
+            c.eval(0.5)
+        );
         // rotated ellipse, large arc: ends exact, points on the ellipse
         let (p1, p2) = (P2::new(30.0, 40.0), P2::new(150.0, 100.0));
         let s = arc_segment(p1, 40.0, 30.0, 20.0, true, true, p2).unwrap();
@@ -528,11 +650,16 @@ mod tests {
 
     #[test]
     fn collinear_subpaths_enclose_nothing() {
-        let sps =
-            parse_path_data("M 30 40 L 100 150 M 0 0 L 1 1 L 2 2 L 0 0 M 0 0 L 1 1 L 1 0 L 0 1 Z M 0 0 Q 1 1 2 0")
-                .unwrap();
+        let sps = parse_path_data(
+            "M 30 40 L 100 150 M 0 0 L 1 1 L 2 2 L 0 0 M 0 0 L 1 1 L 1 0 L 0 1 Z M 0 0 Q 1 1 2 0",
+        )
+        .unwrap();
         let a: Vec<bool> = sps.iter().map(Subpath::encloses_area).collect();
-        assert_eq!(a, [false, false, true, true], "a bow tie has zero signed area but encloses two triangles");
+        assert_eq!(
+            a,
+            [false, false, true, true],
+            "a bow tie has zero signed area but encloses two triangles"
+        );
     }
 
     #[test]
@@ -544,7 +671,11 @@ mod tests {
             assert!(w[0].end().dist(w[1].start()) < 1e-13);
         }
         assert!(cs[7].end().dist(cs[0].start()) < 1e-13);
-        let b = cs.iter().fold(qdconvert_geom::BBox::EMPTY, |b, c| b.union(c.bbox()));
-        assert!(b.min.dist(P2::new(20.0, 20.0)) < 1e-13 && b.max.dist(P2::new(180.0, 180.0)) < 1e-13);
+        let b = cs
+            .iter()
+            .fold(qdconvert_geom::BBox::EMPTY, |b, c| b.union(c.bbox()));
+        assert!(
+            b.min.dist(P2::new(20.0, 20.0)) < 1e-13 && b.max.dist(P2::new(180.0, 180.0)) < 1e-13
+        );
     }
 }

@@ -10,10 +10,12 @@
 //! round (an exact circle) or square caps, as SVG 1.1 Appendix F.4 asks; kurbo alone
 //! would drop them.
 //!
-//! The loops are meant to be filled with the nonzero rule. They may self-intersect
-//! (at the inner side of every join, and where an offset curve folds at curvature above
-//! `2 / width`), and the loops of one element overlap each other where its subpaths or
-//! dashes cross.
+//! The loops are meant to be filled with the nonzero rule. At joins between straight
+//! segments the small loop kurbo leaves on the inner side is cut off and collinear
+//! pieces are merged, so a polygonal trace with miter or bevel joins has a simple
+//! outline. Loops may still self-intersect at inner joins next to curves, at round joins
+//! whose inner offsets do not cross, and where an offset curve folds (curvature above
+//! `2 / width`); the loops of one element overlap where its subpaths or dashes cross.
 
 use super::path::bezier;
 use super::style::{LineCap, LineJoin};
@@ -48,12 +50,18 @@ pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>
         LineJoin::Round => kurbo::Join::Round,
         LineJoin::Bevel => kurbo::Join::Bevel,
     };
-    let mut style = kurbo::Stroke::new(width).with_join(join).with_miter_limit(st.miter_limit).with_caps(cap(st.cap));
+    let mut style = kurbo::Stroke::new(width)
+        .with_join(join)
+        .with_miter_limit(st.miter_limit)
+        .with_caps(cap(st.cap));
     if let Some((pattern, offset)) = &st.dashes {
         style = style.with_dashes(*offset * s, pattern.iter().map(|d| d * s));
     }
     if !style.is_finite() {
-        return Err(format!("stroke parameters are not finite: width {}", st.width));
+        return Err(format!(
+            "stroke parameters are not finite: width {}",
+            st.width
+        ));
     }
     let tol = width * TOLERANCE;
     let expanded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -76,7 +84,11 @@ pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>
                     P2::new(c.x - h, c.y + h),
                 ]
                 .map(|p| shape.ctm.apply(p));
-                loops.push((0..4).map(|i| Curve::line(corners[i], corners[(i + 1) % 4])).collect());
+                loops.push(
+                    (0..4)
+                        .map(|i| Curve::line(corners[i], corners[(i + 1) % 4]))
+                        .collect(),
+                );
             }
         }
     }
@@ -105,6 +117,7 @@ fn convert(path: &kurbo::BezPath, m: &Affine2, width: f64) -> Vec<Vec<Curve>> {
                 }
             }
         }
+        trim_inner_joins(pieces, width);
         merge_collinear(pieces, width);
         let lp = to_curves(pieces, m);
         if lp.len() >= 2 || lp.first().is_some_and(|c| !matches!(c, Curve::Line(_))) {
@@ -141,6 +154,66 @@ fn convert(path: &kurbo::BezPath, m: &Affine2, width: f64) -> Vec<Vec<Curve>> {
     loops
 }
 
+/// Cuts the small loops kurbo leaves on the inner side of joins between straight
+/// segments: where the straight piece before a join and the straight piece after it
+/// cross, with at most two short straight pieces (the bevel chord, or the detour to the
+/// corner of a miter) between them, the loop goes straight to the crossing. The cut-off
+/// part lies inside both segments' bands, so the painted (nonzero) region is unchanged;
+/// the outline loses a self-intersection per inner join.
+fn trim_inner_joins(pieces: &mut Vec<Piece>, width: f64) {
+    let cross = |a: kurbo::Point, b: kurbo::Point, c: kurbo::Point, d: kurbo::Point| {
+        let (r, q) = (b - a, d - c);
+        let den = r.cross(q);
+        if den == 0.0 {
+            return None;
+        }
+        let s = (c - a).cross(q) / den;
+        let t = (c - a).cross(r) / den;
+        (s > 0.0 && s < 1.0 && t > 0.0 && t < 1.0).then(|| a + r * s)
+    };
+    let mut i = 0;
+    while pieces.len() > 3 && i < pieces.len() {
+        let n = pieces.len();
+        let mut cut = None;
+        if pieces[i].len() == 2 {
+            let mut detour = 0.0;
+            for gap in 1..=2 {
+                let mid = &pieces[(i + gap) % n];
+                if mid.len() != 2 {
+                    break;
+                }
+                detour += mid[0].distance(mid[1]);
+                if detour > 2.0 * width {
+                    break;
+                }
+                let j = (i + gap + 1) % n;
+                if j == i || pieces[j].len() != 2 {
+                    continue;
+                }
+                let (p, q) = (&pieces[i], &pieces[j]);
+                if let Some(x) = cross(p[0], p[1], q[0], q[1]) {
+                    cut = Some((gap, j, x));
+                    break;
+                }
+            }
+        }
+        match cut {
+            Some((gap, j, x)) if n - gap >= 3 => {
+                pieces[i][1] = x;
+                pieces[j][0] = x;
+                for _ in 0..gap {
+                    let k = (i + 1) % pieces.len();
+                    pieces.remove(k);
+                    if k < i {
+                        i -= 1;
+                    }
+                }
+            }
+            _ => i += 1,
+        }
+    }
+}
+
 /// Merges consecutive straight pieces of a closed loop whose shared point lies on the
 /// segment joining their outer ends, within `SNAP × width` (kurbo leaves such points
 /// after every miter and bevel join).
@@ -149,7 +222,10 @@ fn merge_collinear(pieces: &mut Vec<Piece>, width: f64) {
     let straight_through = |a: kurbo::Point, b: kurbo::Point, c: kurbo::Point| {
         let ac = c - a;
         let l = ac.hypot();
-        l > 0.0 && ((b - a).cross(ac)).abs() <= tol * l && (b - a).dot(ac) > 0.0 && (c - b).dot(ac) > 0.0
+        l > 0.0
+            && ((b - a).cross(ac)).abs() <= tol * l
+            && (b - a).dot(ac) > 0.0
+            && (c - b).dot(ac) > 0.0
     };
     let mut k = 0;
     while pieces.len() > 2 && k < pieces.len() {
@@ -186,4 +262,126 @@ fn to_curves(pieces: &[Piece], m: &Affine2) -> Vec<Curve> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::svg::path::parse_path_data;
+
+    /// Nonzero winding number of `p` about closed polygons.
+    fn winding(polys: &[Vec<P2>], p: P2) -> i32 {
+        let mut w = 0;
+        for poly in polys {
+            for k in 0..poly.len() {
+                let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+                let side = (b - a).cross(p - a);
+                if a.y <= p.y && b.y > p.y && side > 0.0 {
+                    w += 1;
+                } else if a.y > p.y && b.y <= p.y && side < 0.0 {
+                    w -= 1;
+                }
+            }
+        }
+        w
+    }
+
+    fn polygons(loops: &[Vec<Curve>]) -> Vec<Vec<P2>> {
+        loops
+            .iter()
+            .map(|l| {
+                l.iter()
+                    .flat_map(|c| {
+                        let (t0, t1) = c.range();
+                        let n = if matches!(c, Curve::Line(_)) { 1 } else { 32 };
+                        // both ends: the raw output leaves its closing segments implicit
+                        (0..=n).map(move |i| c.eval(t0 + (t1 - t0) * i as f64 / n as f64))
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// Kurbo's outline of `d` as loops, with or without the inner-join trimming.
+    fn loops(d: &str, width: f64, join: kurbo::Join, trim: bool) -> Vec<Vec<Curve>> {
+        let mut bp = kurbo::BezPath::new();
+        for sp in parse_path_data(d).unwrap() {
+            sp.to_kurbo(&mut bp);
+        }
+        let style = kurbo::Stroke::new(width)
+            .with_join(join)
+            .with_caps(kurbo::Cap::Butt);
+        let out = kurbo::stroke(
+            bp.iter(),
+            &style,
+            &kurbo::StrokeOpts::default(),
+            width * TOLERANCE,
+        );
+        if trim {
+            convert(&out, &Affine2::IDENTITY, width)
+        } else {
+            // the same conversion without touching the pieces
+            let mut v = Vec::new();
+            let mut pieces: Vec<Piece> = Vec::new();
+            let mut cur = kurbo::Point::ORIGIN;
+            for el in out.elements() {
+                match *el {
+                    kurbo::PathEl::MoveTo(p) => {
+                        if !pieces.is_empty() {
+                            v.push(to_curves(&pieces, &Affine2::IDENTITY));
+                        }
+                        pieces.clear();
+                        cur = p;
+                    }
+                    kurbo::PathEl::LineTo(p) => {
+                        pieces.push(vec![cur, p]);
+                        cur = p;
+                    }
+                    kurbo::PathEl::QuadTo(a, p) => {
+                        pieces.push(vec![cur, a, p]);
+                        cur = p;
+                    }
+                    kurbo::PathEl::CurveTo(a, b, p) => {
+                        pieces.push(vec![cur, a, b, p]);
+                        cur = p;
+                    }
+                    kurbo::PathEl::ClosePath => {}
+                }
+            }
+            if !pieces.is_empty() {
+                v.push(to_curves(&pieces, &Affine2::IDENTITY));
+            }
+            v
+        }
+    }
+
+    #[test]
+    fn trimming_keeps_the_painted_region() {
+        let paths = [
+            "M 0 0 L 50 0 L 50 50",
+            "M 0 0 L 20 1 L 0 2 L 20 3 L 0 4",
+            "M 0 0 L 3 0 L 3 3 L 6 3 L 6 0 L 9 0 Z",
+            "M 0 0 L 30 0 L 31 0.5 L 0 1",
+            "M 0 0 L 10 10 Q 20 0 30 10 L 40 0 L 41 20",
+            "M 5 5 L 25 5 L 25 25 L 5 25 Z M 10 10 L 20 10 L 20 20 L 10 20 Z",
+        ];
+        for d in paths {
+            for join in [kurbo::Join::Miter, kurbo::Join::Bevel, kurbo::Join::Round] {
+                let a = polygons(&loops(d, 1.5, join, true));
+                let b = polygons(&loops(d, 1.5, join, false));
+
+                let mut inside = 0;
+                for i in 0..200 {
+                    for j in 0..200 {
+                        // an irrational-ish grid, off every vertex
+                        let p = P2::new(-5.0 + i as f64 * 0.2598076, -5.0 + j as f64 * 0.2828427);
+                        let (wa, wb) = (winding(&a, p), winding(&b, p));
+                        assert_eq!(wa != 0, wb != 0, "{d} {join:?} at {p:?}: {wa} vs {wb}");
+                        inside += usize::from(wa != 0);
+                    }
+                }
+                assert!(inside > 0, "{d}");
+            }
+        }
+    }
 }

@@ -170,8 +170,10 @@ impl Sheet {
             }
             if b[i] == b'@' {
                 let end = skip_at_rule(b, i);
-                let name: String =
-                    css[i..end].chars().take_while(|c| !c.is_whitespace() && *c != '{' && *c != ';').collect();
+                let name: String = css[i..end]
+                    .chars()
+                    .take_while(|c| !c.is_whitespace() && *c != '{' && *c != ';')
+                    .collect();
                 warn(format!("<style>: at-rule {name} ignored"));
                 i = end;
                 continue;
@@ -188,11 +190,19 @@ impl Sheet {
                 let sel = sel.trim();
                 match parse_compound(sel) {
                     Some(c) => {
-                        let specificity = (c.ids.len(), c.classes.len(), usize::from(c.tag.is_some()));
+                        let specificity =
+                            (c.ids.len(), c.classes.len(), usize::from(c.tag.is_some()));
                         let order = self.rules.len();
-                        self.rules.push(Rule { sel: c, specificity, order, decls: decls.clone() });
+                        self.rules.push(Rule {
+                            sel: c,
+                            specificity,
+                            order,
+                            decls: decls.clone(),
+                        });
                     }
-                    None => warn(format!("<style>: selector {sel:?} not supported, rule ignored")),
+                    None => warn(format!(
+                        "<style>: selector {sel:?} not supported, rule ignored"
+                    )),
                 }
             }
             i = close + 1;
@@ -274,7 +284,11 @@ fn parse_compound(sel: &str) -> Option<Compound> {
     if sel.is_empty() {
         return None;
     }
-    let mut c = Compound { tag: None, ids: Vec::new(), classes: Vec::new() };
+    let mut c = Compound {
+        tag: None,
+        ids: Vec::new(),
+        classes: Vec::new(),
+    };
     let mut chars = sel.char_indices().peekable();
     let ident = |start: usize, chars: &mut std::iter::Peekable<std::str::CharIndices>| {
         let mut end = start;
@@ -349,7 +363,10 @@ impl<'a> Declared<'a> {
             attrs,
             tag: node.tag_name().name(),
             id: node.attribute("id"),
-            classes: node.attribute("class").map(|c| c.split_whitespace().collect()).unwrap_or_default(),
+            classes: node
+                .attribute("class")
+                .map(|c| c.split_whitespace().collect())
+                .unwrap_or_default(),
             style_attr: node.attribute("style"),
         }
     }
@@ -459,7 +476,11 @@ fn apply(
                     .collect();
                 match parts {
                     Some(p) if !p.is_empty() && p.iter().all(|l| l.number >= 0.0) => {
-                        s.dasharray = if p.iter().all(|l| l.number == 0.0) { None } else { Some(p) };
+                        s.dasharray = if p.iter().all(|l| l.number == 0.0) {
+                            None
+                        } else {
+                            Some(p)
+                        };
                     }
                     _ => bad(),
                 }
@@ -498,7 +519,9 @@ fn paint(v: &str, has_id: &dyn Fn(&str) -> bool) -> Option<PaintSpec> {
                 PaintSpec::Server
             } else {
                 match fallback {
-                    Some(svgtypes::PaintFallback::Color(c)) => PaintSpec::Color([c.red, c.green, c.blue]),
+                    Some(svgtypes::PaintFallback::Color(c)) => {
+                        PaintSpec::Color([c.red, c.green, c.blue])
+                    }
                     Some(svgtypes::PaintFallback::CurrentColor) => PaintSpec::CurrentColor,
                     Some(svgtypes::PaintFallback::None) | None => PaintSpec::None,
                 }
@@ -544,7 +567,11 @@ mod tests {
         let (s, _) = cascade(&Style::default(), &d, &sheet, &no_ids, &mut |m| w.push(m));
         assert_eq!(s.fill, PaintSpec::Color([0, 255, 0]));
         assert_eq!(s.stroke, PaintSpec::Color([0, 0, 255]));
-        assert_eq!(s.join, LineJoin::Round, "a rule beats a presentation attribute");
+        assert_eq!(
+            s.join,
+            LineJoin::Round,
+            "a rule beats a presentation attribute"
+        );
         assert_eq!(s.stroke_width, Length::new(2.0, svgtypes::LengthUnit::Mm));
     }
 
@@ -562,9 +589,16 @@ mod tests {
 
     #[test]
     fn inherit_invalid_and_url() {
-        let parent = Style { fill: PaintSpec::None, ..Style::default() };
+        let parent = Style {
+            fill: PaintSpec::None,
+            ..Style::default()
+        };
         let d = Declared {
-            attrs: vec![("fill", "inherit"), ("stroke", "url(#g) green"), ("stroke-width", "-1")],
+            attrs: vec![
+                ("fill", "inherit"),
+                ("stroke", "url(#g) green"),
+                ("stroke-width", "-1"),
+            ],
             tag: "path",
             id: None,
             classes: vec![],
@@ -573,7 +607,11 @@ mod tests {
         let mut w = Vec::new();
         let (s, _) = cascade(&parent, &d, &Sheet::default(), &no_ids, &mut |m| w.push(m));
         assert_eq!(s.fill, PaintSpec::None);
-        assert_eq!(s.stroke, PaintSpec::Color([0, 128, 0]), "missing gradient falls back");
+        assert_eq!(
+            s.stroke,
+            PaintSpec::Color([0, 128, 0]),
+            "missing gradient falls back"
+        );
         assert_eq!(s.stroke_width, Length::new_number(1.0));
         assert_eq!(w.len(), 1);
         let (s, _) = cascade(&parent, &d, &Sheet::default(), &|_| true, &mut |_| {});

@@ -9,7 +9,9 @@
 
 use super::path::{self, Subpath};
 use super::style::{self, cascade, Declared, Local, PaintSpec, Sheet, Style};
-use super::units::{default_aspect, parse_length, root_size, to_user, view_box_transform, Dir, RootSize, Viewport};
+use super::units::{
+    default_aspect, parse_length, root_size, to_user, view_box_transform, Dir, RootSize, Viewport,
+};
 use super::{SvgScene, SvgShape, SvgStroke, SvgSubpath};
 use crate::{ImportError, ImportOptions, ImportReport, Meta};
 use qdconvert_geom::{Affine2, P2};
@@ -114,12 +116,24 @@ const RESOURCES: &[&str] = &[
 ];
 
 /// Builds the scene of an SVG document.
-pub(crate) fn scene(text: &str, path: &Path, opts: &ImportOptions) -> Result<SvgScene, ImportError> {
+pub(crate) fn scene(
+    text: &str,
+    path: &Path,
+    opts: &ImportOptions,
+) -> Result<SvgScene, ImportError> {
     if !(opts.dpi.is_finite() && opts.dpi > 0.0) {
-        return Err(ImportError::invalid(path, None, format!("dpi must be a positive number, not {}", opts.dpi)));
+        return Err(ImportError::invalid(
+            path,
+            None,
+            format!("dpi must be a positive number, not {}", opts.dpi),
+        ));
     }
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let xml_opts = roxmltree::ParsingOptions { allow_dtd: true, nodes_limit: MAX_XML_NODES, ..Default::default() };
+    let xml_opts = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        nodes_limit: MAX_XML_NODES,
+        ..Default::default()
+    };
     let doc = roxmltree::Document::parse_with_options(text, xml_opts)
         .map_err(|e| ImportError::invalid(path, None, format!("malformed XML: {e}")))?;
     let root = doc.root_element();
@@ -155,11 +169,22 @@ pub(crate) fn scene(text: &str, path: &Path, opts: &ImportOptions) -> Result<Svg
         }
     }
     if duplicates > 0 {
-        w.warn(format!("{duplicates} duplicate element ids: the first element of each id is used"));
+        w.warn(format!(
+            "{duplicates} duplicate element ids: the first element of each id is used"
+        ));
     }
-    for n in doc.descendants().filter(|n| n.is_element() && is_svg(*n) && n.tag_name().name() == "style") {
-        if n.attribute("type").is_none_or(|t| t.trim().is_empty() || t.trim() == "text/css") {
-            let css: String = n.children().filter(|c| c.is_text()).filter_map(|c| c.text()).collect();
+    for n in doc
+        .descendants()
+        .filter(|n| n.is_element() && is_svg(*n) && n.tag_name().name() == "style")
+    {
+        if n.attribute("type")
+            .is_none_or(|t| t.trim().is_empty() || t.trim() == "text/css")
+        {
+            let css: String = n
+                .children()
+                .filter(|c| c.is_text())
+                .filter_map(|c| c.text())
+                .collect();
             let mut msgs = Vec::new();
             w.sheet.add(&css, &mut |m| msgs.push(m));
             for m in msgs {
@@ -168,7 +193,13 @@ pub(crate) fn scene(text: &str, path: &Path, opts: &ImportOptions) -> Result<Svg
         }
     }
     let (root_m, vp, viewport_to_drawing) = w.root_transform(root)?;
-    let st = State { m: root_m, style: Style::default(), vp, layer: None, depth: 0 };
+    let st = State {
+        m: root_m,
+        style: Style::default(),
+        vp,
+        layer: None,
+        depth: 0,
+    };
     w.rendered = 1;
     let (style, local) = w.cascade(root, &st.style);
     w.report.count_read("svg");
@@ -181,9 +212,17 @@ pub(crate) fn scene(text: &str, path: &Path, opts: &ImportOptions) -> Result<Svg
     }
     let mut report = w.report;
     for (msg, n) in w.warnings {
-        report.warn(if n > 1 { format!("{msg} ({n} times)") } else { msg });
+        report.warn(if n > 1 {
+            format!("{msg} ({n} times)")
+        } else {
+            msg
+        });
     }
-    Ok(SvgScene { shapes: w.shapes, viewport_to_drawing, report })
+    Ok(SvgScene {
+        shapes: w.shapes,
+        viewport_to_drawing,
+        report,
+    })
 }
 
 impl<'a, 'input> Walk<'a, 'input> {
@@ -198,7 +237,13 @@ impl<'a, 'input> Walk<'a, 'input> {
     fn cascade(&mut self, node: Node<'a, 'input>, parent: &Style) -> (Style, Local) {
         let ids = &self.ids;
         let mut msgs = Vec::new();
-        let r = cascade(parent, &Declared::of(node), &self.sheet, &|id| ids.contains_key(id), &mut |m| msgs.push(m));
+        let r = cascade(
+            parent,
+            &Declared::of(node),
+            &self.sheet,
+            &|id| ids.contains_key(id),
+            &mut |m| msgs.push(m),
+        );
         for m in msgs {
             self.warn(m);
         }
@@ -221,7 +266,10 @@ impl<'a, 'input> Walk<'a, 'input> {
 
     /// The root mapping: user space to millimetres with y up, the root viewport in user
     /// units, and the map from viewport pixels (y down) to the drawing.
-    fn root_transform(&mut self, root: Node<'_, '_>) -> Result<(Affine2, Viewport, Affine2), ImportError> {
+    fn root_transform(
+        &mut self,
+        root: Node<'_, '_>,
+    ) -> Result<(Affine2, Viewport, Affine2), ImportError> {
         let dpi = self.opts.dpi;
         let vb = self.view_box(root)?;
         let par = self.aspect(root);
@@ -256,7 +304,11 @@ impl<'a, 'input> Walk<'a, 'input> {
                     (None, Some(b)) => (b * vb.w / vb.h, b),
                     (None, None) => (vb.w * px, vb.h * px),
                 };
-                (view_box_transform(vb, par, wmm, hmm), Viewport { w: vb.w, h: vb.h }, hmm)
+                (
+                    view_box_transform(vb, par, wmm, hmm),
+                    Viewport { w: vb.w, h: vb.h },
+                    hmm,
+                )
             }
             None => {
                 let (wmm, hmm) = match (ws.mm(), hs.mm()) {
@@ -269,14 +321,22 @@ impl<'a, 'input> Walk<'a, 'input> {
                         (a.unwrap_or(100.0 * px), b.unwrap_or(0.0))
                     }
                 };
-                let vp = Viewport { w: wmm / px, h: if hmm > 0.0 { hmm / px } else { 100.0 } };
+                let vp = Viewport {
+                    w: wmm / px,
+                    h: if hmm > 0.0 { hmm / px } else { 100.0 },
+                };
                 (Affine2::scale(px, px), vp, hmm)
             }
         };
-        let flip = Affine2 { m: [1.0, 0.0, 0.0, 0.0, -1.0, hmm] };
+        let flip = Affine2 {
+            m: [1.0, 0.0, 0.0, 0.0, -1.0, hmm],
+        };
         let m = flip.then_after(&m);
         if !m.is_finite() || m.det() == 0.0 {
-            return Err(self.err(root, "the viewBox and size give a degenerate or overflowing mapping"));
+            return Err(self.err(
+                root,
+                "the viewBox and size give a degenerate or overflowing mapping",
+            ));
         }
         Ok((m, vp, flip.then_after(&Affine2::scale(px, px))))
     }
@@ -285,7 +345,12 @@ impl<'a, 'input> Walk<'a, 'input> {
         match node.attribute("viewBox") {
             None => Ok(None),
             Some(v) => v.parse::<ViewBox>().map(Some).map_err(|_| {
-                self.err(node, format!("bad viewBox {v:?}: four numbers with positive width and height expected"))
+                self.err(
+                    node,
+                    format!(
+                        "bad viewBox {v:?}: four numbers with positive width and height expected"
+                    ),
+                )
             }),
         }
     }
@@ -294,14 +359,23 @@ impl<'a, 'input> Walk<'a, 'input> {
         match node.attribute("preserveAspectRatio") {
             None => default_aspect(),
             Some(v) => v.parse::<AspectRatio>().unwrap_or_else(|_| {
-                self.warn(format!("invalid preserveAspectRatio {v:?}: xMidYMid meet used"));
+                self.warn(format!(
+                    "invalid preserveAspectRatio {v:?}: xMidYMid meet used"
+                ));
                 default_aspect()
             }),
         }
     }
 
     /// A length attribute in user units; `default` when absent.
-    fn len(&self, node: Node<'_, '_>, attr: &str, dir: Dir, vp: Viewport, default: f64) -> Result<f64, ImportError> {
+    fn len(
+        &self,
+        node: Node<'_, '_>,
+        attr: &str,
+        dir: Dir,
+        vp: Viewport,
+        default: f64,
+    ) -> Result<f64, ImportError> {
         match node.attribute(attr) {
             None => Ok(default),
             Some(v) if v.trim() == "auto" => Ok(default),
@@ -320,17 +394,27 @@ impl<'a, 'input> Walk<'a, 'input> {
         };
         let mut m = Affine2::IDENTITY;
         for t in TransformListParser::from(text) {
-            let t = t.map_err(|e| self.err(node, format!("bad transform {text:?}: {}", svg_error(&e))))?;
+            let t = t.map_err(|e| {
+                self.err(node, format!("bad transform {text:?}: {}", svg_error(&e)))
+            })?;
             let local = match t {
-                TransformListToken::Matrix { a, b, c, d, e, f } => Affine2 { m: [a, c, e, b, d, f] },
+                TransformListToken::Matrix { a, b, c, d, e, f } => Affine2 {
+                    m: [a, c, e, b, d, f],
+                },
                 TransformListToken::Translate { tx, ty } => Affine2::translate(tx, ty),
                 TransformListToken::Scale { sx, sy } => Affine2::scale(sx, sy),
                 TransformListToken::Rotate { angle } => {
                     let (s, c) = path::sin_cos_deg(angle);
-                    Affine2 { m: [c, -s, 0.0, s, c, 0.0] }
+                    Affine2 {
+                        m: [c, -s, 0.0, s, c, 0.0],
+                    }
                 }
-                TransformListToken::SkewX { angle } => Affine2 { m: [1.0, path::tan_deg(angle), 0.0, 0.0, 1.0, 0.0] },
-                TransformListToken::SkewY { angle } => Affine2 { m: [1.0, 0.0, 0.0, path::tan_deg(angle), 1.0, 0.0] },
+                TransformListToken::SkewX { angle } => Affine2 {
+                    m: [1.0, path::tan_deg(angle), 0.0, 0.0, 1.0, 0.0],
+                },
+                TransformListToken::SkewY { angle } => Affine2 {
+                    m: [1.0, 0.0, 0.0, path::tan_deg(angle), 1.0, 0.0],
+                },
             };
             m = m.then_after(&local);
         }
@@ -364,8 +448,8 @@ impl<'a, 'input> Walk<'a, 'input> {
         }
         let name = node.tag_name().name();
         match name {
-            "g" | "a" | "switch" | "svg" | "use" | "path" | "rect" | "circle" | "ellipse" | "line" | "polyline"
-            | "polygon" => {}
+            "g" | "a" | "switch" | "svg" | "use" | "path" | "rect" | "circle" | "ellipse"
+            | "line" | "polyline" | "polygon" => {}
             "defs" => {
                 self.report.count_read(name);
                 self.resources(node);
@@ -395,7 +479,13 @@ impl<'a, 'input> Walk<'a, 'input> {
         }
         self.note_local(node, &local);
         let m = st.m.then_after(&self.transform(node)?);
-        let mut next = State { m, style, vp: st.vp, layer: st.layer.clone(), depth: st.depth + 1 };
+        let mut next = State {
+            m,
+            style,
+            vp: st.vp,
+            layer: st.layer.clone(),
+            depth: st.depth + 1,
+        };
         match name {
             "g" | "a" => {
                 if name == "g" {
@@ -461,7 +551,11 @@ impl<'a, 'input> Walk<'a, 'input> {
     ) -> Result<(), ImportError> {
         let x = self.len(element, "x", Dir::X, parent_vp, 0.0)?;
         let y = self.len(element, "y", Dir::Y, parent_vp, 0.0)?;
-        let pick = |attr: &str| size_from.filter(|u| u.attribute(attr).is_some()).unwrap_or(element);
+        let pick = |attr: &str| {
+            size_from
+                .filter(|u| u.attribute(attr).is_some())
+                .unwrap_or(element)
+        };
         let w = self.len(pick("width"), "width", Dir::X, parent_vp, parent_vp.w)?;
         let h = self.len(pick("height"), "height", Dir::Y, parent_vp, parent_vp.h)?;
         let mut m = Affine2::translate(x, y);
@@ -472,18 +566,32 @@ impl<'a, 'input> Walk<'a, 'input> {
             vp = Viewport { w: vb.w, h: vb.h };
         }
         if w > 0.0 && h > 0.0 {
-            self.warn(format!("<{}> viewport clipping not applied", node.tag_name().name()));
+            self.warn(format!(
+                "<{}> viewport clipping not applied",
+                node.tag_name().name()
+            ));
         }
         st.m = st.m.then_after(&m);
         st.vp = vp;
         Ok(())
     }
 
-    fn use_element(&mut self, node: Node<'a, 'input>, st: &mut State, parent_vp: Viewport) -> Result<(), ImportError> {
-        let href = node.attribute((XLINK_NS, "href")).or(node.attribute("href")).unwrap_or("").trim();
+    fn use_element(
+        &mut self,
+        node: Node<'a, 'input>,
+        st: &mut State,
+        parent_vp: Viewport,
+    ) -> Result<(), ImportError> {
+        let href = node
+            .attribute((XLINK_NS, "href"))
+            .or(node.attribute("href"))
+            .unwrap_or("")
+            .trim();
         let Some(id) = href.strip_prefix('#') else {
             self.report.count_skipped("use");
-            self.warn(format!("<use> of {href:?}: only references within the file are drawn"));
+            self.warn(format!(
+                "<use> of {href:?}: only references within the file are drawn"
+            ));
             return Ok(());
         };
         let Some(&target) = self.ids.get(id) else {
@@ -496,7 +604,10 @@ impl<'a, 'input> Walk<'a, 'input> {
             return Err(self.err(node, format!("cyclic <use> reference to #{id}")));
         }
         if self.use_stack.len() >= MAX_USE_DEPTH {
-            return Err(self.err(node, format!("<use> references chained more than {MAX_USE_DEPTH} deep")));
+            return Err(self.err(
+                node,
+                format!("<use> references chained more than {MAX_USE_DEPTH} deep"),
+            ));
         }
         let x = self.len(node, "x", Dir::X, parent_vp, 0.0)?;
         let y = self.len(node, "y", Dir::Y, parent_vp, 0.0)?;
@@ -513,7 +624,11 @@ impl<'a, 'input> Walk<'a, 'input> {
             } else {
                 self.report.count_read(tname);
                 self.note_local(target, &local);
-                let mut inner = State { style, depth: st.depth + 1, ..st.clone() };
+                let mut inner = State {
+                    style,
+                    depth: st.depth + 1,
+                    ..st.clone()
+                };
                 // a symbol's own x/y are not used; the use's x/y are already applied
                 let r = if tname == "symbol" {
                     self.symbol_viewport(target, &mut inner, parent_vp, node)
@@ -557,22 +672,45 @@ impl<'a, 'input> Walk<'a, 'input> {
 
     /// The geometry of a basic shape or path, in user space; `None` when the element
     /// draws nothing by definition (a zero size), with the reason.
-    fn geometry(&self, node: Node<'_, '_>, vp: Viewport) -> Result<Result<Vec<Subpath>, String>, ImportError> {
+    fn geometry(
+        &self,
+        node: Node<'_, '_>,
+        vp: Viewport,
+    ) -> Result<Result<Vec<Subpath>, String>, ImportError> {
         let name = node.tag_name().name();
         let l = |a: &str, d: Dir| self.len(node, a, d, vp, 0.0);
         Ok(Ok(match name {
             "path" => {
                 let d = node.attribute("d").unwrap_or("");
-                path::parse_path_data(d)
-                    .map_err(|e| self.err(node, format!("bad path data at byte {}: {}", e.byte, e.what)))?
+                path::parse_path_data(d).map_err(|e| {
+                    self.err(
+                        node,
+                        format!("bad path data at byte {}: {}", e.byte, e.what),
+                    )
+                })?
             }
             "rect" => {
-                let (x, y, w, h) = (l("x", Dir::X)?, l("y", Dir::Y)?, l("width", Dir::X)?, l("height", Dir::Y)?);
+                let (x, y, w, h) = (
+                    l("x", Dir::X)?,
+                    l("y", Dir::Y)?,
+                    l("width", Dir::X)?,
+                    l("height", Dir::Y)?,
+                );
                 if !(w > 0.0 && h > 0.0) {
-                    return Ok(Err(format!("<rect> with width {w} and height {h} draws nothing")));
+                    return Ok(Err(format!(
+                        "<rect> with width {w} and height {h} draws nothing"
+                    )));
                 }
-                let rx_attr = node.attribute("rx").map(|_| l("rx", Dir::X)).transpose()?.filter(|v| *v >= 0.0);
-                let ry_attr = node.attribute("ry").map(|_| l("ry", Dir::Y)).transpose()?.filter(|v| *v >= 0.0);
+                let rx_attr = node
+                    .attribute("rx")
+                    .map(|_| l("rx", Dir::X))
+                    .transpose()?
+                    .filter(|v| *v >= 0.0);
+                let ry_attr = node
+                    .attribute("ry")
+                    .map(|_| l("ry", Dir::Y))
+                    .transpose()?
+                    .filter(|v| *v >= 0.0);
                 let (rx, ry) = match (rx_attr, ry_attr) {
                     (Some(a), Some(b)) => (a, b),
                     (Some(a), None) => (a, a),
@@ -599,7 +737,9 @@ impl<'a, 'input> Walk<'a, 'input> {
                     (None, None) => (0.0, 0.0),
                 };
                 if !(rx > 0.0 && ry > 0.0) {
-                    return Ok(Err(format!("<ellipse> with radii {rx}, {ry} draws nothing")));
+                    return Ok(Err(format!(
+                        "<ellipse> with radii {rx}, {ry} draws nothing"
+                    )));
                 }
                 vec![path::ellipse(cx, cy, rx, ry, false)]
             }
@@ -612,16 +752,25 @@ impl<'a, 'input> Walk<'a, 'input> {
                 let text = node.attribute("points").unwrap_or("");
                 let mut nums = Vec::new();
                 for t in svgtypes::NumberListParser::from(text) {
-                    nums.push(t.map_err(|e| self.err(node, format!("bad points list: {}", svg_error(&e))))?);
+                    nums.push(t.map_err(|e| {
+                        self.err(node, format!("bad points list: {}", svg_error(&e)))
+                    })?);
                 }
                 if nums.len() % 2 == 1 {
-                    return Err(
-                        self.err(node, format!("points list has an odd number of coordinates ({})", nums.len()))
-                    );
+                    return Err(self.err(
+                        node,
+                        format!(
+                            "points list has an odd number of coordinates ({})",
+                            nums.len()
+                        ),
+                    ));
                 }
                 let pts: Vec<P2> = nums.chunks_exact(2).map(|c| P2::new(c[0], c[1])).collect();
                 if pts.len() < 2 {
-                    return Ok(Err(format!("<{name}> with {} points draws nothing", pts.len())));
+                    return Ok(Err(format!(
+                        "<{name}> with {} points draws nothing",
+                        pts.len()
+                    )));
                 }
                 vec![path::polyline(&pts, name == "polygon")]
             }
@@ -658,7 +807,10 @@ impl<'a, 'input> Walk<'a, 'input> {
         }
         self.segments += user.iter().map(|sp| sp.segs.len() + 1).sum::<usize>();
         if self.segments > MAX_SEGMENTS {
-            return Err(self.err(node, format!("more than {MAX_SEGMENTS} path segments: refused as too large")));
+            return Err(self.err(
+                node,
+                format!("more than {MAX_SEGMENTS} path segments: refused as too large"),
+            ));
         }
         if s.markers && matches!(name, "path" | "line" | "polyline" | "polygon") {
             self.warn("markers not drawn".to_string());
@@ -684,20 +836,39 @@ impl<'a, 'input> Walk<'a, 'input> {
         for sp in &user {
             let curves = sp.curves(&m, sp.closed);
             for c in &curves {
-                c.validate().map_err(|e| self.err(node, format!("coordinates overflow after transforms: {e}")))?;
+                c.validate().map_err(|e| {
+                    self.err(node, format!("coordinates overflow after transforms: {e}"))
+                })?;
             }
-            subpaths.push(SvgSubpath { curves, closed: sp.closed });
+            subpaths.push(SvgSubpath {
+                curves,
+                closed: sp.closed,
+            });
         }
         let id = node.attribute("id").map(str::to_string);
         let meta = Meta {
             kind: name.to_string(),
             source_id: id.clone(),
             layer: st.layer.clone(),
-            name: id.or(node.attribute("class").map(|c| c.trim().to_string()).filter(|c| !c.is_empty())),
-            color: if fill.is_some() { s.color_of(s.fill) } else { stroke.as_ref().and_then(|t| t.color) },
+            name: id.or(node
+                .attribute("class")
+                .map(|c| c.trim().to_string())
+                .filter(|c| !c.is_empty())),
+            color: if fill.is_some() {
+                s.color_of(s.fill)
+            } else {
+                stroke.as_ref().and_then(|t| t.color)
+            },
         };
         self.report.count_read(name);
-        self.shapes.push(SvgShape { meta, subpaths, fill, stroke, user, ctm: m });
+        self.shapes.push(SvgShape {
+            meta,
+            subpaths,
+            fill,
+            stroke,
+            user,
+            ctm: m,
+        });
         Ok(())
     }
 }
@@ -711,6 +882,8 @@ fn svg_error(e: &svgtypes::Error) -> String {
         | svgtypes::Error::InvalidChar(_, p)
         | svgtypes::Error::InvalidString(_, p)
         | svgtypes::Error::InvalidNumber(p) => format!("unexpected data at character {p}"),
-        svgtypes::Error::InvalidValue | svgtypes::Error::InvalidIdent => "invalid value".to_string(),
+        svgtypes::Error::InvalidValue | svgtypes::Error::InvalidIdent => {
+            "invalid value".to_string()
+        }
     }
 }

@@ -42,7 +42,10 @@ impl Viewport {
 
 /// Parses one length (surrounding white space allowed).
 pub(crate) fn parse_length(text: &str) -> Option<Length> {
-    text.trim().parse::<Length>().ok().filter(|l| l.number.is_finite())
+    text.trim()
+        .parse::<Length>()
+        .ok()
+        .filter(|l| l.number.is_finite())
 }
 
 /// A length in user units.
@@ -126,12 +129,18 @@ pub(crate) fn view_box_transform(vb: ViewBox, par: AspectRatio, w: f64, h: f64) 
     };
     tx += fx * (w - vb.w * sx);
     ty += fy * (h - vb.h * sy);
-    Affine2 { m: [sx, 0.0, tx, 0.0, sy, ty] }
+    Affine2 {
+        m: [sx, 0.0, tx, 0.0, sy, ty],
+    }
 }
 
 /// The default `preserveAspectRatio`: `xMidYMid meet`.
 pub(crate) fn default_aspect() -> AspectRatio {
-    AspectRatio { defer: false, align: Align::XMidYMid, slice: false }
+    AspectRatio {
+        defer: false,
+        align: Align::XMidYMid,
+        slice: false,
+    }
 }
 
 #[cfg(test)]
@@ -145,10 +154,16 @@ mod tests {
         let mm = Length::new(25.4, SvgUnit::Mm);
         assert_eq!(to_user(mm, Dir::X, vp, 96.0), 96.0);
         assert_eq!(to_user(mm, Dir::X, vp, 72.0), 72.0);
-        assert_eq!(to_user(Length::new(50.0, SvgUnit::Percent), Dir::Y, vp, 96.0), 50.0);
+        assert_eq!(
+            to_user(Length::new(50.0, SvgUnit::Percent), Dir::Y, vp, 96.0),
+            50.0
+        );
         let diag = to_user(Length::new(100.0, SvgUnit::Percent), Dir::Diag, vp, 96.0);
         assert!((diag - (25000.0f64).sqrt()).abs() < 1e-12);
-        assert_eq!(root_size(parse_length("72pt"), 96.0), RootSize::Physical(25.4));
+        assert_eq!(
+            root_size(parse_length("72pt"), 96.0),
+            RootSize::Physical(25.4)
+        );
         assert_eq!(root_size(parse_length("96"), 96.0), RootSize::Pixels(25.4));
         assert_eq!(root_size(parse_length("100%"), 96.0), RootSize::Unknown);
     }
@@ -160,11 +175,19 @@ mod tests {
         // scale 2, content 200 x 100 centred vertically: y offset 50
         assert_eq!(m.apply(P2::new(10.0, 20.0)), P2::new(0.0, 50.0));
         assert_eq!(m.apply(P2::new(110.0, 70.0)), P2::new(200.0, 150.0));
-        let slice = AspectRatio { defer: false, align: Align::XMinYMin, slice: true };
+        let slice = AspectRatio {
+            defer: false,
+            align: Align::XMinYMin,
+            slice: true,
+        };
         let m = view_box_transform(vb, slice, 200.0, 200.0);
         assert_eq!(m.apply(P2::new(10.0, 20.0)), P2::new(0.0, 0.0));
         assert_eq!(m.apply(P2::new(110.0, 70.0)), P2::new(400.0, 200.0));
-        let none = AspectRatio { defer: false, align: Align::None, slice: false };
+        let none = AspectRatio {
+            defer: false,
+            align: Align::None,
+            slice: false,
+        };
         let m = view_box_transform(vb, none, 200.0, 200.0);
         assert_eq!(m.apply(P2::new(110.0, 70.0)), P2::new(200.0, 200.0));
     }
