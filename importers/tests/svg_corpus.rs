@@ -41,7 +41,11 @@ fn every_corpus_svg_reads_or_fails_cleanly() {
     let mut failed = Vec::new();
     for p in corpus_svgs() {
         let name = p.file_name().unwrap().to_string_lossy().to_string();
-        for mode in [StrokeMode::Outline, StrokeMode::Centerline, StrokeMode::Ignore] {
+        for mode in [
+            StrokeMode::Outline,
+            StrokeMode::Centerline,
+            StrokeMode::Ignore,
+        ] {
             let r = std::panic::catch_unwind(|| qdconvert_importers::read(&p, &opts(mode)));
             let r = r.unwrap_or_else(|_| panic!("{name} ({mode:?}) panicked"));
             match r {
@@ -49,16 +53,33 @@ fn every_corpus_svg_reads_or_fails_cleanly() {
                     assert_eq!(d.unit, LengthUnit::Millimetre, "{name}");
                     if mode == StrokeMode::Ignore && d.curves.is_empty() {
                         // a stroke-only drawing with strokes ignored: empty, and said so
-                        assert!(d.report.warnings.iter().any(|w| w.contains("strokes ignored")), "{name}");
-                        assert!(d.report.warnings.iter().any(|w| w.contains("drawing is empty")), "{name}");
+                        assert!(
+                            d.report
+                                .warnings
+                                .iter()
+                                .any(|w| w.contains("strokes ignored")),
+                            "{name}"
+                        );
+                        assert!(
+                            d.report
+                                .warnings
+                                .iter()
+                                .any(|w| w.contains("drawing is empty")),
+                            "{name}"
+                        );
                         continue;
                     }
                     assert!(!d.curves.is_empty(), "{name} ({mode:?}) gave no geometry");
-                    assert!(d.report.read.contains_key("svg"), "{name}: root not counted");
+                    assert!(
+                        d.report.read.contains_key("svg"),
+                        "{name}: root not counted"
+                    );
                     let diag = d.bbox().diagonal();
                     assert!(diag > 0.0 && diag.is_finite(), "{name}");
                     for e in &d.curves {
-                        e.curve.validate().unwrap_or_else(|err| panic!("{name}: {err}"));
+                        e.curve
+                            .validate()
+                            .unwrap_or_else(|err| panic!("{name}: {err}"));
                     }
                     for r in 0..d.regions.len() {
                         for l in region_loops(&d, r) {
@@ -78,41 +99,73 @@ fn every_corpus_svg_reads_or_fails_cleanly() {
     }
     assert_eq!(failed.len(), 1, "{failed:?}");
     assert_eq!(failed[0].0, BAD_FILE);
-    assert!(failed[0].1.contains("path#path2: bad path data at byte 27"), "{}", failed[0].1);
+    assert!(
+        failed[0].1.contains("path#path2: bad path data at byte 27"),
+        "{}",
+        failed[0].1
+    );
 }
 
 #[test]
 fn evenodd_star_is_one_even_odd_region() {
     let d = read("resvg_fill-rule_evenodd.svg", StrokeMode::Centerline);
-    let evenodd: Vec<usize> = (0..d.regions.len()).filter(|&r| d.regions[r].fill_rule == FillRule::EvenOdd).collect();
+    let evenodd: Vec<usize> = (0..d.regions.len())
+        .filter(|&r| d.regions[r].fill_rule == FillRule::EvenOdd)
+        .collect();
     assert_eq!(evenodd.len(), 1);
-    assert_eq!(d.regions.len(), 1, "the frame is stroke-only: no region in centre-line mode");
+    assert_eq!(
+        d.regions.len(),
+        1,
+        "the frame is stroke-only: no region in centre-line mode"
+    );
     let r = &d.regions[evenodd[0]];
     assert_eq!(r.meta.source_id.as_deref(), Some("path1"));
     assert_eq!(r.meta.color, Some([0, 128, 0]));
     let loops = region_loops(&d, evenodd[0]);
     assert_eq!(loops.len(), 1);
     // M 100 20 l 50 160 l -130 -100 l 160 0 l -130 100 z
-    let star = [mm(100.0, 20.0), mm(150.0, 180.0), mm(20.0, 80.0), mm(180.0, 80.0), mm(50.0, 180.0)];
+    let star = [
+        mm(100.0, 20.0),
+        mm(150.0, 180.0),
+        mm(20.0, 80.0),
+        mm(180.0, 80.0),
+        mm(50.0, 180.0),
+    ];
     assert_eq!(loops[0].len(), 5);
     for (k, c) in loops[0].iter().enumerate() {
         assert!(matches!(c, Curve::Line(_)), "{c:?}");
-        assert!(near(c.start(), star[k], 1e-12) && near(c.end(), star[(k + 1) % 5], 1e-12), "{k}: {c:?}");
+        assert!(
+            near(c.start(), star[k], 1e-12) && near(c.end(), star[(k + 1) % 5], 1e-12),
+            "{k}: {c:?}"
+        );
     }
 }
 
 #[test]
 fn mm_values_are_millimetres() {
     let d = read("resvg_rect_mm-values.svg", StrokeMode::Centerline);
-    let r = d.regions.iter().position(|r| r.meta.source_id.as_deref() == Some("rect1")).expect("rect1 region");
+    let r = d
+        .regions
+        .iter()
+        .position(|r| r.meta.source_id.as_deref() == Some("rect1"))
+        .expect("rect1 region");
     let loops = region_loops(&d, r);
     assert_eq!(loops.len(), 1);
     let b = sampled_bbox(loops[0].iter().copied());
     let h = 200.0 * PX;
     // x = y = 5mm, width = height = 44mm
-    assert!(close(b.min.x, 5.0, 1e-12) && close(b.max.x, 49.0, 1e-12), "{b:?}");
-    assert!(close(b.max.y, h - 5.0, 1e-12) && close(b.min.y, h - 49.0, 1e-12), "{b:?}");
-    assert!(close(b.size().x, 44.0, 1e-12) && close(b.size().y, 44.0, 1e-12), "{b:?}");
+    assert!(
+        close(b.min.x, 5.0, 1e-12) && close(b.max.x, 49.0, 1e-12),
+        "{b:?}"
+    );
+    assert!(
+        close(b.max.y, h - 5.0, 1e-12) && close(b.min.y, h - 49.0, 1e-12),
+        "{b:?}"
+    );
+    assert!(
+        close(b.size().x, 44.0, 1e-12) && close(b.size().y, 44.0, 1e-12),
+        "{b:?}"
+    );
     // rx = 6mm, ry defaults to rx: four exact quarter circles
     let arcs: Vec<_> = loops[0]
         .iter()
@@ -123,11 +176,23 @@ fn mm_values_are_millimetres() {
         .collect();
     assert_eq!(arcs.len(), 4);
     for e in arcs {
-        assert!(close(e.u.norm(), 6.0, 1e-12) && close(e.v.norm(), 6.0, 1e-12), "{e:?}");
+        assert!(
+            close(e.u.norm(), 6.0, 1e-12) && close(e.v.norm(), 6.0, 1e-12),
+            "{e:?}"
+        );
         assert!((e.sweep.abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
-    assert_eq!(loops[0].iter().filter(|c| matches!(c, Curve::Line(_))).count(), 4);
-    assert!(close(d.bbox().size().x, 200.0 * PX - 2.0 * PX, 1e-12), "the frame spans 1..199 px");
+    assert_eq!(
+        loops[0]
+            .iter()
+            .filter(|c| matches!(c, Curve::Line(_)))
+            .count(),
+        4
+    );
+    assert!(
+        close(d.bbox().size().x, 200.0 * PX - 2.0 * PX, 1e-12),
+        "the frame spans 1..199 px"
+    );
 }
 
 #[test]
@@ -135,10 +200,17 @@ fn gear_has_three_paths_and_seventy_line_segments() {
     let d = read("ezdxf_gear.svg", StrokeMode::Centerline);
     assert_eq!(d.report.read.get("path"), Some(&3));
     assert_eq!(d.report.skipped.get("clipPath"), Some(&1));
-    assert!(d.report.warnings.iter().any(|w| w.contains("clip-path")), "{:?}", d.report.warnings);
+    assert!(
+        d.report.warnings.iter().any(|w| w.contains("clip-path")),
+        "{:?}",
+        d.report.warnings
+    );
     // 345.6pt square
     let b = d.bbox();
-    assert!(close(b.size().x, 345.6 / 72.0 * 25.4, 1e-12) && close(b.size().y, 121.92, 1e-12), "{b:?}");
+    assert!(
+        close(b.size().x, 345.6 / 72.0 * 25.4, 1e-12) && close(b.size().y, 121.92, 1e-12),
+        "{b:?}"
+    );
     // two filled backgrounds: 3 L + the z closing segment each
     assert_eq!(d.regions.len(), 2);
     for r in 0..2 {
@@ -186,7 +258,9 @@ fn path_arcs_are_exact_ellipses() {
     // M 30 40 A 40 30 20 1 1 150 100: radii too small for the chord, scaled up (F.6.6)
     let s = scene("resvg_path_M-A-s.svg");
     let shape = &s.shapes[0];
-    let Curve::Elliptic(e) = shape.subpaths[0].curves[0] else { panic!("{:?}", shape.subpaths[0].curves[0]) };
+    let Curve::Elliptic(e) = shape.subpaths[0].curves[0] else {
+        panic!("{:?}", shape.subpaths[0].curves[0])
+    };
     let back = shape.transform().inverse().unwrap();
     let c = back.apply(e.center);
     // in user space: the end points given, and every point on one ellipse of the stated
@@ -208,7 +282,10 @@ fn path_arcs_are_exact_ellipses() {
     assert!(near(cubic.start(), arc.end(), 1e-12));
 
     // a compact and a spaced spelling of one arc give the same curves bit for bit
-    for name in ["resvg_path_M-A-trimmed.svg", "resvg_path_no-commawsp-between-arc-flags.svg"] {
+    for name in [
+        "resvg_path_M-A-trimmed.svg",
+        "resvg_path_no-commawsp-between-arc-flags.svg",
+    ] {
         let s = scene(name);
         assert_eq!(s.shapes[0].subpaths, s.shapes[1].subpaths, "{name}");
     }
@@ -239,16 +316,37 @@ fn close_then_arc_starts_at_the_subpath_start() {
 fn nested_transforms_compose() {
     // rect x=120 y=-80 160x160 under skewY(45) then scale(0.5) covers the path
     // M 60,20 L 140,100 V 180 L 60,100 Z
-    let d = read("resvg_transform_nested-transforms-1.svg", StrokeMode::Centerline);
-    let rect = d.regions.iter().position(|r| r.meta.source_id.as_deref() == Some("rect1")).unwrap();
+    let d = read(
+        "resvg_transform_nested-transforms-1.svg",
+        StrokeMode::Centerline,
+    );
+    let rect = d
+        .regions
+        .iter()
+        .position(|r| r.meta.source_id.as_deref() == Some("rect1"))
+        .unwrap();
     assert_eq!(d.regions[rect].meta.layer.as_deref(), Some("g1"));
     let l = region_loops(&d, rect);
-    let expect = [mm(60.0, 20.0), mm(140.0, 100.0), mm(140.0, 180.0), mm(60.0, 100.0)];
+    let expect = [
+        mm(60.0, 20.0),
+        mm(140.0, 100.0),
+        mm(140.0, 180.0),
+        mm(60.0, 100.0),
+    ];
     assert_eq!(l[0].len(), 4);
     for (k, c) in l[0].iter().enumerate() {
-        assert!(near(c.start(), expect[k], 1e-12), "{k}: {:?} vs {:?}", c.start(), expect[k]);
+        assert!(
+            near(c.start(), expect[k], 1e-12),
+            "{k}: {:?} vs {:?}",
+            c.start(),
+            expect[k]
+        );
     }
-    let path = d.regions.iter().position(|r| r.meta.source_id.as_deref() == Some("path1")).unwrap();
+    let path = d
+        .regions
+        .iter()
+        .position(|r| r.meta.source_id.as_deref() == Some("path1"))
+        .unwrap();
     for (a, b) in region_loops(&d, path)[0].iter().zip(&l[0]) {
         assert!(near(a.start(), b.start(), 1e-12));
     }
@@ -257,28 +355,49 @@ fn nested_transforms_compose() {
 #[test]
 fn nested_svg_viewport_maps_its_view_box() {
     // circle r=120 at (100,100) of a 200-unit viewBox drawn into 50 x 50 at (75, 75)
-    let d = read("resvg_svg_nested-svg-with-rect-and-viewBox-1.svg", StrokeMode::Centerline);
-    let r = d.regions.iter().find(|r| r.meta.source_id.as_deref() == Some("circle1")).unwrap();
-    let Curve::Arc(a) = &d.curves[r.loops[0][0]].curve else { panic!() };
+    let d = read(
+        "resvg_svg_nested-svg-with-rect-and-viewBox-1.svg",
+        StrokeMode::Centerline,
+    );
+    let r = d
+        .regions
+        .iter()
+        .find(|r| r.meta.source_id.as_deref() == Some("circle1"))
+        .unwrap();
+    let Curve::Arc(a) = &d.curves[r.loops[0][0]].curve else {
+        panic!()
+    };
     assert!(close(a.radius, 30.0 * PX, 1e-12));
     assert!(near(a.center, mm(100.0, 100.0), 1e-12));
-    assert!(d.report.warnings.iter().any(|w| w.contains("clipping not applied")));
+    assert!(d
+        .report
+        .warnings
+        .iter()
+        .any(|w| w.contains("clipping not applied")));
 }
 
 #[test]
 fn circles_and_ellipses_are_exact() {
     let d = read("resvg_circle_simple-case.svg", StrokeMode::Centerline);
     let r = d.regions.iter().find(|r| r.meta.kind == "circle").unwrap();
-    let Curve::Arc(a) = &d.curves[r.loops[0][0]].curve else { panic!() };
+    let Curve::Arc(a) = &d.curves[r.loops[0][0]].curve else {
+        panic!()
+    };
     assert!(close(a.radius, 80.0 * PX, 1e-14) && near(a.center, mm(100.0, 100.0), 1e-13));
     assert!((a.sweep.abs() - std::f64::consts::TAU).abs() < 1e-15);
     let d = read("resvg_ellipse_simple-case.svg", StrokeMode::Centerline);
     let r = d.regions.iter().find(|r| r.meta.kind == "ellipse").unwrap();
-    let Curve::Elliptic(e) = &d.curves[r.loops[0][0]].curve else { panic!() };
+    let Curve::Elliptic(e) = &d.curves[r.loops[0][0]].curve else {
+        panic!()
+    };
     assert!(close(e.u.norm(), 80.0 * PX, 1e-14) && close(e.v.norm(), 60.0 * PX, 1e-14));
     assert!(near(e.center, mm(90.0, 100.0), 1e-13));
     // the resvg reference path approximates the ellipse with cubics: NURBS close to it
-    let p = d.regions.iter().position(|r| r.meta.source_id.as_deref() == Some("path1")).unwrap();
+    let p = d
+        .regions
+        .iter()
+        .position(|r| r.meta.source_id.as_deref() == Some("path1"))
+        .unwrap();
     for c in region_loops(&d, p)[0].iter() {
         assert!(matches!(c, Curve::Nurbs(n) if n.degree == 3));
         for q in samples(c, 16) {
@@ -291,16 +410,30 @@ fn circles_and_ellipses_are_exact() {
 #[test]
 fn open_and_closed_polylines() {
     let d = read("resvg_polyline_simple-case.svg", StrokeMode::Centerline);
-    let pl: Vec<&Curve> = d.curves.iter().filter(|e| e.meta.kind == "polyline").map(|e| &e.curve).collect();
+    let pl: Vec<&Curve> = d
+        .curves
+        .iter()
+        .filter(|e| e.meta.kind == "polyline")
+        .map(|e| &e.curve)
+        .collect();
     assert_eq!(pl.len(), 2, "open: two segments, no closing one");
     assert!(d.regions.is_empty(), "fill none: no region");
     let d = read("resvg_polygon_simple-case.svg", StrokeMode::Centerline);
-    let pg: Vec<&Curve> = d.curves.iter().filter(|e| e.meta.kind == "polygon").map(|e| &e.curve).collect();
+    let pg: Vec<&Curve> = d
+        .curves
+        .iter()
+        .filter(|e| e.meta.kind == "polygon")
+        .map(|e| &e.curve)
+        .collect();
     assert_eq!(pg.len(), 3);
     assert_closed_loop(&pg, 0.0);
     // the stroke outline of the triangle: two loops (outside and inside of the band)
     let d = read("resvg_polygon_simple-case.svg", StrokeMode::Outline);
-    let r = d.regions.iter().position(|r| r.meta.kind == "polygon stroke").unwrap();
+    let r = d
+        .regions
+        .iter()
+        .position(|r| r.meta.kind == "polygon stroke")
+        .unwrap();
     assert_eq!(d.regions[r].loops.len(), 2);
 }
 
@@ -321,18 +454,34 @@ fn lone_moves_and_degenerate_fills_draw_nothing() {
     let len = (70.0f64.powi(2) + 110.0f64.powi(2)).sqrt();
     let mut s = sides.clone();
     s.sort_by(f64::total_cmp);
-    assert!(close(s[0], 5.0, 1e-12) && close(s[1], 5.0, 1e-12), "{sides:?}");
-    assert!(close(s[2], len, 1e-12) && close(s[3], len, 1e-12), "{sides:?}");
+    assert!(
+        close(s[0], 5.0, 1e-12) && close(s[1], 5.0, 1e-12),
+        "{sides:?}"
+    );
+    assert!(
+        close(s[2], len, 1e-12) && close(s[3], len, 1e-12),
+        "{sides:?}"
+    );
 }
 
 #[test]
 fn rounded_rect_has_four_quarter_ellipses() {
     let d = read("resvg_rect_rounded-rect.svg", StrokeMode::Centerline);
-    let r = d.regions.iter().position(|r| r.meta.source_id.as_deref() == Some("rect1")).unwrap();
+    let r = d
+        .regions
+        .iter()
+        .position(|r| r.meta.source_id.as_deref() == Some("rect1"))
+        .unwrap();
     let l = region_loops(&d, r);
-    let arcs = l[0].iter().filter(|c| matches!(c, Curve::Elliptic(_))).count();
+    let arcs = l[0]
+        .iter()
+        .filter(|c| matches!(c, Curve::Elliptic(_)))
+        .count();
     let lines = l[0].iter().filter(|c| matches!(c, Curve::Line(_))).count();
     assert_eq!((arcs, lines), (4, 4));
     let b = sampled_bbox(l[0].iter().copied());
-    assert!(near(b.min, mm(20.0, 180.0), 1e-12) && near(b.max, mm(180.0, 20.0), 1e-12), "{b:?}");
+    assert!(
+        near(b.min, mm(20.0, 180.0), 1e-12) && near(b.max, mm(180.0, 20.0), 1e-12),
+        "{b:?}"
+    );
 }

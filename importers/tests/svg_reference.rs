@@ -44,12 +44,19 @@ fn tight_bbox(c: &Curve) -> BBox {
     }
     let (t0, t1) = c.range();
     let n = 256;
-    let ts: Vec<f64> = (0..=n).map(|i| t0 + (t1 - t0) * i as f64 / n as f64).collect();
+    let ts: Vec<f64> = (0..=n)
+        .map(|i| t0 + (t1 - t0) * i as f64 / n as f64)
+        .collect();
     let ext = |f: &dyn Fn(P2) -> f64| {
-        let k = (0..=n).max_by(|&i, &j| f(c.eval(ts[i])).total_cmp(&f(c.eval(ts[j])))).unwrap();
+        let k = (0..=n)
+            .max_by(|&i, &j| f(c.eval(ts[i])).total_cmp(&f(c.eval(ts[j]))))
+            .unwrap();
         refine(c, f, ts[k.saturating_sub(1)], ts[(k + 1).min(n)]).max(f(c.eval(ts[k])))
     };
-    let b = BBox { min: P2::new(-ext(&|p| -p.x), -ext(&|p| -p.y)), max: P2::new(ext(&|p| p.x), ext(&|p| p.y)) };
+    let b = BBox {
+        min: P2::new(-ext(&|p| -p.x), -ext(&|p| -p.y)),
+        max: P2::new(ext(&|p| p.x), ext(&|p| p.y)),
+    };
     b.union(BBox::of_points([c.start(), c.end()]))
 }
 
@@ -62,7 +69,10 @@ fn corpus_agrees_with_svgelements() {
             py.display()
         );
     }
-    let probe = Command::new(&py).args(["-c", "import svgelements"]).output().expect("cannot run the reference python");
+    let probe = Command::new(&py)
+        .args(["-c", "import svgelements"])
+        .output()
+        .expect("cannot run the reference python");
     assert!(
         probe.status.success(),
         "python module svgelements is missing in {}: run scripts/setup-reference-tools.sh\n{}",
@@ -71,9 +81,18 @@ fn corpus_agrees_with_svgelements() {
     );
     let files = corpus_svgs();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/svg_svgelements.py");
-    let out = Command::new(&py).arg(&script).args(&files).output().expect("cannot run the reference script");
-    assert!(out.status.success(), "reference script failed: {}", String::from_utf8_lossy(&out.stderr));
-    let refs: serde_json::Value = serde_json::from_slice(&out.stdout).expect("reference output is not JSON");
+    let out = Command::new(&py)
+        .arg(&script)
+        .args(&files)
+        .output()
+        .expect("cannot run the reference script");
+    assert!(
+        out.status.success(),
+        "reference script failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let refs: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("reference output is not JSON");
 
     let o = opts(StrokeMode::Outline);
     let mut compared = 0;
@@ -81,7 +100,11 @@ fn corpus_agrees_with_svgelements() {
     for f in &files {
         let name = f.file_name().unwrap().to_string_lossy().to_string();
         let r = &refs[f.to_str().unwrap()];
-        assert!(r.get("error").is_none(), "svgelements failed on {name}: {}", r["error"]);
+        assert!(
+            r.get("error").is_none(),
+            "svgelements failed on {name}: {}",
+            r["error"]
+        );
         let Ok(scene) = read_svg_scene(f, &o) else {
             // the one malformed file of the corpus: we refuse it, svgelements renders the
             // path up to the error
@@ -94,24 +117,49 @@ fn corpus_agrees_with_svgelements() {
             .shapes
             .iter()
             .filter_map(|s| {
-                let curves: Vec<&Curve> = s.subpaths.iter().flat_map(|sp| sp.curves.iter()).collect();
-                let len: f64 = curves.iter().map(|c| c.length(c.range().0, c.range().1)).sum::<f64>() * scale;
+                let curves: Vec<&Curve> =
+                    s.subpaths.iter().flat_map(|sp| sp.curves.iter()).collect();
+                let len: f64 = curves
+                    .iter()
+                    .map(|c| c.length(c.range().0, c.range().1))
+                    .sum::<f64>()
+                    * scale;
                 if len == 0.0 {
                     return None;
                 }
-                let b = curves.iter().fold(BBox::EMPTY, |b, c| b.union(tight_bbox(c)));
+                let b = curves
+                    .iter()
+                    .fold(BBox::EMPTY, |b, c| b.union(tight_bbox(c)));
                 let b = BBox::of_points([back.apply(b.min), back.apply(b.max)]);
                 Some((s.meta.kind.clone(), s.meta.source_id.clone(), b, len))
             })
             .collect();
         let theirs = r["shapes"].as_array().unwrap();
-        assert_eq!(ours.len(), theirs.len(), "{name}: {} shapes here, {} in svgelements", ours.len(), theirs.len());
-        let extent = ours.iter().fold(BBox::EMPTY, |b, s| b.union(s.2)).diagonal();
+        assert_eq!(
+            ours.len(),
+            theirs.len(),
+            "{name}: {} shapes here, {} in svgelements",
+            ours.len(),
+            theirs.len()
+        );
+        let extent = ours
+            .iter()
+            .fold(BBox::EMPTY, |b, s| b.union(s.2))
+            .diagonal();
         for (k, (mine, t)) in ours.iter().zip(theirs).enumerate() {
             let tid = t["id"].as_str().map(str::to_string);
             assert_eq!(mine.1, tid, "{name}: shape {k} ids differ");
-            assert_eq!(mine.0, t["tag"].as_str().unwrap(), "{name}: shape {k} kinds differ");
-            let tb: Vec<f64> = t["bbox"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            assert_eq!(
+                mine.0,
+                t["tag"].as_str().unwrap(),
+                "{name}: shape {k} kinds differ"
+            );
+            let tb: Vec<f64> = t["bbox"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
             let mb = [mine.2.min.x, mine.2.min.y, mine.2.max.x, mine.2.max.y];
             for i in 0..4 {
                 worst_box = worst_box.max((mb[i] - tb[i]).abs() / extent);
@@ -123,7 +171,12 @@ fn corpus_agrees_with_svgelements() {
             }
             let tl = t["length"].as_f64().unwrap();
             worst_len = worst_len.max((mine.3 - tl).abs() / tl);
-            assert!(close(mine.3, tl, 1e-6), "{name}: shape {k} ({:?}) length {} vs svgelements {tl}", mine.1, mine.3);
+            assert!(
+                close(mine.3, tl, 1e-6),
+                "{name}: shape {k} ({:?}) length {} vs svgelements {tl}",
+                mine.1,
+                mine.3
+            );
             compared += 1;
         }
     }

@@ -15,20 +15,33 @@ const SOURCE: &str = "case.svg";
 /// Parses in every stroke mode; fails the test on a panic and returns the outline result.
 fn run(text: &str) -> Result<(), String> {
     let mut first = None;
-    for mode in [StrokeMode::Outline, StrokeMode::Centerline, StrokeMode::Ignore] {
+    for mode in [
+        StrokeMode::Outline,
+        StrokeMode::Centerline,
+        StrokeMode::Ignore,
+    ] {
         let r = std::panic::catch_unwind(|| parse_svg(text, Path::new(SOURCE), &opts(mode)));
-        let r =
-            r.unwrap_or_else(|_| panic!("panic on input ({mode:?}):\n{}", text.chars().take(400).collect::<String>()));
+        let r = r.unwrap_or_else(|_| {
+            panic!(
+                "panic on input ({mode:?}):\n{}",
+                text.chars().take(400).collect::<String>()
+            )
+        });
         let r = match r {
             Ok(d) => {
                 for e in &d.curves {
-                    e.curve.validate().unwrap_or_else(|err| panic!("invalid curve {err} from\n{text}"));
+                    e.curve
+                        .validate()
+                        .unwrap_or_else(|err| panic!("invalid curve {err} from\n{text}"));
                 }
                 Ok(())
             }
             Err(e) => {
                 let msg = e.to_string();
-                assert!(msg.starts_with(SOURCE), "error does not name the file: {msg}");
+                assert!(
+                    msg.starts_with(SOURCE),
+                    "error does not name the file: {msg}"
+                );
                 Err(msg)
             }
         };
@@ -40,7 +53,10 @@ fn run(text: &str) -> Result<(), String> {
 fn expect_err(text: &str, needle: &str) {
     match run(text) {
         Ok(()) => {
-            panic!("accepted, expected an error with {needle:?}:\n{}", text.chars().take(300).collect::<String>())
+            panic!(
+                "accepted, expected an error with {needle:?}:\n{}",
+                text.chars().take(300).collect::<String>()
+            )
         }
         Err(m) => assert!(m.contains(needle), "error {m:?} lacks {needle:?}"),
     }
@@ -50,7 +66,10 @@ fn expect_err(text: &str, needle: &str) {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         self.0 >> 33
     }
 }
@@ -74,7 +93,10 @@ fn truncated_corpus_files() {
         }
     }
     // a cut inside the document is malformed XML: nearly all of them fail
-    assert!(errors * 10 >= cases * 9, "{errors} errors in {cases} truncations");
+    assert!(
+        errors * 10 >= cases * 9,
+        "{errors} errors in {cases} truncations"
+    );
 }
 
 #[test]
@@ -99,7 +121,10 @@ fn byte_flipped_corpus_files() {
             outcomes[usize::from(run(&text).is_err())] += 1;
         }
     }
-    assert!(outcomes[0] > 0 && outcomes[1] > 0, "expected both readable and refused variants: {outcomes:?}");
+    assert!(
+        outcomes[0] > 0 && outcomes[1] > 0,
+        "expected both readable and refused variants: {outcomes:?}"
+    );
 }
 
 #[test]
@@ -107,7 +132,11 @@ fn broken_files_on_disk() {
     let dir = std::env::temp_dir().join(format!("qdconvert-svg-robustness-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cases: [(&str, &[u8], &str); 4] = [
-        ("latin1.svg", b"<svg xmlns=\"http://www.w3.org/2000/svg\"><title>\xe9</title></svg>", "not UTF-8"),
+        (
+            "latin1.svg",
+            b"<svg xmlns=\"http://www.w3.org/2000/svg\"><title>\xe9</title></svg>",
+            "not UTF-8",
+        ),
         ("packed.svg", b"\x1f\x8b\x08\x00\x00\x00", "svgz"),
         ("empty.svg", b"", "malformed XML"),
         ("html.svg", b"<html><body/></html>", "not <svg>"),
@@ -124,16 +153,26 @@ fn broken_files_on_disk() {
 }
 
 fn svg(body: &str) -> String {
-    format!(r#"<svg xmlns="http://www.w3.org/2000/svg" width="10mm" height="10mm" viewBox="0 0 10 10">{body}</svg>"#)
+    format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="10mm" height="10mm" viewBox="0 0 10 10">{body}</svg>"#
+    )
 }
 
 #[test]
 fn deep_nesting_is_refused() {
     let n = 20_000;
-    let text = svg(&format!("{}<rect width=\"1\" height=\"1\"/>{}", "<g>".repeat(n), "</g>".repeat(n)));
+    let text = svg(&format!(
+        "{}<rect width=\"1\" height=\"1\"/>{}",
+        "<g>".repeat(n),
+        "</g>".repeat(n)
+    ));
     expect_err(&text, "nested more than");
     // moderate nesting is fine
-    let text = svg(&format!("{}<rect width=\"1\" height=\"1\"/>{}", "<g>".repeat(100), "</g>".repeat(100)));
+    let text = svg(&format!(
+        "{}<rect width=\"1\" height=\"1\"/>{}",
+        "<g>".repeat(100),
+        "</g>".repeat(100)
+    ));
     run(&text).unwrap();
 }
 
@@ -151,12 +190,24 @@ fn use_bombs_cycles_and_chains() {
     body.push_str(r##"</defs><use href="#l12"/>"##);
     let t = Instant::now();
     expect_err(&svg(&body), "elements to draw");
-    assert!(t.elapsed() < Duration::from_secs(60), "the cap took {:?}", t.elapsed());
+    assert!(
+        t.elapsed() < Duration::from_secs(60),
+        "the cap took {:?}",
+        t.elapsed()
+    );
 
-    expect_err(&svg(r##"<use id="u" href="#u"/>"##), "use#u: cyclic <use> reference to #u");
-    expect_err(&svg(r##"<g id="a"><rect width="1" height="1"/><use href="#a"/></g>"##), "cyclic <use>");
     expect_err(
-        &svg(r##"<defs><g id="a"><use href="#b"/></g><g id="b"><use href="#a"/></g></defs><use href="#a"/>"##),
+        &svg(r##"<use id="u" href="#u"/>"##),
+        "use#u: cyclic <use> reference to #u",
+    );
+    expect_err(
+        &svg(r##"<g id="a"><rect width="1" height="1"/><use href="#a"/></g>"##),
+        "cyclic <use>",
+    );
+    expect_err(
+        &svg(
+            r##"<defs><g id="a"><use href="#b"/></g><g id="b"><use href="#a"/></g></defs><use href="#a"/>"##,
+        ),
         "cyclic <use>",
     );
     let mut chain = String::from(r#"<defs><rect id="u0" width="1" height="1"/>"#);
@@ -173,24 +224,50 @@ fn huge_and_bad_numbers() {
         &svg(r#"<path id="p" d="M 0 0 L 1e999 0" stroke="black"/>"#),
         "path#p: bad path data at byte 8: invalid or non-finite number",
     );
-    expect_err(&svg(r#"<path id="p" d="M 1e308 0 L -1e308 5" transform="scale(10)" fill="black"/>"#), "overflow");
-    expect_err(&svg(r#"<rect width="1e999" height="1"/>"#), "bad length in attribute width");
-    expect_err(&svg(r#"<g transform="scale(1e300) scale(1e300)"><rect width="1" height="1"/></g>"#), "not finite");
-    expect_err(&svg(r#"<g transform="rotate(30"><rect width="1" height="1"/></g>"#), "bad transform");
-    expect_err(&svg(r#"<polygon points="1 2 3"/>"#), "odd number of coordinates");
-    expect_err(r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 0 10"/>"#, "bad viewBox");
+    expect_err(
+        &svg(r#"<path id="p" d="M 1e308 0 L -1e308 5" transform="scale(10)" fill="black"/>"#),
+        "overflow",
+    );
+    expect_err(
+        &svg(r#"<rect width="1e999" height="1"/>"#),
+        "bad length in attribute width",
+    );
+    expect_err(
+        &svg(r#"<g transform="scale(1e300) scale(1e300)"><rect width="1" height="1"/></g>"#),
+        "not finite",
+    );
+    expect_err(
+        &svg(r#"<g transform="rotate(30"><rect width="1" height="1"/></g>"#),
+        "bad transform",
+    );
+    expect_err(
+        &svg(r#"<polygon points="1 2 3"/>"#),
+        "odd number of coordinates",
+    );
+    expect_err(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 0 10"/>"#,
+        "bad viewBox",
+    );
     // a stroke far wider than the coordinates can hold
-    let _ = run(&svg(r#"<path d="M 0 0 C 1e300 1e300 -1e300 1e300 1 0" stroke="black" stroke-width="1e300"/>"#));
+    let _ = run(&svg(
+        r#"<path d="M 0 0 C 1e300 1e300 -1e300 1e300 1 0" stroke="black" stroke-width="1e300"/>"#,
+    ));
     // tiny and huge but finite drawings read
     run(&svg(r#"<path d="M 1e-300 0 L 2e-300 1e-300 L 0 2e-300 Z" stroke="black" stroke-width="1e-300"/>"#)).unwrap();
-    run(&svg(r#"<path d="M 1e150 0 L 2e150 1e150 L 0 2e150 Z" stroke="black" stroke-width="1e149"/>"#)).unwrap();
+    run(&svg(
+        r#"<path d="M 1e150 0 L 2e150 1e150 L 0 2e150 Z" stroke="black" stroke-width="1e149"/>"#,
+    ))
+    .unwrap();
 }
 
 #[test]
 fn entity_expansion_is_bounded() {
     let mut dtd = String::from("<!DOCTYPE svg [<!ENTITY a0 \"xxxxxxxxxx\">");
     for k in 1..10 {
-        dtd.push_str(&format!("<!ENTITY a{k} \"{}\">", format!("&a{};", k - 1).repeat(10)));
+        dtd.push_str(&format!(
+            "<!ENTITY a{k} \"{}\">",
+            format!("&a{};", k - 1).repeat(10)
+        ));
     }
     dtd.push(']');
     dtd.push('>');

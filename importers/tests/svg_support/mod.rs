@@ -25,7 +25,10 @@ pub fn corpus_svgs() -> Vec<PathBuf> {
 
 /// Options with a stroke mode.
 pub fn opts(strokes: StrokeMode) -> ImportOptions {
-    ImportOptions { strokes, ..ImportOptions::default() }
+    ImportOptions {
+        strokes,
+        ..ImportOptions::default()
+    }
 }
 
 /// Parses inline SVG text.
@@ -37,7 +40,9 @@ pub fn parse(text: &str, strokes: StrokeMode) -> Drawing {
 /// Points along a curve, ends included.
 pub fn samples(c: &Curve, n: usize) -> Vec<P2> {
     let (t0, t1) = c.range();
-    (0..=n).map(|i| c.eval(t0 + (t1 - t0) * i as f64 / n as f64)).collect()
+    (0..=n)
+        .map(|i| c.eval(t0 + (t1 - t0) * i as f64 / n as f64))
+        .collect()
 }
 
 /// A tight bounding box of curves, from dense samples (exact for lines).
@@ -45,7 +50,9 @@ pub fn sampled_bbox<'a>(curves: impl IntoIterator<Item = &'a Curve>) -> BBox {
     let mut b = BBox::EMPTY;
     for c in curves {
         match c {
-            Curve::Line(_) | Curve::Arc(_) | Curve::Elliptic(_) | Curve::Polyline(_) => b = b.union(c.bbox()),
+            Curve::Line(_) | Curve::Arc(_) | Curve::Elliptic(_) | Curve::Polyline(_) => {
+                b = b.union(c.bbox())
+            }
             Curve::Nurbs(_) => {
                 for p in samples(c, 2000) {
                     b.add(p);
@@ -58,7 +65,11 @@ pub fn sampled_bbox<'a>(curves: impl IntoIterator<Item = &'a Curve>) -> BBox {
 
 /// The curves of a drawing's region, loop by loop.
 pub fn region_loops(d: &Drawing, r: usize) -> Vec<Vec<&Curve>> {
-    d.regions[r].loops.iter().map(|l| l.iter().map(|&i| &d.curves[i].curve).collect()).collect()
+    d.regions[r]
+        .loops
+        .iter()
+        .map(|l| l.iter().map(|&i| &d.curves[i].curve).collect())
+        .collect()
 }
 
 /// Checks that a loop is closed end to end within `tol`, whatever the direction of each
