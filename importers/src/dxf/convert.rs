@@ -13,7 +13,8 @@ use super::ocs::{constant_z, Affine3, PLANAR_TOL, V3};
 use super::spline;
 use crate::{Drawing, FillRule, ImportError, Meta, PointEntity, Region};
 use acadrust::entities::{
-    BoundaryEdge, BoundaryPath, EntityCommon, Hatch, Insert, LwPolyline, Polyline2D, Solid, Spline,
+    BoundaryEdge, BoundaryPath, EntityCommon, Hatch, HatchStyleType, Insert, LwPolyline,
+    Polyline2D, Solid, Spline,
 };
 use acadrust::{CadDocument, Color, Entity as _, EntityType, Vector3};
 use qdconvert_geom::{Affine2, Curve, EllipticArc, P2};
@@ -114,6 +115,7 @@ fn ccw_sweep(start: f64, end: f64) -> f64 {
 pub(crate) fn kind_name(e: &EntityType) -> String {
     match e {
         EntityType::Solid(s) if s.is_trace => "TRACE".into(),
+        EntityType::Hatch(h) if h.is_mpolygon => "MPOLYGON".into(),
         EntityType::Dimension(d) => {
             let t = d.entity_type();
             if t.starts_with("DIMENSION_") {
@@ -752,6 +754,15 @@ impl<'a> Converter<'a> {
                 ids.push(self.push(c, meta)?);
             }
             loops.push(ids);
+        }
+        if h.style != HatchStyleType::Normal && loops.len() > 1 {
+            let msg = format!(
+                "{}: hatch style {:?} fills only part of the nested loops; all {} loops were kept with the even-odd rule",
+                meta.label(),
+                h.style,
+                loops.len()
+            );
+            self.drawing.report.warn(msg);
         }
         self.drawing.regions.push(Region {
             loops,
