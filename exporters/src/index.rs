@@ -177,6 +177,13 @@ impl<'m> MeshIndex<'m> {
                 .into());
             }
         }
+        if mesh.num_partitions > i32::MAX as u32 {
+            return Err(MeshError(format!(
+                "{} partitions do not fit the 32-bit signed partition tags of the output formats",
+                mesh.num_partitions
+            ))
+            .into());
+        }
         let plane = match coords {
             Coordinates::Plane2d => None,
             Coordinates::Plane3d => {

@@ -1,4 +1,4 @@
-//! glTF read back with the `gltf` crate: one mesh, a primitive and material per physical
+//! glTF read back with the `gltf` crate and with trimesh (Python): one mesh, a primitive and material per physical
 //! group, positions (plus the node translation) equal to ours within f32 precision,
 //! accessor bounds that match the data, indices equal to our triangles, 4-byte padding.
 
@@ -183,6 +183,69 @@ fn gltf_crate_reads_every_gltf_and_glb_variant() {
             assert!(
                 path.with_extension("bin").is_file(),
                 "{name}{suffix}: sidecar buffer missing"
+            );
+        }
+    }
+    assert!(
+        written.len() >= 16,
+        "expected every case in every glTF variant, got {}",
+        written.len()
+    );
+}
+
+/// Our total triangle area in the variant's coordinates.
+fn area(mesh: &Mesh, suffix: &str, tris: &[[u32; 3]]) -> f64 {
+    tris.iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| common::xyz(mesh, suffix, v as usize));
+            let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+            let w = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+            let n = [
+                u[1] * w[2] - u[2] * w[1],
+                u[2] * w[0] - u[0] * w[2],
+                u[0] * w[1] - u[1] * w[0],
+            ];
+            0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
+        })
+        .sum()
+}
+
+#[test]
+fn trimesh_reads_every_gltf_and_glb_variant() {
+    common::require_modules(&["trimesh", "numpy"]);
+    let dir = tempfile::tempdir().unwrap();
+    let written: Vec<_> =
+        common::write_all(dir.path(), |s| s.ends_with(".gltf") || s.ends_with(".glb"))
+            .into_iter()
+            .filter(|w| !w.1.triangles.is_empty())
+            .collect();
+    let files: Vec<&Path> = written.iter().map(|w| w.3.as_path()).collect();
+    let reports = common::run_reference_many("trimesh_read.py", &files);
+    for ((name, mesh, suffix, _), r) in written.iter().zip(&reports) {
+        let what = format!("{name}{suffix}");
+        let want = expected(mesh);
+        let geoms = r["geometries"].as_array().unwrap();
+        assert_eq!(geoms.len(), want.len(), "{what}: primitives");
+        for (g, (wname, wtris)) in geoms.iter().zip(&want) {
+            assert_eq!(
+                g["vertices"].as_u64(),
+                Some(mesh.nodes.len() as u64),
+                "{what}: vertices of {wname}"
+            );
+            assert_eq!(
+                g["faces"].as_u64(),
+                Some(wtris.len() as u64),
+                "{what}: faces of {wname}"
+            );
+            assert_eq!(
+                g["material"].as_str(),
+                Some(wname.as_str()),
+                "{what}: material"
+            );
+            let (got, a) = (g["area"].as_f64().unwrap(), area(mesh, suffix, wtris));
+            assert!(
+                (got - a).abs() <= 1e-5 * a.max(1.0),
+                "{what}: area of {wname} {got}, expected {a}"
             );
         }
     }

@@ -65,7 +65,8 @@ fn check(name: &str, mesh: &Mesh, suffix: &str, r: &Value) {
     assert_eq!(count(el, "2"), tris, "{what}: triangles");
     if v22 && partitioned {
         // Reading a partitioned MSH 2.2 file, Gmsh rebuilds the partition boundaries and
-        // adds elements on them; ours must all be there.
+        // adds elements on them; ours must all be there (and exactly ours once unpartitioned,
+        // checked below).
         assert!(
             count(el, "1") >= lines,
             "{what}: lines {} < {lines}",
@@ -79,6 +80,46 @@ fn check(name: &str, mesh: &Mesh, suffix: &str, r: &Value) {
     } else {
         assert_eq!(count(el, "1"), lines, "{what}: lines");
         assert_eq!(count(el, "15"), points, "{what}: points");
+    }
+    if partitioned {
+        // Gmsh puts the parts back together into exactly our model mesh.
+        let u = &r["unpartitioned"];
+        assert_eq!(
+            count(u, "partitions"),
+            0,
+            "{what}: still partitioned after unpartition"
+        );
+        assert_eq!(count(u, "nodes"), n, "{what}: nodes after unpartition");
+        let ue = &u["elements"];
+        assert_eq!(
+            (count(ue, "15"), count(ue, "1"), count(ue, "2")),
+            (points, lines, tris),
+            "{what}: elements after unpartition"
+        );
+        let per = &u["elements_per_entity"];
+        for s in &mesh.surfaces {
+            let want = mesh
+                .triangle_surface
+                .iter()
+                .filter(|&&t| t == s.tag)
+                .count()
+                * factor(2, s.tag);
+            assert_eq!(
+                count(per, &format!("2:{}", s.tag)),
+                want,
+                "{what}: triangles of surface {} after unpartition",
+                s.tag
+            );
+        }
+        for c in &mesh.curves {
+            let want = mesh.line_curve.iter().filter(|&&t| t == c.tag).count() * factor(1, c.tag);
+            assert_eq!(
+                count(per, &format!("1:{}", c.tag)),
+                want,
+                "{what}: lines of curve {} after unpartition",
+                c.tag
+            );
+        }
     }
 
     // Model entities (those not made by partitioning).

@@ -383,6 +383,24 @@ pub fn partitioned_hole() -> Mesh {
     m
 }
 
+/// Two faces with a scattered three-way partition: partitions touching only at a corner,
+/// interface points everywhere, pieces of one partition in several parts.
+pub fn partitioned_scattered() -> Mesh {
+    let mut m = Grid {
+        nx: 6,
+        ny: 5,
+        split: Some(3),
+        partition: |i, j| (i.wrapping_mul(7919) ^ j.wrapping_mul(104_729) ^ (i * j)) % 3,
+        num_partitions: 3,
+        ..Grid::default()
+    }
+    .build();
+    group(&mut m, 2, 1, "left", &[1]);
+    group(&mut m, 2, 2, "right", &[2]);
+    group(&mut m, 1, 3, "shared", &[7]);
+    m
+}
+
 /// All named cases.
 pub fn cases() -> Vec<(&'static str, Mesh)> {
     vec![
@@ -391,5 +409,6 @@ pub fn cases() -> Vec<(&'static str, Mesh)> {
         ("two_faces", two_faces()),
         ("partitioned", partitioned()),
         ("partitioned_hole", partitioned_hole()),
+        ("partitioned_scattered", partitioned_scattered()),
     ]
 }

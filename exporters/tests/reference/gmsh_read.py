@@ -3,7 +3,8 @@
 Usage: python gmsh_read.py FILE.msh...  (prints {"FILE": report, ...})
 Reports node count (before and after removing duplicate nodes), element counts by type,
 entities with their boundaries, partitions and parents, physical groups with names and
-entities, and the number of elements of each type per partition.
+entities, the number of elements of each type per partition, and for a partitioned file
+what Gmsh recovers when it puts the parts back together (`unpartition`).
 """
 import json
 import sys
@@ -50,6 +51,21 @@ def read(path):
         ents = [int(e) for e in gmsh.model.getEntitiesForPhysicalGroup(dim, tag)]
         groups.append({"dim": dim, "tag": tag, "name": gmsh.model.getPhysicalName(dim, tag), "entities": sorted(ents)})
     result["physical_groups"] = groups
+
+    if result["partitions"] > 0:
+        # Put the parts back together: Gmsh must recover the model mesh exactly.
+        gmsh.model.mesh.unpartition()
+        types, elem_tags, _ = gmsh.model.mesh.getElements()
+        per_entity = {}
+        for dim, tag in gmsh.model.getEntities():
+            etypes, etags, _ = gmsh.model.mesh.getElements(dim, tag)
+            per_entity[f"{dim}:{tag}"] = sum(len(e) for e in etags)
+        result["unpartitioned"] = {
+            "nodes": len(gmsh.model.mesh.getNodes()[0]),
+            "elements": {str(int(t)): len(e) for t, e in zip(types, elem_tags)},
+            "elements_per_entity": per_entity,
+            "partitions": gmsh.model.getNumberOfPartitions(),
+        }
 
     gmsh.model.mesh.removeDuplicateNodes()
     result["nodes_after_dedup"] = len(gmsh.model.mesh.getNodes()[0])
