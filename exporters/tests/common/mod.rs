@@ -20,7 +20,7 @@ const SETUP: &str =
 
 /// The Python interpreter of the reference tools.
 pub fn python() -> PathBuf {
-    let p = match std::env::var_os("QDCONVERT_PYTHON") {
+    let p = match std::env::var_os("QDCONVERT_PYTHON").filter(|p| !p.is_empty()) {
         Some(p) => PathBuf::from(p),
         None => {
             let home = std::env::var_os("HOME")
@@ -93,8 +93,14 @@ pub fn run_json(mut cmd: Command, what: &str) -> serde_json::Value {
 
 /// The `freecadcmd` executable (env `QDCONVERT_FREECADCMD`, default from `PATH`).
 pub fn freecadcmd() -> PathBuf {
-    if let Some(p) = std::env::var_os("QDCONVERT_FREECADCMD") {
-        return PathBuf::from(p);
+    if let Some(p) = std::env::var_os("QDCONVERT_FREECADCMD").filter(|p| !p.is_empty()) {
+        let p = PathBuf::from(p);
+        assert!(
+            p.is_file(),
+            "QDCONVERT_FREECADCMD names {}, which does not exist ({SETUP})",
+            p.display()
+        );
+        return p;
     }
     let path = std::env::var_os("PATH").unwrap_or_default();
     for dir in std::env::split_paths(&path) {
