@@ -638,14 +638,15 @@ impl<'a> Converter<'a> {
             let t = (v3(&s.begin_tangent), v3(&s.end_tangent));
             let flat = |v: V3| v[2].abs() <= PLANAR_TOL * (v[0].hypot(v[1]));
             let given = |v: V3| v.iter().any(|c| *c != 0.0);
-            let tangents = if given(t.0) && given(t.1) {
-                if !(flat(t.0) && flat(t.1)) {
-                    return Err(Skip::ThreeD);
+            let mut tangents = (None, None);
+            for (v, slot) in [(t.0, &mut tangents.0), (t.1, &mut tangents.1)] {
+                if given(v) {
+                    if !flat(v) {
+                        return Err(Skip::ThreeD);
+                    }
+                    *slot = Some(p2(v));
                 }
-                Some((p2(t.0), p2(t.1)))
-            } else {
-                None
-            };
+            }
             let local =
                 spline::from_fit_points(&fit, tangents, s.flags.closed).map_err(Skip::Invalid)?;
             let w: Vec<V3> = local
@@ -1015,8 +1016,8 @@ fn hatch_path(
                         P2::new(sp.start_tangent.x, sp.start_tangent.y),
                         P2::new(sp.end_tangent.x, sp.end_tangent.y),
                     );
-                    let tangents = (t0.norm() > 0.0 && t1.norm() > 0.0).then_some((t0, t1));
-                    spline::from_fit_points(&fit, tangents, false)?
+                    let given = |t: P2| (t.norm() > 0.0).then_some(t);
+                    spline::from_fit_points(&fit, (given(t0), given(t1)), false)?
                 };
                 out.push(Curve::Nurbs(nurbs));
             }

@@ -11,12 +11,14 @@
 //!   Tiller, *The NURBS Book*, §9.2.1–9.2.2): a cubic B-spline through the fit points with
 //!   chord-length parameters `t_i` normalised to `[0, 1]`, the "natural" clamped knot
 //!   vector `0,0,0,0, t_1 … t_{n-1}, 1,1,1,1` and `n + 3` control points. The two extra
-//!   equations are the end tangents when the entity states them (as first derivatives of
-//!   magnitude equal to the total chord length), otherwise a zero second derivative at both
-//!   ends. A closed fit-point spline repeats its first point at the end and, without stated
-//!   tangents, uses the chord `Q_1 - Q_{n-1}` across the seam as both end tangents, so the
-//!   curve closes with a continuous tangent. The banded system is solved by Gaussian
-//!   elimination with partial pivoting, in O(n).
+//!   equations are, at each end, the stated end tangent (a first derivative whose length
+//!   is the total chord length) or, when the file states none for that end, a zero second
+//!   derivative. A closed fit-point spline repeats its first point at the end and, without
+//!   stated tangents, uses the chord `Q_1 - Q_{n-1}` across the seam as both end tangents,
+//!   so the curve closes with a continuous tangent. The banded system is solved by Gaussian
+//!   elimination with partial pivoting, in O(n). Checked against the control points that
+//!   QCAD and AutoCAD stored next to the fit points of four corpus splines (open and
+//!   closed; both, one or no end tangent): the curves agree to 1e-13 of their size.
 
 use qdconvert_geom::{Nurbs, P2};
 
@@ -111,9 +113,13 @@ fn unwrap_periodic(p: usize, knots: &[f64], ctrl: &[P2], weights: Option<&[f64]>
     }
 }
 
+/// Start and end tangent directions of a fit-point spline, each when the file states it.
+pub(crate) type EndTangents = (Option<P2>, Option<P2>);
+
 /// A cubic interpolating the fit points `q` (see the module docs). `tangents` are the
-/// stated start and end tangent directions, if any; `closed` closes the curve.
-pub(crate) fn from_fit_points(q: &[P2], tangents: Option<(P2, P2)>, closed: bool) -> SplineResult {
+/// stated start and end tangent directions (either may be missing: that end gets a zero
+/// second derivative); `closed` closes the curve.
+pub(crate) fn from_fit_points(q: &[P2], tangents: EndTangents, closed: bool) -> SplineResult {
     let mut pts: Vec<P2> = Vec::with_capacity(q.len() + 1);
     for &p in q {
         if !p.is_finite() {
@@ -130,7 +136,7 @@ pub(crate) fn from_fit_points(q: &[P2], tangents: Option<(P2, P2)>, closed: bool
     if pts.len() < 2 {
         return Err(format!("{} distinct fit points", pts.len()));
     }
-    if pts.len() == 2 && tangents.is_none() {
+    if pts.len() == 2 && tangents.0.is_none() && tangents.1.is_none() {
         // A straight cubic: control points at thirds.
         let (a, b) = (pts[0], pts[1]);
         return Ok(Nurbs {
@@ -158,16 +164,12 @@ pub(crate) fn from_fit_points(q: &[P2], tangents: Option<(P2, P2)>, closed: bool
     knots.extend_from_slice(&t[1..n]);
     knots.extend([1.0; 4]);
     let m = n + 3; // control points
-    let tangents = match tangents {
-        Some((a, b)) if a.norm() > 0.0 && b.norm() > 0.0 => {
-            Some((a * (1.0 / a.norm()), b * (1.0 / b.norm())))
-        }
-        _ if closed && pts.first() == pts.last() && n >= 2 => {
-            let d = pts[1] - pts[n - 1];
-            (d.norm() > 0.0).then(|| (d * (1.0 / d.norm()), d * (1.0 / d.norm())))
-        }
-        _ => None,
-    };
+    let unit = |v: P2| (v.norm() > 0.0 && v.is_finite()).then(|| v * (1.0 / v.norm()));
+    let mut tangents = (tangents.0.and_then(unit), tangents.1.and_then(unit));
+    if tangents == (None, None) && closed && pts.first() == pts.last() && n >= 2 {
+        let seam = unit(pts[1] - pts[n - 1]);
+        tangents = (seam, seam);
+    }
     let mut rows: Vec<(usize, Vec<f64>)> = Vec::with_capacity(m);
     let mut rhs: Vec<P2> = Vec::with_capacity(m);
     let p = 3;
@@ -177,8 +179,8 @@ pub(crate) fn from_fit_points(q: &[P2], tangents: Option<(P2, P2)>, closed: bool
         rhs.push(pts[i]);
         if i == 0 {
             let (u1, u2) = (knots[p + 1], knots[p + 2]);
-            match tangents {
-                Some((d0, _)) => {
+            match tangents.0 {
+                Some(d0) => {
                     rows.push((0, vec![-1.0, 1.0]));
                     rhs.push(d0 * (total * u1 / p as f64));
                 }
@@ -192,8 +194,8 @@ pub(crate) fn from_fit_points(q: &[P2], tangents: Option<(P2, P2)>, closed: bool
         if i + 1 == n {
             let last = knots.len() - 1;
             let (a1, a2) = (knots[last - p - 1], knots[last - p - 2]);
-            match tangents {
-                Some((_, d1)) => {
+            match tangents.1 {
+                Some(d1) => {
                     rows.push((m - 2, vec![-1.0, 1.0]));
                     rhs.push(d1 * (total * (1.0 - a1) / p as f64));
                 }
@@ -359,7 +361,7 @@ mod tests {
             p(4.0, 0.0),
             p(6.0, -1.0),
         ];
-        let c = from_fit_points(&q, None, false).unwrap();
+        let c = from_fit_points(&q, (None, None), false).unwrap();
         assert_eq!(c.ctrl.len(), q.len() + 2);
         // Passes through every fit point at its chord parameter.
         let mut acc = 0.0;
@@ -383,7 +385,7 @@ mod tests {
     #[test]
     fn end_tangents_are_honoured() {
         let q = [p(0.0, 0.0), p(2.0, 1.0), p(4.0, 0.0)];
-        let c = from_fit_points(&q, Some((p(0.0, 1.0), p(0.0, -1.0))), false).unwrap();
+        let c = from_fit_points(&q, (Some(p(0.0, 1.0)), Some(p(0.0, -1.0))), false).unwrap();
         let d0 = c.deriv(0.0);
         let d1 = c.deriv(1.0);
         assert!(d0.x.abs() < 1e-9 && d0.y > 0.0, "{d0:?}");
@@ -394,7 +396,7 @@ mod tests {
     #[test]
     fn closed_fit_spline_closes_smoothly() {
         let q = [p(1.0, 0.0), p(0.0, 1.0), p(-1.0, 0.0), p(0.0, -1.0)];
-        let c = from_fit_points(&q, None, true).unwrap();
+        let c = from_fit_points(&q, (None, None), true).unwrap();
         assert!(c.eval(0.0).dist(c.eval(1.0)) < 1e-12);
         let (a, b) = (c.deriv(0.0), c.deriv(1.0));
         assert!(a.cross(b).abs() < 1e-9 * a.norm() * b.norm() && a.dot(b) > 0.0);
@@ -418,5 +420,61 @@ mod tests {
         assert!(c.eval(a).dist(c.eval(b)) < 1e-12, "periodic curve closes");
         assert!(from_control_points(3, &[0.0, 1.0], &ctrl, &[], false).is_err());
         assert!(from_control_points(3, &[], &ctrl, &[], false).is_ok());
+    }
+}
+
+#[cfg(test)]
+mod against_cad {
+    use super::*;
+    use acadrust::{DxfReader, EntityType};
+
+    /// Splines that store both their fit points and the control points their CAD program
+    /// computed from them: the interpolation here must give the same curve.
+    #[test]
+    fn fit_points_reproduce_cad_control_points() {
+        let root =
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/corpus/dxf");
+        let mut checked = 0;
+        for file in [
+            "qcad_entities.dxf",
+            "qcad_test_spline.dxf",
+            "dxfparser_splines.dxf",
+        ] {
+            let doc = DxfReader::from_file(root.join(file))
+                .unwrap()
+                .read()
+                .unwrap();
+            for e in doc.entities() {
+                let EntityType::Spline(s) = e else { continue };
+                if s.fit_points.len() < 2 || s.control_points.is_empty() {
+                    continue;
+                }
+                let ctrl: Vec<P2> = s.control_points.iter().map(|p| P2::new(p.x, p.y)).collect();
+                let cad =
+                    from_control_points(s.degree, &s.knots, &ctrl, &s.weights, s.flags.periodic)
+                        .unwrap();
+                let fit: Vec<P2> = s.fit_points.iter().map(|p| P2::new(p.x, p.y)).collect();
+                let given =
+                    |v: &acadrust::Vector3| (v.x != 0.0 || v.y != 0.0).then(|| P2::new(v.x, v.y));
+                let t = (given(&s.begin_tangent), given(&s.end_tangent));
+                let ours = from_fit_points(&fit, t, s.flags.closed).unwrap();
+                let c1 = qdconvert_geom::Curve::Nurbs(cad);
+                let c2 = qdconvert_geom::Curve::Nurbs(ours);
+                let size = c1.bbox().diagonal();
+                let (a, b) = c2.range();
+                let worst = (0..=50)
+                    .map(|i| c1.closest(c2.eval(a + (b - a) * i as f64 / 50.0)).1)
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst < 1e-9 * size,
+                    "{file} SPLINE #{:X}: interpolation of {} fit points deviates {worst:e} from the stored control points",
+                    s.common.handle.value(),
+                    fit.len()
+                );
+                checked += 1;
+            }
+        }
+        // Open and closed, with both, one or no end tangent.
+        assert_eq!(checked, 4);
     }
 }
