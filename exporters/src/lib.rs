@@ -6,7 +6,7 @@
 //!
 //! | extension | module | content |
 //! |---|---|---|
-//! | `.msh` | [`msh`] | Gmsh 4.1 (default) or 2.2, ASCII (default) or binary; partitioned when the mesh is |
+//! | `.msh` | [`msh`] | Gmsh 4.1 (default) or 2.2, ASCII (default) or binary; `$PartitionedEntities` for a partitioned mesh |
 //! | `.vtu` | [`vtu`] | VTK XML UnstructuredGrid, appended raw binary (default) or ASCII |
 //! | `.pvtu` | [`vtu`] | VTK XML parallel grid: one `.vtu` piece per partition beside it |
 //! | `.obj` | [`obj`] | Wavefront OBJ: an object per physical group, a group per model surface |
@@ -20,8 +20,9 @@
 //!   synced and renamed into place (multi-file outputs: each file so, the main file last).
 //! - **Deterministic.** The bytes depend only on the mesh and the options: no time stamps,
 //!   no hash order, floats in shortest round-trip form.
-//! - **Fast.** Output is buffered and written without allocating per element; the extra
-//!   memory is a few integer arrays of the size of the mesh.
+//! - **Fast.** Output is buffered and the write loops do not allocate per element; the
+//!   extra memory is a few integer arrays of the size of the mesh (about 2 s per format
+//!   for 10 million triangles, see `examples/write_speed.rs`).
 //!
 //! Refusing to overwrite one of the program's inputs is the caller's job.
 
