@@ -534,3 +534,34 @@ fn inkscape_layers_name_the_layer() {
         [(Some("grp"), Some("r1")), (Some("Copper"), Some("pad"))]
     );
 }
+
+/// KiCad's SVG plotter marks outlines and traces with `fill-opacity:0.0` on a group and
+/// filled shapes with `fill-opacity:1.0`.
+#[test]
+fn kicad_style_opacity_decides_what_is_filled() {
+    let text = r#"<svg xmlns="http://www.w3.org/2000/svg" width="20mm" height="10mm" viewBox="0 0 20000 10000">
+        <g style="fill:#C83434; fill-opacity:0.0; stroke:#C83434; stroke-width:250; stroke-opacity:1; stroke-linecap:round; stroke-linejoin:round;">
+          <path d="M 1000 1000 L 5000 1000 L 5000 4000"/>
+        </g>
+        <g style="fill:#C83434; fill-opacity:1.0; stroke:#C83434; stroke-width:0; stroke-opacity:1;">
+          <rect x="8000" y="1000" width="2000" height="1500"/>
+        </g>
+        <g opacity="0"><rect width="5" height="5"/></g>
+        <rect width="5" height="5" fill="transparent" stroke="none"/>
+    </svg>"#;
+    let d = parse(text, StrokeMode::Outline);
+    let kinds: Vec<&str> = d.regions.iter().map(|r| r.meta.kind.as_str()).collect();
+    assert_eq!(kinds, ["path stroke", "rect"]);
+    // the trace: a 0.25 mm wide L with round caps and join
+    let b = sampled_bbox(region_loops(&d, 0).iter().flatten().copied());
+    assert!(
+        near(b.min, P2::new(0.875, 5.875), 1e-5) && near(b.max, P2::new(5.125, 9.125), 1e-5),
+        "{b:?}"
+    );
+    assert_eq!(d.report.skipped.get("g"), Some(&1), "the opacity 0 group");
+    assert_eq!(
+        d.report.skipped.get("rect"),
+        Some(&1),
+        "the transparent rect"
+    );
+}

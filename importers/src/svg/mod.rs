@@ -26,6 +26,10 @@
 //! orientation of every loop.
 //!
 //! # Regions and strokes
+//! A paint of opacity 0 (`fill-opacity:0`, as KiCad writes for unfilled outlines and
+//! traces, `stroke-opacity:0`, a `transparent` colour) paints nothing, and an element
+//! with `opacity:0` is not drawn: only what is visible becomes geometry.
+//!
 //! A filled shape (fill not `none`) is a [`Region`] whose loops are its subpaths, each
 //! closed implicitly by a straight segment when it does not end at its start, with the
 //! element's `fill-rule` ([`FillRule::NonZero`] by default, [`FillRule::EvenOdd`]). The

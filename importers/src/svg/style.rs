@@ -3,9 +3,10 @@
 //!
 //! Properties read: `fill`, `fill-rule`, `stroke`, `stroke-width`, `stroke-linecap`,
 //! `stroke-linejoin`, `stroke-miterlimit`, `stroke-dasharray`, `stroke-dashoffset`,
-//! `color` (for `currentColor`), `visibility` and `display`; `clip-path`, `mask`,
-//! `filter` and the `marker` properties are noticed so that what they would do is
-//! reported as skipped. Precedence, lowest first: presentation attributes, `<style>`
+//! `color` (for `currentColor`), `fill-opacity`, `stroke-opacity`, `opacity` (a paint
+//! or an element of opacity 0 paints nothing), `visibility` and `display`; `clip-path`,
+//! `mask`, `filter` and the `marker` properties are noticed so that what they would do
+//! is reported as skipped. Precedence, lowest first: presentation attributes, `<style>`
 //! rules by specificity then source order, the `style` attribute. Selectors supported:
 //! `*`, a type, `.class`, `#id` and compounds of them (`rect.pad`), in comma lists; rules
 //! with combinators, pseudo-classes or attribute selectors, and at-rules, are ignored
@@ -65,6 +66,10 @@ pub(crate) struct Style {
     pub dashoffset: Length,
     pub color: [u8; 3],
     pub visible: bool,
+    /// `fill-opacity` and `stroke-opacity`, in [0, 1]: a paint of opacity 0 paints
+    /// nothing (KiCad marks unfilled outlines with `fill-opacity:0`).
+    pub fill_opacity: f64,
+    pub stroke_opacity: f64,
     /// A `marker-*` property names a marker.
     pub markers: bool,
 }
@@ -85,6 +90,8 @@ impl Default for Style {
             dashoffset: Length::zero(),
             color: [0, 0, 0],
             visible: true,
+            fill_opacity: 1.0,
+            stroke_opacity: 1.0,
             markers: false,
         }
     }
@@ -94,6 +101,8 @@ impl Default for Style {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub(crate) struct Local {
     pub display_none: bool,
+    /// `opacity: 0`: the element and its content paint nothing.
+    pub transparent: bool,
     pub clip_path: bool,
     pub mask: bool,
     pub filter: bool,
@@ -123,6 +132,9 @@ const PROPERTIES: &[&str] = &[
     "stroke-dashoffset",
     "color",
     "visibility",
+    "fill-opacity",
+    "stroke-opacity",
+    "opacity",
     "display",
     "clip-path",
     "mask",
@@ -424,6 +436,8 @@ fn apply(
             "stroke-dashoffset" => s.dashoffset = parent.dashoffset,
             "color" => s.color = parent.color,
             "visibility" => s.visible = parent.visible,
+            "fill-opacity" => s.fill_opacity = parent.fill_opacity,
+            "stroke-opacity" => s.stroke_opacity = parent.stroke_opacity,
             _ => {}
         }
         return;
@@ -499,6 +513,12 @@ fn apply(
             "hidden" | "collapse" => s.visible = false,
             _ => bad(),
         },
+        "fill-opacity" | "stroke-opacity" | "opacity" => match opacity(v) {
+            Some(o) if name == "fill-opacity" => s.fill_opacity = o,
+            Some(o) if name == "stroke-opacity" => s.stroke_opacity = o,
+            Some(o) => l.transparent = o == 0.0,
+            None => bad(),
+        },
         "display" => l.display_none = v == "none",
         "clip-path" => l.clip_path = v != "none",
         "mask" => l.mask = v != "none",
@@ -513,6 +533,7 @@ fn paint(v: &str, has_id: &dyn Fn(&str) -> bool) -> Option<PaintSpec> {
         Paint::None | Paint::ContextFill | Paint::ContextStroke => PaintSpec::None,
         Paint::Inherit => return None,
         Paint::CurrentColor => PaintSpec::CurrentColor,
+        Paint::Color(c) if c.alpha == 0 => PaintSpec::None,
         Paint::Color(c) => PaintSpec::Color([c.red, c.green, c.blue]),
         Paint::FuncIRI(id, fallback) => {
             if has_id(id) {
@@ -528,6 +549,16 @@ fn paint(v: &str, has_id: &dyn Fn(&str) -> bool) -> Option<PaintSpec> {
             }
         }
     })
+}
+
+/// An opacity: a number or a percentage, clamped to [0, 1].
+fn opacity(v: &str) -> Option<f64> {
+    let (num, scale) = match v.strip_suffix('%') {
+        Some(n) => (n, 0.01),
+        None => (v, 1.0),
+    };
+    let o = num.trim().parse::<f64>().ok()? * scale;
+    o.is_finite().then(|| o.clamp(0.0, 1.0))
 }
 
 /// Resolved dash pattern: `None` for a solid stroke.

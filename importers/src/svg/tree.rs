@@ -203,8 +203,8 @@ pub(crate) fn scene(
     w.rendered = 1;
     let (style, local) = w.cascade(root, &st.style);
     w.report.count_read("svg");
-    if local.display_none {
-        w.warn("the root <svg> has display=none: nothing drawn".to_string());
+    if local.display_none || local.transparent {
+        w.warn("the root <svg> has display=none or opacity 0: nothing drawn".to_string());
     } else {
         let st = State { style, ..st };
         w.note_local(root, &local);
@@ -472,9 +472,14 @@ impl<'a, 'input> Walk<'a, 'input> {
             }
         }
         let (style, local) = self.cascade(node, &st.style);
-        if local.display_none {
+        if local.display_none || local.transparent {
             self.report.count_skipped(name);
-            self.warn("display=none: element not drawn".to_string());
+            let why = if local.display_none {
+                "display=none"
+            } else {
+                "opacity 0"
+            };
+            self.warn(format!("{why}: element not drawn"));
             return Ok(());
         }
         self.note_local(node, &local);
@@ -618,7 +623,7 @@ impl<'a, 'input> Walk<'a, 'input> {
             self.rendered += 1;
             let (style, local) = self.cascade(target, &st.style);
             let tname = target.tag_name().name();
-            if local.display_none {
+            if local.display_none || local.transparent {
                 self.report.count_skipped(tname);
                 Ok(())
             } else {
@@ -815,8 +820,9 @@ impl<'a, 'input> Walk<'a, 'input> {
         if s.markers && matches!(name, "path" | "line" | "polyline" | "polygon") {
             self.warn("markers not drawn".to_string());
         }
-        let fill = (s.fill != PaintSpec::None && name != "line").then_some(s.fill_rule);
-        let stroke = if s.stroke == PaintSpec::None {
+        let fill = (s.fill != PaintSpec::None && s.fill_opacity > 0.0 && name != "line")
+            .then_some(s.fill_rule);
+        let stroke = if s.stroke == PaintSpec::None || s.stroke_opacity == 0.0 {
             None
         } else {
             let dpi = self.opts.dpi;
