@@ -5,8 +5,11 @@
 //! * For every corpus DXF that ezdxf reads: the model-space entity counts per type, with
 //!   every INSERT exploded the same way on both sides, equal what this reader counts as read
 //!   plus skipped.
-//! * For files with blocks (rotation, mirroring, nesting): the exploded LINE, ARC, CIRCLE
-//!   and LWPOLYLINE geometry equals ezdxf's `virtual_entities()` within 1e-9 of the extent.
+//! * For files with blocks (rotation, mirroring, nesting), ellipses and splines: the
+//!   exploded LINE, ARC, CIRCLE, LWPOLYLINE and ELLIPSE geometry equals ezdxf's
+//!   `virtual_entities()` within 1e-9 of the extent, and ezdxf's points along each SPLINE lie
+//!   on one of ours within 1e-9 of the extent; ezdxf's exact points along every HATCH
+//!   boundary path lie on the matching loop of the hatch's region within 1e-9.
 
 mod dxf_support;
 
@@ -126,6 +129,7 @@ fn unit_scale(code: i64) -> f64 {
     match code {
         0 | 4 => 1.0,
         1 => 25.4,
+        5 => 10.0,
         6 => 1000.0,
         other => panic!("no scale for $INSUNITS {other} in this test"),
     }
@@ -194,30 +198,100 @@ fn check_geometry(name: &str) {
             "{name}: no arc at {center:?} r {radius} from {p0:?} to {p1:?}"
         );
     }
-    let polylines = r["polylines"].as_array().unwrap();
+    // Polylines whose vertices all coincide are refused (and reported) by this reader.
+    let polylines: Vec<Vec<P2>> = r["polylines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|pl| {
+            pl.as_array()
+                .unwrap()
+                .iter()
+                .map(|v| pt(v, 0, s))
+                .collect::<Vec<P2>>()
+        })
+        .filter(|pl| pl.iter().any(|p| *p != pl[0]))
+        .collect();
     let ends: Vec<P2> = of_kind("LWPOLYLINE")
         .flat_map(|c| [c.start(), c.end()])
         .collect();
-    for pl in polylines {
-        for v in pl.as_array().unwrap() {
-            let p = pt(v, 0, s);
+    for pl in &polylines {
+        for p in pl {
             assert!(
-                ends.iter().any(|q| near(*q, p)),
+                ends.iter().any(|q| near(*q, *p)),
                 "{name}: no polyline vertex at {p:?}"
             );
         }
     }
     assert_eq!(
-        polylines.len() as u64,
-        *d.report.read.get("LWPOLYLINE").unwrap_or(&0) as u64,
+        polylines.len(),
+        *d.report.read.get("LWPOLYLINE").unwrap_or(&0),
         "{name}: LWPOLYLINE count"
     );
+    let ellipses = r["ellipses"].as_array().unwrap();
+    assert_eq!(
+        ellipses.len(),
+        of_kind("ELLIPSE").count(),
+        "{name}: ELLIPSE count"
+    );
+    for e in ellipses {
+        let (p0, pm, p1) = (pt(e, 0, s), pt(e, 2, s), pt(e, 4, s));
+        let hit = of_kind("ELLIPSE").any(|k| {
+            let mid = k.eval(0.5);
+            near(mid, pm)
+                && ((near(k.start(), p0) && near(k.end(), p1))
+                    || (near(k.start(), p1) && near(k.end(), p0)))
+        });
+        assert!(hit, "{name}: no ellipse through {p0:?}, {pm:?}, {p1:?}");
+    }
+    // Splines: every sampled point of each ezdxf spline lies on one of ours.
+    let splines = r["splines"].as_array().unwrap();
+    for sp in splines {
+        let pts: Vec<P2> = sp.as_array().unwrap().iter().map(|v| pt(v, 0, s)).collect();
+        let hit = of_kind("SPLINE").any(|k| {
+            pts.iter()
+                .all(|p| k.closest(*p).1 <= 1e-9 * d.bbox().diagonal())
+        });
+        assert!(hit, "{name}: no spline through {pts:?}");
+    }
+    // Hatch boundaries: every point ezdxf puts on path i lies on loop i of the region.
+    let hatches = r["hatches"].as_array().unwrap();
+    for h in hatches {
+        let handle = h["handle"].as_str().unwrap();
+        let region = d
+            .regions
+            .iter()
+            .find(|g| g.meta.source_id.as_deref() == Some(handle));
+        let region = region.unwrap_or_else(|| panic!("{name}: no region for HATCH #{handle}"));
+        let paths = h["paths"].as_array().unwrap();
+        assert_eq!(
+            region.loops.len(),
+            paths.len(),
+            "{name}: HATCH #{handle} loops"
+        );
+        for (lp, path) in region.loops.iter().zip(paths) {
+            for v in path.as_array().unwrap() {
+                let p = pt(v, 0, s);
+                let dist = lp
+                    .iter()
+                    .map(|&i| d.curves[i].curve.closest(p).1)
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    dist <= 1e-9 * d.bbox().diagonal(),
+                    "{name}: HATCH #{handle}: {p:?} is {dist} off its loop"
+                );
+            }
+        }
+    }
     println!(
-        "{name}: {} lines, {} circles, {} arcs, {} polylines agree with ezdxf",
+        "{name}: {} lines, {} circles, {} arcs, {} polylines, {} ellipses, {} splines, {} hatches agree with ezdxf",
         lines.len(),
         circles.len(),
         arcs.len(),
-        polylines.len()
+        polylines.len(),
+        ellipses.len(),
+        splines.len(),
+        hatches.len()
     );
 }
 
@@ -229,4 +303,14 @@ fn exploded_geometry_matches_ezdxf() {
     check_geometry("ezdxf_insert_bricscad_level_1.dxf");
     // One block per entity type, blocks inside blocks.
     check_geometry("qcad_entities.dxf");
+    // Elliptic arcs, open and closed splines, a spline and an ellipse next to hatches.
+    check_geometry("qcad_test_ellipses.dxf");
+    check_geometry("qcad_flange.dxf");
+    check_geometry("cq_genshi.dxf");
+    check_geometry("ezdxf_no_layouts.dxf");
+    check_geometry("ezdxf_hatches_2.dxf");
+    // Hatch boundary paths: polyline paths with islands, clockwise arc edges.
+    check_geometry("ezdxf_hatches_1.dxf");
+    check_geometry("ezdxf_clockwise_arcs_hatch.dxf");
+    check_geometry("qcad_HatchFromSelectionIslands.dxf");
 }

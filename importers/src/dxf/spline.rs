@@ -17,7 +17,7 @@
 //!   stated tangents, uses the chord `Q_1 - Q_{n-1}` across the seam as both end tangents,
 //!   so the curve closes with a continuous tangent. The banded system is solved by Gaussian
 //!   elimination with partial pivoting, in O(n). Checked against the control points that
-//!   QCAD and AutoCAD stored next to the fit points of four corpus splines (open and
+//!   the writing programs stored next to the fit points of four corpus splines (open and
 //!   closed; both, one or no end tangent): the curves agree to 1e-13 of their size.
 
 use qdconvert_geom::{Nurbs, P2};

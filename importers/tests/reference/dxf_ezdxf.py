@@ -13,15 +13,24 @@ explosion the Rust reader does, counted by source type (ezdxf's virtual_entities
 turn arcs under a non-uniform scale into ellipses, which is geometry, not a count).
 
 geometry: {"insunits": n, "lines": [[x0, y0, x1, y1]], "circles": [[cx, cy, r]],
-"arcs": [[cx, cy, r, xs, ys, xe, ye]], "polylines": [[[x, y], ...]]}, from the model space
-with INSERTs exploded recursively by virtual_entities() (for MINSERTs by multi_insert()).
+"arcs": [[cx, cy, r, xs, ys, xe, ye]], "polylines": [[[x, y], ...]],
+"ellipses": [[xs, ys, xm, ym, xe, ye]] (start, middle and end point),
+"splines": [[[x, y], ...]] (17 points along the curve),
+"hatches": [{"handle": h, "paths": [[[x, y], ...]]}] (exact points along each boundary path
+of the model-space HATCHes, in WCS: polyline vertices and bulge midpoints, points along each
+edge from ezdxf's construction tools)}, from the model space with INSERTs
+exploded recursively by virtual_entities() (for MINSERTs by multi_insert()). Splines are
+sampled only when ezdxf can evaluate them (it cannot evaluate the compact periodic layout).
 """
 
 import json
+import math
 import sys
 
 import ezdxf
 from ezdxf import recover
+from ezdxf.entities.boundary_paths import BoundaryPathType
+from ezdxf.math import Vec2, Vec3
 
 MAX_DEPTH = 32
 
@@ -85,6 +94,41 @@ def explode(entity, sink, depth):
                 sink.append(v)
 
 
+def boundary_points(bp):
+    """Exact points on a hatch boundary path, in its OCS: polyline vertices and bulge-arc
+    midpoints; for edge paths, points along each edge from ezdxf's construction tools."""
+    if bp.type == BoundaryPathType.POLYLINE:
+        v = [Vec2(x, y) for x, y, *_ in bp.vertices]
+        bulges = [b[2] if len(b) > 2 else 0.0 for b in bp.vertices]
+        out = []
+        for i, p in enumerate(v):
+            out.append(p)
+            q = v[(i + 1) % len(v)]
+            if bulges[i] and p != q:
+                d = q - p
+                # The arc's midpoint: the sagitta (bulge x half chord) right of the chord.
+                out.append(p.lerp(q) + Vec2(d.y, -d.x) * (bulges[i] / 2.0))
+        return [(p.x, p.y) for p in out]
+    out = []
+    for e in bp.edges:
+        name = e.type.name
+        if name == "LINE":
+            pts = [e.start, e.end, Vec2(e.start).lerp(Vec2(e.end))]
+        elif name == "ARC":
+            ct = e.construction_tool()
+            sweep = (ct.end_angle - ct.start_angle) % 360.0 or 360.0
+            pts = list(ct.vertices([ct.start_angle + sweep * k / 8.0 for k in range(9)]))
+        elif name == "ELLIPSE":
+            ct = e.construction_tool()
+            s, f = ct.start_param, ct.end_param
+            sweep = (f - s) % math.tau or math.tau
+            pts = list(ct.vertices([s + sweep * k / 8.0 for k in range(9)]))
+        else:  # SPLINE
+            pts = list(e.construction_tool().approximate(16))
+        out.extend((p[0], p[1]) for p in pts)
+    return out
+
+
 def geometry(path):
     doc = load(path)
     flat = []
@@ -93,7 +137,23 @@ def geometry(path):
             explode(e, flat, 0)
         else:
             flat.append(e)
-    out = {"insunits": doc.header.get("$INSUNITS", 0), "lines": [], "circles": [], "arcs": [], "polylines": []}
+    out = {
+        "insunits": doc.header.get("$INSUNITS", 0),
+        "lines": [],
+        "circles": [],
+        "arcs": [],
+        "polylines": [],
+        "ellipses": [],
+        "splines": [],
+    }
+    out["hatches"] = []
+    for h in doc.modelspace().query("HATCH"):
+        ocs, z = h.ocs(), h.dxf.elevation.z
+        paths = []
+        for bp in h.paths:
+            pts = [ocs.to_wcs(Vec3(x, y, z)) for x, y in boundary_points(bp)]
+            paths.append([[v.x, v.y] for v in pts])
+        out["hatches"].append({"handle": h.dxf.handle, "paths": paths})
     for e in flat:
         t = e.dxftype()
         if t == "LINE":
@@ -108,6 +168,18 @@ def geometry(path):
             out["arcs"].append([c.x, c.y, e.dxf.radius, s.x, s.y, f.x, f.y])
         elif t == "LWPOLYLINE":
             out["polylines"].append([[v.x, v.y] for v in e.vertices_in_wcs()])
+        elif t == "ELLIPSE":
+            ct = e.construction_tool()
+            s, f = ct.start_param, ct.end_param
+            sweep = (f - s) % math.tau or math.tau
+            pts = list(ct.vertices([s, s + sweep / 2, s + sweep]))
+            out["ellipses"].append([c for v in pts for c in (v.x, v.y)])
+        elif t == "SPLINE":
+            try:
+                pts = list(e.construction_tool().approximate(16))
+            except Exception:  # noqa: BLE001 - a layout ezdxf cannot evaluate
+                continue
+            out["splines"].append([[v.x, v.y] for v in pts])
     return out
 
 
