@@ -956,8 +956,9 @@ fn hatch_path(
                 }
             }
             BoundaryEdge::CircularArc(a) => {
-                // acadrust gives DXF clockwise edges as true angles, DWG ones as stored:
-                // 360° minus each angle, like the DXF file.
+                // A clockwise edge stores 360° minus each angle. acadrust undoes that for
+                // DXF but passes DWG values through, and DWG holds the same values as DXF
+                // (LibreDWG writes them to DXF unchanged); no corpus DWG has a hatch.
                 let (mut s, mut e) = (a.start_angle, a.end_angle);
                 if !a.counter_clockwise && source == Source::Dwg {
                     s = TAU - s;

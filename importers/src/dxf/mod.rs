@@ -30,8 +30,8 @@
 //! parallel to XY after all transforms, or whose points do not share one Z, is 3D and
 //! skipped. Entities at different (constant) elevations are projected onto XY, with a
 //! warning. `$INSUNITS` gives the unit: coordinates are converted to millimetres
-//! ([`LengthUnit::Millimetre`](crate::LengthUnit::Millimetre)); 0 or no `$INSUNITS` keeps them
-//! ([`LengthUnit::Unitless`](crate::LengthUnit::Unitless)).
+//! ([`LengthUnit::Millimetre`]); 0 or no `$INSUNITS` keeps them
+//! ([`LengthUnit::Unitless`]).
 //!
 //! # What is skipped
 //!
@@ -57,6 +57,21 @@
 //! a drawing without any 2D geometry are errors. Data after `0/EOF` is ignored; the parser's
 //! recovered errors become warnings. acadrust prints timing lines to stderr only when the
 //! `PERF` environment variable is set; this reader does not change the environment.
+//! [`read_dxf_keep_empty`] and [`read_dwg_keep_empty`] return an empty drawing (with its
+//! report) where [`read_dxf`] and [`read_dwg`] refuse a file without 2D geometry.
+//!
+//! # What the healing builder gets
+//!
+//! * Curves exactly as stored: no snapping, no merging. Joins are as exact as the file
+//!   (a bulge arc's end is computed from its centre, so it meets the next vertex to within
+//!   rounding, not bit for bit); near-miss joins stay near misses.
+//! * Duplicates: a HATCH (or SOLID) brings its own copy of its boundary, next to the LINEs,
+//!   ARCs or polylines it was often made from; the same block inserted twice at one place
+//!   gives two copies. Zero-length segments are dropped, zero-length LINEs refused.
+//! * Regions are loops of curve indices in path order, each loop closing within the file's
+//!   precision (a warning names a hatch path whose ends are more than 1e-6 of its size
+//!   apart). Hatch styles "outer" and "ignore" keep all loops even-odd, with a warning.
+//! * Polyline widths (traces) are not outlined: the centre line is read, with a warning.
 
 mod convert;
 mod guard;
