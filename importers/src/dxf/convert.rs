@@ -934,7 +934,9 @@ fn hatch_path(
     source: Source,
     dropped: &mut usize,
 ) -> Result<Vec<Curve>, String> {
-    let mut out = Vec::new();
+    // Each edge with its readings: one, or for the clockwise arcs of a DWG two (see below),
+    // the first preferred.
+    let mut out: Vec<Vec<Curve>> = Vec::new();
     for edge in &path.edges {
         match edge {
             BoundaryEdge::Polyline(pl) => {
@@ -945,58 +947,69 @@ fn hatch_path(
                     .collect();
                 // A boundary is a loop: close it whatever its flag says.
                 let closed = pl.is_closed || pts.first().map(|p| p.0) != pts.last().map(|p| p.0);
-                out.extend(bulge_segments(&pts, closed, dropped));
+                out.extend(
+                    bulge_segments(&pts, closed, dropped)
+                        .into_iter()
+                        .map(|c| vec![c]),
+                );
             }
             BoundaryEdge::Line(l) => {
                 let (a, b) = (P2::new(l.start.x, l.start.y), P2::new(l.end.x, l.end.y));
                 if a == b {
                     *dropped += 1;
                 } else {
-                    out.push(Curve::line(a, b));
+                    out.push(vec![Curve::line(a, b)]);
                 }
             }
             BoundaryEdge::CircularArc(a) => {
                 // A clockwise edge stores 360° minus each angle. acadrust undoes that for
-                // DXF but passes DWG values through, and DWG holds the same values as DXF
-                // (LibreDWG writes them to DXF unchanged); no corpus DWG has a hatch.
-                let (mut s, mut e) = (a.start_angle, a.end_angle);
-                if !a.counter_clockwise && source == Source::Dwg {
-                    s = TAU - s;
-                    e = TAU - e;
-                }
-                let sweep = if a.counter_clockwise {
-                    ccw_sweep(s, e)
-                } else {
-                    -ccw_sweep(e, s)
+                // DXF and passes DWG values through. LibreDWG writes DWG values to DXF
+                // unchanged (DWG holds the stored values), acadrust's DWG writer writes the
+                // true angles; no corpus DWG has a hatch. So a clockwise DWG arc has two
+                // readings, and the one that joins its neighbours wins.
+                let center = P2::new(a.center.x, a.center.y);
+                let arc = |s: f64, e: f64| {
+                    let sweep = if a.counter_clockwise {
+                        ccw_sweep(s, e)
+                    } else {
+                        -ccw_sweep(e, s)
+                    };
+                    Curve::arc(center, a.radius, s, sweep)
                 };
-                out.push(Curve::arc(
-                    P2::new(a.center.x, a.center.y),
-                    a.radius,
-                    s,
-                    sweep,
-                ));
+                let (s, e) = (a.start_angle, a.end_angle);
+                if !a.counter_clockwise && source == Source::Dwg {
+                    out.push(vec![arc(TAU - s, TAU - e), arc(s, e)]);
+                } else {
+                    out.push(vec![arc(s, e)]);
+                }
             }
             BoundaryEdge::EllipticArc(el) => {
                 let u = P2::new(el.major_axis_endpoint.x, el.major_axis_endpoint.y);
                 let v = u.perp() * el.minor_axis_ratio;
-                // Clockwise edges keep the stored (mirrored) parameters in both formats.
-                let (s, e) = if el.counter_clockwise {
-                    (el.start_angle, el.end_angle)
-                } else {
-                    (-el.start_angle, -el.end_angle)
+                let center = P2::new(el.center.x, el.center.y);
+                let ell = |s: f64, e: f64| {
+                    let sweep = if el.counter_clockwise {
+                        ccw_sweep(s, e)
+                    } else {
+                        -ccw_sweep(e, s)
+                    };
+                    Curve::Elliptic(EllipticArc {
+                        center,
+                        u,
+                        v,
+                        start: s,
+                        sweep,
+                    })
                 };
-                let sweep = if el.counter_clockwise {
-                    ccw_sweep(s, e)
+                let (s, e) = (el.start_angle, el.end_angle);
+                if el.counter_clockwise {
+                    out.push(vec![ell(s, e)]);
+                } else if source == Source::Dwg {
+                    // Clockwise: the stored (mirrored) parameters, as in DXF, or true ones.
+                    out.push(vec![ell(-s, -e), ell(s, e)]);
                 } else {
-                    -ccw_sweep(e, s)
-                };
-                out.push(Curve::Elliptic(EllipticArc {
-                    center: P2::new(el.center.x, el.center.y),
-                    u,
-                    v,
-                    start: s,
-                    sweep,
-                }));
+                    out.push(vec![ell(-s, -e)]);
+                }
             }
             BoundaryEdge::Spline(sp) => {
                 let nurbs = if !sp.control_points.is_empty() {
@@ -1020,11 +1033,52 @@ fn hatch_path(
                     let given = |t: P2| (t.norm() > 0.0).then_some(t);
                     spline::from_fit_points(&fit, (given(t0), given(t1)), false)?
                 };
-                out.push(Curve::Nurbs(nurbs));
+                out.push(vec![Curve::Nurbs(nurbs)]);
             }
         }
     }
-    Ok(out)
+    Ok(choose_readings(out))
+}
+
+/// Picks one reading per edge: the first, unless another joins the neighbouring edges (at
+/// least) ten times better.
+fn choose_readings(edges: Vec<Vec<Curve>>) -> Vec<Curve> {
+    let n = edges.len();
+    let end_gap = |a: &Curve, b: &Curve| {
+        let (a0, a1, b0, b1) = (a.start(), a.end(), b.start(), b.end());
+        a1.dist(b0)
+            .min(a1.dist(b1))
+            .min(a0.dist(b0))
+            .min(a0.dist(b1))
+    };
+    let mut picked: Vec<usize> = vec![0; n];
+    for i in 0..n {
+        if edges[i].len() < 2 {
+            continue;
+        }
+        let (prev, next) = (
+            &edges[(i + n - 1) % n][picked[(i + n - 1) % n]],
+            &edges[(i + 1) % n][0],
+        );
+        let cost = |c: &Curve| end_gap(prev, c) + end_gap(c, next);
+        let first = cost(&edges[i][0]);
+        if let Some((k, best)) = edges[i]
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(k, c)| (k, cost(c)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            if best * 10.0 < first {
+                picked[i] = k;
+            }
+        }
+    }
+    edges
+        .into_iter()
+        .zip(picked)
+        .map(|(mut options, k)| options.swap_remove(k))
+        .collect()
 }
 
 /// The largest distance between the end of one curve and the start of the next around a
