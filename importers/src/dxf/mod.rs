@@ -55,7 +55,9 @@
 //! without decodable records, a non-empty ENTITIES section whose model space comes back
 //! empty (an R14 model space block named `*U…` is recovered when it can be identified), and
 //! a drawing without any 2D geometry are errors. Data after `0/EOF` is ignored; the parser's
-//! recovered errors become warnings. acadrust prints timing lines to stderr only when the
+//! recovered errors become warnings. Clockwise HATCH arc edges of a DWG are read with the
+//! angles as stored (360° minus each, as in DXF), or as true angles where only that reading
+//! joins the neighbouring edges: DWG writers disagree. acadrust prints timing lines to stderr only when the
 //! `PERF` environment variable is set; this reader does not change the environment.
 //! [`read_dxf_keep_empty`] and [`read_dwg_keep_empty`] return an empty drawing (with its
 //! report) where [`read_dxf`] and [`read_dwg`] refuse a file without 2D geometry.
@@ -186,9 +188,9 @@ fn dwg_impl(path: &Path, opts: &ImportOptions, empty: Empty) -> Result<Drawing, 
     on_worker(path, move || {
         let options = DwgReadOptions {
             failsafe: true,
-            // MESH entities are skipped: keep none of their faces.
-            max_mesh_faces: Some(0),
-            max_mesh_face_indices: Some(0),
+            // MESH entities are skipped: keep few of their faces.
+            max_mesh_faces: Some(1 << 16),
+            max_mesh_face_indices: Some(1 << 18),
             // Decompressed sections may not exceed 256 times the file (and 4 GiB).
             max_decompressed_bytes: Some(len.saturating_mul(256).clamp(64 << 20, 4 << 30)),
         };
