@@ -98,6 +98,10 @@ fn rotations_by_right_angles_are_exact() {
     let c = &d.curves[0].curve;
     assert_eq!(c.start(), P2::new(-100.0, 100.0 - 90.0));
     assert_eq!(c.end(), P2::new(-100.0, 100.0 - 80.0));
+    // a transform on the root element acts inside its viewBox mapping
+    let text = r#"<svg xmlns="http://www.w3.org/2000/svg" width="100mm" height="100mm" viewBox="0 0 100 100" transform="translate(5 0)"><path d="M 10 0 L 20 0" stroke="red"/></svg>"#;
+    let d = parse(text, StrokeMode::Centerline);
+    assert_eq!(d.curves[0].curve.start(), P2::new(15.0, 100.0));
 }
 
 #[test]

@@ -40,9 +40,14 @@
 //! Strokes follow [`ImportOptions::strokes`]:
 //! - [`StrokeMode::Outline`] (the default): each stroke becomes the region it paints —
 //!   width, caps, joins, miter limit and dashes honoured — as a [`Region`] with
-//!   [`FillRule::NonZero`] whose loops are NURBS and lines (see the `stroke` module for
-//!   accuracy). Its loops self-intersect at joins and overlap where the path crosses
-//!   itself; only their nonzero union is meaningful.
+//!   [`FillRule::NonZero`] whose loops are NURBS and lines (straight segments with butt
+//!   or square caps and miter or bevel joins are exact; curved offsets are within
+//!   `1e-4 × width`, round caps and joins within `5e-4 × width`). Inner-join loops
+//!   between straight segments are cut off, but loops may still self-intersect (round
+//!   joins whose inner offsets do not cross, joins next to curves, offsets of tight
+//!   curves) and overlap where the path crosses itself or the subpaths or dashes of one
+//!   element meet: only their nonzero union is meaningful. Outline is the default because
+//!   a stroked PCB trace is copper area: the mesh must cover it.
 //! - [`StrokeMode::Centerline`]: the centre curves are kept as plain curves (embedded
 //!   edges for the builder). For a shape that is also filled they already are the
 //!   boundary of its fill region and are not repeated.
@@ -66,8 +71,9 @@
 //! drawn whole and a warning says so; markers are not drawn. Malformed XML, bad path data
 //! (`path#outline: bad path data at byte 17: unexpected character 'x'`), bad lengths,
 //! transforms or `viewBox`es, non-finite coordinates and cyclic `<use>` are errors naming
-//! the file and the element. Caps on the element count after `<use>` expansion, the
-//! nesting and `<use>` depth and the segment count refuse hostile files with an error.
+//! the file and the element. Caps refuse hostile files with an error: 4 000 000 XML
+//! nodes, 1 000 000 element renderings after `<use>` expansion, 4 000 000 path
+//! segments, elements nested 128 deep, `<use>` chained 32 deep.
 //! Compressed `.svgz` files are not read.
 
 mod path;
@@ -113,8 +119,10 @@ pub struct SvgStroke {
     pub color: Option<[u8; 3]>,
 }
 
-/// One painted shape (`path`, `rect`, `circle`, `ellipse`, `line`, `polyline`, `polygon`)
+/// One drawn shape (`path`, `rect`, `circle`, `ellipse`, `line`, `polyline`, `polygon`)
 /// in drawing coordinates, once per `<use>` instance, in document (painting) order.
+/// Shapes with neither fill nor stroke are listed too ([`SvgShape::fill`] and
+/// [`SvgShape::stroke`] say what is painted); hidden ones are not.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SvgShape {
     /// Element name, id, name, layer and fill (or stroke) colour.
@@ -141,7 +149,7 @@ impl SvgShape {
 /// The shapes of an SVG file, before regions are formed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SvgScene {
-    /// Painted shapes in painting order.
+    /// Shapes in painting order.
     pub shapes: Vec<SvgShape>,
     /// The map from the root viewport's pixels (at the dpi, y down) to drawing
     /// coordinates: the unit scale and the y flip.

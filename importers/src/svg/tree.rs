@@ -193,6 +193,8 @@ pub(crate) fn scene(
         }
     }
     let (root_m, vp, viewport_to_drawing) = w.root_transform(root)?;
+    // SVG 2 allows a transform on the root too; it acts inside the viewBox mapping
+    let root_m = root_m.then_after(&w.transform(root)?);
     let st = State {
         m: root_m,
         style: Style::default(),
