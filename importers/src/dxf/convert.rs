@@ -81,7 +81,7 @@ pub(crate) struct Converter<'a> {
     visited: usize,
     /// Distinct Z values of read entities (first few).
     elevations: Vec<f64>,
-    /// Skipped entities by reason: kind → count, and a few labels.
+    /// Entities skipped as 3D and as unsupported, kind → count.
     skipped_3d: BTreeMap<String, usize>,
     skipped_other: BTreeMap<String, usize>,
     invisible: usize,
@@ -237,15 +237,10 @@ impl<'a> Converter<'a> {
                 .iter()
                 .cloned()
                 .fold(f64::NEG_INFINITY, f64::max);
-            let more = if self.elevations.len() >= 16 {
-                "16 or more"
+            let n = if self.elevations.len() >= 16 {
+                "16 or more".to_string()
             } else {
-                ""
-            };
-            let n = if more.is_empty() {
                 self.elevations.len().to_string()
-            } else {
-                more.to_string()
             };
             let msg = format!("entities lie at {n} different elevations (Z from {lo} to {hi}); all were projected onto the XY plane");
             self.drawing.report.warn(msg);

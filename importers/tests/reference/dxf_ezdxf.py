@@ -51,7 +51,8 @@ def count_into(doc, entities, counts, stack):
     for e in entities:
         t = e.dxftype()
         counts[t] = counts.get(t, 0) + 1
-        if t != "INSERT":
+        # An invisible INSERT shows nothing: its block is not entered (as in the reader).
+        if t != "INSERT" or e.dxf.get("invisible", 0):
             continue
         attribs = len(getattr(e, "attribs", []))
         if attribs:
