@@ -423,14 +423,17 @@ pub(crate) fn arc_segment(
         rx *= s;
         ry *= s;
     }
-    // F.6.5.2: the centre in the ellipse's axes
-    let (rx2, ry2) = (rx * rx, ry * ry);
-    let num = rx2 * ry2 - rx2 * y1 * y1 - ry2 * x1 * x1;
-    let den = rx2 * y1 * y1 + ry2 * x1 * x1;
-    let mut coef = if lambda >= 1.0 || den == 0.0 {
+    // F.6.5.2: the centre in the ellipse's axes. The radicand
+    // (rx²ry² - rx²y1² - ry²x1²) / (rx²y1² + ry²x1²) is (1 - Λ) / Λ, which neither
+    // overflows nor cancels for large radii.
+    if lambda < 1e-32 && !large {
+        // radii over 1e16 times the chord: the arc is its chord to double precision
+        return Some(Seg::Line(p2));
+    }
+    let mut coef = if lambda >= 1.0 {
         0.0
     } else {
-        (num / den).max(0.0).sqrt()
+        ((1.0 - lambda) / lambda).sqrt()
     };
     if large == sweep {
         coef = -coef;
@@ -634,6 +637,19 @@ mod tests {
             assert!(on_ellipse(q, arc.center, 40.0 * scale, 30.0 * scale, 20.0).abs() < 1e-12);
         }
         assert!(arc_segment(p1, 0.0, 5.0, 0.0, false, false, p2) == Some(Seg::Line(p2)));
+        // huge radii: the small arc is its chord, the large one a huge exact ellipse
+        assert!(arc_segment(p1, 1e300, 1e300, 0.0, false, false, p2) == Some(Seg::Line(p2)));
+        let Some(Seg::Arc { arc, .. }) = arc_segment(p1, 1e12, 1e12, 0.0, true, false, p2) else {
+            panic!()
+        };
+        let c = Curve::Elliptic(arc);
+        assert!(
+            c.start().dist(p1) < 1e-3 && c.end().dist(p2) < 1e-3,
+            "{:?} {:?}",
+            c.start(),
+            c.end()
+        );
+        assert!((arc.center.dist(p1) / 1e12 - 1.0).abs() < 1e-12);
         assert!(arc_segment(p1, 5.0, 5.0, 0.0, false, false, p1).is_none());
     }
 
