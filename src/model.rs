@@ -440,6 +440,10 @@ impl ModelBuilder {
     pub fn vertex_attrs(&mut self, v: VertexId) -> &mut Attrs {
         &mut self.vertices[v.0 as usize].attrs
     }
+    /// Mutable access to a vertex's origin.
+    pub fn vertex_origin(&mut self, v: VertexId) -> &mut Origin {
+        &mut self.vertices[v.0 as usize].origin
+    }
     /// Mutable access to a face's attributes.
     pub fn face_attrs(&mut self, f: FaceId) -> &mut Attrs {
         &mut self.faces[f.0 as usize].attrs
