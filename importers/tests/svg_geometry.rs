@@ -468,6 +468,21 @@ fn stroke_modes() {
         .map(|e| e.meta.source_id.as_deref().unwrap())
         .collect();
     assert_eq!(free, ["trace", "trace"]);
+    // a filled and stroked path whose first subpath is a lone segment: that segment is
+    // no part of the fill, so it stays as a centre line
+    let mixed = doc_mm(
+        100.0,
+        100.0,
+        r#"<path d="M 0 0 L 10 0 M 0 5 L 10 5 L 10 10 Z" fill="red" stroke="black"/>"#,
+    );
+    let m = parse(&mixed, StrokeMode::Centerline);
+    assert_eq!(m.regions.len(), 1);
+    assert_eq!(m.regions[0].loops, vec![vec![0, 1, 2]]);
+    assert_eq!(m.curves.len(), 4);
+    assert_eq!(
+        m.curves[3].curve,
+        Curve::line(P2::new(0.0, 100.0), P2::new(10.0, 100.0))
+    );
     let i = parse(&text, StrokeMode::Ignore);
     assert_eq!(i.regions.len(), 1);
     assert_eq!(i.report.skipped.get("path"), Some(&1));

@@ -49,8 +49,8 @@
 //!   element meet: only their nonzero union is meaningful. Outline is the default because
 //!   a stroked PCB trace is copper area: the mesh must cover it.
 //! - [`StrokeMode::Centerline`]: the centre curves are kept as plain curves (embedded
-//!   edges for the builder). For a shape that is also filled they already are the
-//!   boundary of its fill region and are not repeated.
+//!   edges for the builder). Subpaths that bound the shape's own fill region are there
+//!   already and are not repeated.
 //! - [`StrokeMode::Ignore`]: strokes are dropped; stroke-only shapes are counted skipped.
 //!
 //! A shape both filled and stroked gives both regions, overlapping along its boundary.
@@ -231,19 +231,22 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
     let mut unpainted = 0usize;
     for shape in &scene.shapes {
         let mut produced = false;
-        let mut fill_region = false;
+        // which subpaths bound the fill region (their centre curves are then in the drawing)
+        let mut in_fill = vec![false; shape.user.len()];
         if let Some(rule) = shape.fill {
-            let loops: Vec<Vec<Curve>> = shape
-                .user
-                .iter()
-                .filter(|sp| sp.encloses_area())
-                .map(|sp| sp.curves(&shape.ctm, true))
-                .filter(|c| !c.is_empty())
-                .collect();
+            let mut loops: Vec<Vec<Curve>> = Vec::new();
+            for (k, sp) in shape.user.iter().enumerate() {
+                if sp.encloses_area() {
+                    let c = sp.curves(&shape.ctm, true);
+                    if !c.is_empty() {
+                        loops.push(c);
+                        in_fill[k] = true;
+                    }
+                }
+            }
             if !loops.is_empty() {
                 add_region(&mut d, loops, rule, shape.meta.clone());
                 produced = true;
-                fill_region = true;
             }
         }
         if let Some(st) = &shape.stroke {
@@ -274,17 +277,19 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
                     }
                 }
                 StrokeMode::Centerline => {
-                    if !fill_region {
-                        let meta = Meta {
-                            color: st.color,
-                            ..shape.meta.clone()
-                        };
-                        for c in shape.subpaths.iter().flat_map(|sp| sp.curves.iter()) {
+                    let meta = Meta {
+                        color: st.color,
+                        ..shape.meta.clone()
+                    };
+                    for (k, sp) in shape.subpaths.iter().enumerate() {
+                        if in_fill[k] {
+                            produced = true;
+                            continue;
+                        }
+                        for c in &sp.curves {
                             d.add_curve(c.clone(), meta.clone());
                             produced = true;
                         }
-                    } else {
-                        produced = true;
                     }
                 }
                 StrokeMode::Ignore => {
