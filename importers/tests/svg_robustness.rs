@@ -160,13 +160,20 @@ fn svg(body: &str) -> String {
 
 #[test]
 fn deep_nesting_is_refused() {
-    let n = 20_000;
+    let n = 500_000;
     let text = svg(&format!(
         "{}<rect width=\"1\" height=\"1\"/>{}",
         "<g>".repeat(n),
         "</g>".repeat(n)
     ));
     expect_err(&text, "nested more than");
+    // definitions nested as deep are only scanned, never drawn: no error, no overflow
+    let text = svg(&format!(
+        "<defs>{}<linearGradient/>{}</defs><rect width=\"1\" height=\"1\"/>",
+        "<g>".repeat(n),
+        "</g>".repeat(n)
+    ));
+    run(&text).unwrap();
     // moderate nesting is fine
     let text = svg(&format!(
         "{}<rect width=\"1\" height=\"1\"/>{}",

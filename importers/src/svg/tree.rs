@@ -532,16 +532,20 @@ impl<'a, 'input> Walk<'a, 'input> {
     /// Counts the resource elements inside `defs` or a `symbol` as skipped (graphics
     /// there are templates, counted where they are used).
     fn resources(&mut self, node: Node<'a, 'input>) {
-        for c in node.children().filter(|c| c.is_element()) {
-            let name = c.tag_name().name();
-            if !is_svg(c) {
-                self.report.count_skipped(&report_name(c));
-            } else if RESOURCES.contains(&name) {
-                self.report.count_skipped(name);
-            } else if name == "style" {
-                self.report.count_read(name);
-            } else if matches!(name, "g" | "defs" | "symbol" | "a" | "switch") {
-                self.resources(c);
+        // an explicit stack: definitions may nest as deep as the XML does
+        let mut stack = vec![node];
+        while let Some(n) = stack.pop() {
+            for c in n.children().filter(|c| c.is_element()) {
+                let name = c.tag_name().name();
+                if !is_svg(c) {
+                    self.report.count_skipped(&report_name(c));
+                } else if RESOURCES.contains(&name) {
+                    self.report.count_skipped(name);
+                } else if name == "style" {
+                    self.report.count_read(name);
+                } else if matches!(name, "g" | "defs" | "symbol" | "a" | "switch") {
+                    stack.push(c);
+                }
             }
         }
     }
