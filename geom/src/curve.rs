@@ -485,6 +485,7 @@ impl Curve {
         }
     }
 
+    #[allow(clippy::too_many_arguments)] // a recursion over one interval and its end points
     fn flatten_rec(
         &self,
         a: f64,

@@ -16,6 +16,9 @@
 //! bit for bit); a crossing reported for a polyline at one of its vertices is that vertex's
 //! parameter exactly; every function is deterministic and free of global state.
 
+// `!(a > b)` is used on purpose: it is true for NaN, which must be rejected too.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod affine;
 mod curve;
 mod nurbs;

@@ -147,8 +147,9 @@ impl Nurbs {
                 } else {
                     (t - knots[i]) / den
                 };
-                for c in 0..3 {
-                    d[j][c] = (1.0 - a) * d[j - 1][c] + a * d[j][c];
+                let prev = d[j - 1];
+                for (c, v) in d[j].iter_mut().enumerate() {
+                    *v = (1.0 - a) * prev[c] + a * *v;
                 }
             }
         }
