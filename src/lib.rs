@@ -14,6 +14,7 @@ pub mod model;
 pub mod predicates;
 pub mod quadtree;
 pub mod quality;
+pub mod report;
 pub mod triangulate;
 
 pub use engine::{mesh_model, EngineError, MeshOptions, MeshStats, Meshed};
