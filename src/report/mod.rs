@@ -32,7 +32,11 @@
 //!   560 × 560 raster instead (in the quality view each pixel shows the worst Q touching
 //!   it). Either is said in the picture. So the SVG of any mesh stays near or below
 //!   2.5 MB plus its model curves (whose path is rounded to the view grid, so it grows
-//!   with their drawn length, not their element count).
+//!   with their drawn length, not their element count). Measured (tests `report_large`,
+//!   `report_huge`, debug build): a regular grid of 10^6 triangles gives a 7 kB SVG,
+//!   the same grid with moved nodes (every neighbour a different Q class) 0.3 MB, each
+//!   in 0.7 s; 10^7 triangles take 5 s and 0.2 MB, with a working memory of about
+//!   half the mesh's own size.
 //! - **Atomic**: the file is written to a temporary file in its directory, synced and
 //!   renamed over the destination; on failure the destination is left as it was.
 //! - **No panics**: a mesh whose vectors disagree in length, whose elements name missing

@@ -193,6 +193,32 @@ impl Walker {
     }
 }
 
+/// Edge keys gathered before a cancelling pass (3 per triangle; 24 MB of scratch).
+const CHUNK_KEYS: usize = 3 << 20;
+
+/// Sorts directed edge keys and cancels opposite pairs in place: what remains is, per
+/// undirected edge, |forward − backward| keys in the direction of the majority.
+fn cancel(keys: &mut Vec<u64>) {
+    keys.sort_unstable();
+    let mut w = 0;
+    let mut i = 0;
+    while i < keys.len() {
+        let edge = keys[i] >> 1;
+        let mut net: i64 = 0;
+        while i < keys.len() && keys[i] >> 1 == edge {
+            net += if keys[i] & 1 == 0 { 1 } else { -1 };
+            i += 1;
+        }
+        let key = (edge << 1) | u64::from(net < 0);
+        // |net| ≤ the run's length, so writing stays behind reading.
+        for _ in 0..net.unsigned_abs() {
+            keys[w] = key;
+            w += 1;
+        }
+    }
+    keys.truncate(w);
+}
+
 /// Path data of the union of `triangles` (packed view points), for the nonzero fill rule.
 /// `keys` is scratch space, reused between calls.
 pub(crate) fn region(
@@ -201,6 +227,11 @@ pub(crate) fn region(
     out: &mut String,
 ) {
     // Key: undirected edge (low point, high point) and one bit for the direction.
+    // Cancelling is adding chains, so it can be done chunk by chunk: each chunk's
+    // remainder joins the pool, and the pool is cancelled again at the end. That bounds
+    // the scratch memory by the chunk for meshes in a spatially coherent order (the
+    // quadtree's), with the same result for any order.
+    let mut pool: Vec<u64> = Vec::new();
     keys.clear();
     for t in triangles {
         for k in 0..3 {
@@ -215,25 +246,30 @@ pub(crate) fn region(
             };
             keys.push(key);
         }
-    }
-    keys.sort_unstable();
-    let mut half: Vec<(u32, u32, u32)> = Vec::new();
-    let mut i = 0;
-    while i < keys.len() {
-        let edge = keys[i] >> 1;
-        let mut net: i64 = 0;
-        while i < keys.len() && keys[i] >> 1 == edge {
-            net += if keys[i] & 1 == 0 { 1 } else { -1 };
-            i += 1;
-        }
-        let lo = ((edge >> 30) & 0x3fff_ffff) as u32;
-        let hi = (edge & 0x3fff_ffff) as u32;
-        let (from, to) = if net > 0 { (lo, hi) } else { (hi, lo) };
-        for _ in 0..net.unsigned_abs() {
-            let id = half.len() as u32;
-            half.push((from, to, id));
+        if keys.len() >= CHUNK_KEYS {
+            cancel(keys);
+            pool.extend_from_slice(keys);
+            keys.clear();
         }
     }
+    cancel(keys);
+    if !pool.is_empty() {
+        pool.extend_from_slice(keys);
+        cancel(&mut pool);
+        std::mem::swap(keys, &mut pool);
+    }
+    drop(pool);
+    let half: Vec<(u32, u32, u32)> = keys
+        .iter()
+        .enumerate()
+        .map(|(id, &key)| {
+            let edge = key >> 1;
+            let lo = ((edge >> 30) & 0x3fff_ffff) as u32;
+            let hi = (edge & 0x3fff_ffff) as u32;
+            let (from, to) = if key & 1 == 0 { (lo, hi) } else { (hi, lo) };
+            (from, to, id as u32)
+        })
+        .collect();
     let count = half.len();
     let mut w = Walker::new(half, count);
     let mut points: Vec<u32> = Vec::new();
@@ -301,7 +337,7 @@ pub(crate) fn strokes(segments: impl Iterator<Item = [u32; 2]>, out: &mut String
 /// class among the triangles covering its centre or having a vertex in it; pixels no
 /// triangle touches are transparent. Returns PNG bytes, or `None` if the encoder fails.
 pub(crate) fn raster(
-    triangles: &[[u32; 3]],
+    triangles: impl Iterator<Item = [u32; 3]>,
     class: &[u32],
     colours: &[Rgb],
     size: u32,
@@ -310,7 +346,7 @@ pub(crate) fn raster(
     let upp = i64::from(super::scene::UNITS_PER_PX);
     let mut grid = vec![u32::MAX; n * n];
     let last = i64::from(size) - 1;
-    for (t, &c) in triangles.iter().zip(class) {
+    for (t, &c) in triangles.zip(class) {
         let v = t.map(|p| {
             let (x, y) = unpack(p);
             (i64::from(x), i64::from(y))
@@ -452,6 +488,46 @@ mod tests {
     }
 
     #[test]
+    fn chunked_cancelling_gives_the_same_outline_in_any_order() {
+        // 2.1 million triangles (more than one chunk) tiling a 1050 × 1000 rectangle.
+        let (nx, ny) = (1050, 1000);
+        let tris: Vec<[u32; 3]> = (0..ny)
+            .flat_map(|j| {
+                (0..nx).flat_map(move |i| {
+                    let (a, b, c, e) = (p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1));
+                    [[a, b, c], [a, c, e]]
+                })
+            })
+            .collect();
+        assert!(3 * tris.len() > CHUNK_KEYS);
+        let mut keys = Vec::new();
+        let mut d = String::new();
+        region(tris.iter().copied(), &mut keys, &mut d);
+        assert_eq!(d, "M0 0h1050v1000h-1050z");
+        // Every other triangle first: each chunk leaves a checkerboard of edges behind.
+        let mut d2 = String::new();
+        let odd_even = tris.iter().step_by(2).chain(tris.iter().skip(1).step_by(2));
+        region(odd_even.copied(), &mut keys, &mut d2);
+        assert_eq!(d2, d);
+    }
+
+    #[test]
+    fn cancel_keeps_the_net_multiplicity() {
+        let k = |e: u64, back: bool| (e << 1) | u64::from(back);
+        let mut keys = vec![
+            k(5, false),
+            k(5, true),
+            k(5, false),
+            k(7, true),
+            k(7, true),
+            k(9, false),
+            k(9, true),
+        ];
+        cancel(&mut keys);
+        assert_eq!(keys, vec![k(5, false), k(7, true), k(7, true)]);
+    }
+
+    #[test]
     fn strokes_draw_shared_edges_once_in_chains() {
         // Two triangles of a square: five distinct edges, one chain.
         let segs = [
@@ -500,7 +576,7 @@ mod tests {
         let big = [p(0, 0), p(0, 20), p(20, 0)];
         let big2 = [p(20, 0), p(0, 20), p(20, 20)];
         let sliver = [p(15, 15), p(16, 15), p(15, 16)];
-        let png = raster(&[big, big2, sliver], &[1, 1, 0], &colours, 2).expect("png");
+        let png = raster([big, big2, sliver].into_iter(), &[1, 1, 0], &colours, 2).expect("png");
         let pm = resvg::tiny_skia::Pixmap::decode_png(&png).expect("decodes");
         let px: Vec<(u8, u8, u8)> = pm
             .pixels()

@@ -99,11 +99,11 @@ impl Fit {
 }
 
 /// Everything the drawing needs, checked and precomputed.
-pub(crate) struct Scene {
-    /// Triangles as packed view points.
-    pub triangles: Vec<[u32; 3]>,
-    /// Line elements as packed view points.
-    pub lines: Vec<[u32; 2]>,
+pub(crate) struct Scene<'a> {
+    /// The mesh (checked: every element's nodes exist).
+    mesh: &'a Mesh,
+    /// View coordinates of every node, packed (see [`super::paths::pack`]).
+    points: Vec<u32>,
     /// Legend class of each triangle in the group view.
     pub group_class: Vec<u32>,
     /// The legend, in class order.
@@ -252,10 +252,10 @@ fn groups(mesh: &Mesh) -> (Vec<u32>, Vec<LegendEntry>) {
     (class, legend)
 }
 
-impl Scene {
+impl<'a> Scene<'a> {
     /// Checks the mesh and prepares both views for a square of `size` units with `margin`
     /// units left free on every side.
-    pub(crate) fn new(mesh: &Mesh, size: f64, margin: f64) -> Result<Scene, ReportError> {
+    pub(crate) fn new(mesh: &'a Mesh, size: f64, margin: f64) -> Result<Scene<'a>, ReportError> {
         check(mesh)?;
         let fit = match used_bbox(mesh) {
             Some((min, max)) => Fit::new(min, max, size, margin),
@@ -269,16 +269,6 @@ impl Scene {
                 super::paths::pack(x, y)
             })
             .collect();
-        let triangles = mesh
-            .triangles
-            .iter()
-            .map(|t| t.map(|v| points[v as usize]))
-            .collect();
-        let lines = mesh
-            .lines
-            .iter()
-            .map(|l| l.map(|v| points[v as usize]))
-            .collect();
         let (group_class, legend) = groups(mesh);
         let mut histogram = [0u64; BINS];
         let quality_class = mesh
@@ -291,14 +281,49 @@ impl Scene {
             })
             .collect();
         Ok(Scene {
-            triangles,
-            lines,
+            mesh,
+            points,
             group_class,
             legend,
             quality_class,
             histogram,
             node_count: mesh.nodes.len(),
         })
+    }
+}
+
+impl Scene<'_> {
+    /// Number of triangles.
+    pub(crate) fn triangle_count(&self) -> usize {
+        self.mesh.triangles.len()
+    }
+
+    /// Number of line elements.
+    pub(crate) fn line_count(&self) -> usize {
+        self.mesh.lines.len()
+    }
+
+    /// Triangle `t` as packed view points (`t` in range: callers iterate the mesh's).
+    pub(crate) fn triangle(&self, t: usize) -> [u32; 3] {
+        match self.mesh.triangles.get(t) {
+            Some(tri) => tri.map(|v| self.point(v)),
+            None => [0; 3],
+        }
+    }
+
+    /// Every triangle as packed view points, in mesh order.
+    pub(crate) fn triangles(&self) -> impl Iterator<Item = [u32; 3]> + '_ {
+        self.mesh.triangles.iter().map(|t| t.map(|v| self.point(v)))
+    }
+
+    /// Every line element as packed view points, in mesh order.
+    pub(crate) fn lines(&self) -> impl Iterator<Item = [u32; 2]> + '_ {
+        self.mesh.lines.iter().map(|l| l.map(|v| self.point(v)))
+    }
+
+    /// Packed view point of node `v` (checked in range by [`Scene::new`]).
+    fn point(&self, v: u32) -> u32 {
+        self.points.get(v as usize).copied().unwrap_or(0)
     }
 }
 

@@ -150,7 +150,7 @@ enum Kind {
 /// data of the triangle edges, when they are drawn. Appends to `notes` what was simplified.
 fn view(
     out: &mut String,
-    scene: &Scene,
+    scene: &Scene<'_>,
     kind: Kind,
     (x, y): (f64, f64),
     edges: Option<&str>,
@@ -205,7 +205,7 @@ fn view(
         d.clear();
         let members = order[start[c]..start[c + 1]].iter();
         paths::region(
-            members.map(|&t| scene.triangles[t as usize]),
+            members.map(|&t| scene.triangle(t as usize)),
             &mut keys,
             &mut d,
         );
@@ -225,7 +225,7 @@ fn view(
     }
     drop(keys);
     if over_budget {
-        let png = paths::raster(&scene.triangles, class, &colours, VIEW_PX)
+        let png = paths::raster(scene.triangles(), class, &colours, VIEW_PX)
             .ok_or_else(|| ReportError::Render("cannot encode the raster view".into()))?;
         let _ = writeln!(
             out,
@@ -246,22 +246,28 @@ fn view(
     } else {
         out.push_str(&fills);
     }
-    if let Some(e) = edges {
-        let _ = writeln!(
-            out,
-            "<path fill=\"none\" stroke=\"#222\" stroke-opacity=\"0.75\" stroke-width=\"5\" stroke-linejoin=\"round\" d=\"{e}\"/>"
-        );
+    // The edges are the same in both views (same local coordinates): the group view
+    // defines them, the quality view reuses them.
+    match (edges, kind) {
+        (Some(e), Kind::Groups) => {
+            let _ = writeln!(
+                out,
+                "<path id=\"edges\" fill=\"none\" stroke=\"#222\" stroke-opacity=\"0.75\" stroke-width=\"5\" stroke-linejoin=\"round\" d=\"{e}\"/>"
+            );
+        }
+        (Some(_), Kind::Quality) => out.push_str("<use href=\"#edges\"/>\n"),
+        (None, _) => {}
     }
-    if kind == Kind::Groups && !scene.lines.is_empty() {
+    if kind == Kind::Groups && scene.line_count() > 0 {
         let mut c = String::new();
-        paths::strokes(scene.lines.iter().copied(), &mut c);
+        paths::strokes(scene.lines(), &mut c);
         let _ = writeln!(
             out,
             "<path fill=\"none\" stroke=\"#000\" stroke-width=\"18\" stroke-linecap=\"round\" stroke-linejoin=\"round\" d=\"{c}\"/>"
         );
     }
     out.push_str("</g>\n");
-    if scene.triangles.is_empty() {
+    if scene.triangle_count() == 0 {
         let style = Style {
             size: 18.0,
             anchor: "middle",
@@ -274,7 +280,7 @@ fn view(
 }
 
 /// The legend of the group view below `(x, y)`; returns its height.
-fn legend(out: &mut String, scene: &Scene, (x, y): (f64, f64)) -> f64 {
+fn legend(out: &mut String, scene: &Scene<'_>, (x, y): (f64, f64)) -> f64 {
     let col_w = f64::from(VIEW_PX) / 2.0;
     let row_h = 20.0;
     let n = scene.legend.len();
@@ -581,14 +587,13 @@ fn table(out: &mut String, rows: &[(String, String)], (x, y): (f64, f64), w: f64
 pub(crate) fn document(input: &ReportInput<'_>, with_table: bool) -> Result<String, ReportError> {
     let units = f64::from(VIEW_PX) * f64::from(UNITS_PER_PX);
     let scene = Scene::new(input.mesh, units, VIEW_MARGIN_PX * f64::from(UNITS_PER_PX))?;
-    let nt = scene.triangles.len();
+    let nt = scene.triangle_count();
     let mut notes: Vec<String> = Vec::new();
     let edges = if nt <= EDGE_LIMIT {
         let mut e = String::new();
         paths::strokes(
             scene
-                .triangles
-                .iter()
+                .triangles()
                 .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]]),
             &mut e,
         );
@@ -689,7 +694,7 @@ pub(crate) fn document(input: &ReportInput<'_>, with_table: bool) -> Result<Stri
         "{} triangles · {} nodes · {} line elements · {} legend entries",
         grouped(nt as u64),
         grouped(scene.node_count as u64),
-        grouped(scene.lines.len() as u64),
+        grouped(scene.line_count() as u64),
         grouped(scene.legend.len() as u64)
     );
     text(&mut out, LEFT_X, 56.0, &BODY, &summary);
