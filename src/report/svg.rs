@@ -453,19 +453,36 @@ fn histogram(out: &mut String, counts: &[u64; BINS], (x, y): (f64, f64), w: f64)
         if n == 0 {
             continue;
         }
-        let top_y = yof(n);
+        // A non-empty bin is at least 2 pixels tall, so a few bad triangles among many
+        // still show; short bars carry their count.
+        let top_y = yof(n).min(bottom - 2.0);
         let _ = writeln!(
             out,
             "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{}\" stroke=\"#333\" stroke-width=\"0.5\"><title>Q {:.2}–{:.2}: {} triangles</title></rect>",
             px(left + bw * b as f64 + 1.0),
             px(top_y),
             px(bw - 2.0),
-            px((bottom - top_y).max(0.5)),
+            px(bottom - top_y),
             bin_colour(b).hex(),
             b as f64 / BINS as f64,
             (b + 1) as f64 / BINS as f64,
             grouped(n)
         );
+        if bottom - top_y < 12.0 && n < 1000 {
+            let label = Style {
+                size: 9.0,
+                anchor: "middle",
+                bold: false,
+                fill: "#222",
+            };
+            text(
+                out,
+                left + bw * (b as f64 + 0.5),
+                top_y - 3.0,
+                &label,
+                &n.to_string(),
+            );
+        }
     }
     let _ = writeln!(
         out,
