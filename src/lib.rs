@@ -6,11 +6,14 @@
 //! CAD file through the importers and the healing builder), then [`engine::mesh_model`],
 //! then write the [`qdconvert_exporters::Mesh`] with the exporters crate.
 
+pub mod attrs;
 pub mod check;
 mod classify;
 pub mod engine;
 pub mod geometry;
+pub mod heal;
 pub mod model;
+pub mod pipeline;
 pub mod predicates;
 pub mod quadtree;
 pub mod quality;

@@ -1,0 +1,279 @@
+//! Argument definitions. The help text, shell completions and the man page are generated
+//! from these same definitions.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+pub const EXAMPLES: &str = "\
+Examples:
+  qdconvert board.step --mcp 7 -o board.vtu
+      mesh the board face of a STEP file at quadtree depth 7, write VTK
+  qdconvert part.dxf -o part.msh
+      automatic size: every edge resolved from its length, Gmsh 4.1 output
+  qdconvert antenna.dxf --regions all --exterior 0.5 --fmcp 6 -o antenna.msh
+      every closed region its own face, plus the air box around it
+  qdconvert drawings/ --recursive --out-dir meshes --format vtu -j 2
+      batch: every supported file below drawings/, converted in parallel
+  qdconvert board.dxf --attrs sizes.toml --stats stats.json --report board.html -o board.msh
+      per-entity sizes from a file, statistics as JSON, pictures as HTML
+  qdconvert inspect board.step
+      what the file holds, what healing would do, and the predicted mesh size";
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "qdconvert",
+    version,
+    about = "Turn CAD files (STEP, IGES, DXF, DWG, SVG) into finite-element meshes (Gmsh .msh, VTK .vtu, .obj, glTF)",
+    long_about = "Turn CAD files into finite-element meshes with the combined quadtree/Delaunay method: \
+a 2:1-balanced quadtree refined to each entity's mesh control parameter (MCP, a depth), every cell \
+triangulated on its own, every node and element classified on the model entity it lies on.\n\n\
+Inputs: .step/.stp/.p21, .iges/.igs, .dxf, .dwg, .svg. Outputs (from the extension): .msh, .vtu, .pvtu, \
+.obj, .gltf, .glb.\n\nSVG strokes become the area they paint by default (--strokes outline): a KiCad \
+trace is copper.",
+    after_help = EXAMPLES,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub convert: ConvertArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Show what a file holds, what healing would do, and the predicted mesh size.
+    Inspect(InspectArgs),
+    /// Print a shell completion script.
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Write the man page (qdconvert.1) into a directory.
+    Man {
+        /// Directory to write into.
+        #[arg(default_value = ".")]
+        dir: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    /// The file to inspect.
+    pub input: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// Input files or directories.
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output file (one input); the format follows its extension.
+    #[arg(short, long, value_name = "OUTPUT", conflicts_with = "out_dir")]
+    pub output: Option<PathBuf>,
+    /// Output directory (any number of inputs): DIR/<input stem>.<format>.
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+    /// Output format with --out-dir: msh, vtu, pvtu, obj, gltf or glb [default: msh].
+    #[arg(long, value_name = "EXT", requires = "out_dir")]
+    pub format: Option<String>,
+    /// Descend into directories given as inputs.
+    #[arg(short, long)]
+    pub recursive: bool,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub write: WriteArgs,
+    /// Write statistics as JSON (keys in the README).
+    #[arg(long, value_name = "FILE.json")]
+    pub stats: Option<PathBuf>,
+    /// Write the heal report as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    pub heal_report: Option<PathBuf>,
+    /// Draw the mesh (by physical group and by quality), the quality histogram and the
+    /// statistics: .svg, .png or .html.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    /// Threads [default: all cores].
+    #[arg(short = 'j', long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// No progress bars and no summary lines; errors are still printed.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// Options that decide the model and its mesh (shared by conversion and inspect).
+#[derive(Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// MCP of every face as a quadtree depth (edges and vertices inherit it).
+    #[arg(long, value_name = "N", help_heading = "Mesh size")]
+    pub mcp: Option<u8>,
+    /// MCP of every face as a cell size in model units (eq. 2.1).
+    #[arg(
+        long,
+        value_name = "LENGTH",
+        conflicts_with = "mcp",
+        help_heading = "Mesh size"
+    )]
+    pub mcp_size: Option<f64>,
+    /// MCP of every vertex (depth).
+    #[arg(long, value_name = "N", help_heading = "Mesh size")]
+    pub vmcp: Option<u8>,
+    /// MCP of every edge (depth).
+    #[arg(long, value_name = "N", help_heading = "Mesh size")]
+    pub emcp: Option<u8>,
+    /// MCP of every face (depth); same as --mcp.
+    #[arg(long, value_name = "N", conflicts_with_all = ["mcp", "mcp_size"], help_heading = "Mesh size")]
+    pub fmcp: Option<u8>,
+    /// Deepest quadtree level [default: 24].
+    #[arg(long, value_name = "N", help_heading = "Mesh size")]
+    pub max_depth: Option<u8>,
+    /// Per-entity attributes (MCP, merge tolerance, physical name, remove) from a TOML file.
+    #[arg(long, value_name = "FILE.toml", help_heading = "Mesh size")]
+    pub attrs: Option<PathBuf>,
+    /// Also mesh the air around the model, as its own region; MARGIN is the space added on
+    /// each side as a fraction of the model's size [default when given: 0.25].
+    #[arg(long, value_name = "MARGIN", num_args = 0..=1, default_missing_value = "0.25", help_heading = "Regions")]
+    pub exterior: Option<f64>,
+    /// MCP of the exterior region (depth) with --exterior.
+    #[arg(
+        long,
+        value_name = "N",
+        requires = "exterior",
+        help_heading = "Regions"
+    )]
+    pub exterior_mcp: Option<u8>,
+    /// Which closed regions are faces: evenodd (a plate's holes are holes) or all (every
+    /// region its own face, for multi-material models).
+    #[arg(long, value_enum, default_value_t = RegionsArg::Evenodd, help_heading = "Regions")]
+    pub regions: RegionsArg,
+    /// STEP/IGES: the plane to mesh: auto (the largest planar faces), z=VALUE, or
+    /// X,Y,Z,NX,NY,NZ (a point and a normal; solids are cut by it).
+    #[arg(
+        long,
+        value_name = "PLANE",
+        default_value = "auto",
+        help_heading = "Input"
+    )]
+    pub plane: String,
+    /// STEP/IGES: faces to keep, by index or name, comma separated.
+    #[arg(
+        long,
+        value_name = "LIST",
+        value_delimiter = ',',
+        help_heading = "Input"
+    )]
+    pub faces: Vec<String>,
+    /// Healing tolerance in model units [default: derived from the drawing].
+    #[arg(long, value_name = "T", help_heading = "Input")]
+    pub heal_tol: Option<f64>,
+    /// SVG: what strokes become.
+    #[arg(long, value_enum, default_value_t = StrokesArg::Outline, help_heading = "Input")]
+    pub strokes: StrokesArg,
+    /// SVG: pixels per inch for px and unitless lengths.
+    #[arg(
+        long,
+        value_name = "DPI",
+        default_value_t = 96.0,
+        help_heading = "Input"
+    )]
+    pub dpi: f64,
+    /// Layers whose closed loops cut holes (comma separated).
+    #[arg(
+        long,
+        value_name = "LAYERS",
+        value_delimiter = ',',
+        help_heading = "Input"
+    )]
+    pub hole_layers: Vec<String>,
+    /// Layers whose closed loops are faces marked for removal, e.g. DRILL (comma separated).
+    #[arg(
+        long,
+        value_name = "LAYERS",
+        value_delimiter = ',',
+        help_heading = "Input"
+    )]
+    pub remove_layers: Vec<String>,
+    /// Layers left out entirely (comma separated).
+    #[arg(
+        long,
+        value_name = "LAYERS",
+        value_delimiter = ',',
+        help_heading = "Input"
+    )]
+    pub ignore_layers: Vec<String>,
+    /// Split the mesh into N subdomains along quadtree cell sides (flat interfaces).
+    #[arg(long, value_name = "N", default_value_t = 1, help_heading = "Output")]
+    pub partitions: u32,
+}
+
+/// Writer options.
+#[derive(Args, Debug, Clone)]
+pub struct WriteArgs {
+    /// Binary output (.msh; .vtu is binary by default).
+    #[arg(long, conflicts_with = "ascii", help_heading = "Output")]
+    pub binary: bool,
+    /// Text output (.vtu: inline ASCII arrays).
+    #[arg(long, help_heading = "Output")]
+    pub ascii: bool,
+    /// Gmsh file version.
+    #[arg(long, value_enum, default_value_t = MshVersionArg::V41, help_heading = "Output")]
+    pub msh_version: MshVersionArg,
+    /// Coordinates: 2d (the model plane) or 3d (mapped back through the STEP/IGES plane).
+    #[arg(long, value_enum, default_value_t = CoordsArg::D2, help_heading = "Output")]
+    pub coords: CoordsArg,
+    /// .vtu: also write the line elements along model curves.
+    #[arg(long, help_heading = "Output")]
+    pub vtk_lines: bool,
+    /// .msh: only elements in physical groups, as Gmsh saves by default.
+    #[arg(long, help_heading = "Output")]
+    pub physical_only: bool,
+    /// .gltf: binary buffer in a .bin file beside it instead of embedded.
+    #[arg(long, help_heading = "Output")]
+    pub gltf_sidecar: bool,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RegionsArg {
+    /// Even-odd nesting of closed loops (or the file's own filled regions).
+    Evenodd,
+    /// Every bounded region its own face.
+    All,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StrokesArg {
+    /// A stroke becomes the region it paints (width, caps, joins).
+    Outline,
+    /// A stroke keeps its centre curve, as an edge.
+    Centerline,
+    /// Strokes are ignored.
+    Ignore,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MshVersionArg {
+    /// 4.1
+    #[value(name = "4.1")]
+    V41,
+    /// 2.2
+    #[value(name = "2.2")]
+    V22,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CoordsArg {
+    /// The model's plane.
+    #[value(name = "2d")]
+    D2,
+    /// 3D through the source plane.
+    #[value(name = "3d")]
+    D3,
+}

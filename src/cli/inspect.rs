@@ -1,0 +1,173 @@
+//! `qdconvert inspect`: what a file holds, what healing does to it, and the size of the
+//! mesh the given options would make.
+
+use super::args::InspectArgs;
+use super::{options, read_input};
+use anyhow::Result;
+use qdconvert::model::Side;
+use qdconvert::pipeline;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Serialize)]
+struct FaceInfo {
+    id: usize,
+    layer: Option<String>,
+    name: Option<String>,
+    holes: usize,
+    edges: usize,
+    embedded_edges: usize,
+    area: f64,
+    removed: bool,
+}
+
+#[derive(Serialize)]
+struct Inspection {
+    file: String,
+    unit: String,
+    extent: [f64; 4],
+    plane: Option<qdconvert_importers::Plane3>,
+    read: BTreeMap<String, usize>,
+    skipped: BTreeMap<String, usize>,
+    layers: BTreeMap<String, usize>,
+    regions: usize,
+    warnings: Vec<String>,
+    heal_summary: String,
+    heal: serde_json::Value,
+    vertices: usize,
+    edges: usize,
+    faces: Vec<FaceInfo>,
+    attr_warnings: Vec<String>,
+}
+
+pub fn run(a: &InspectArgs) -> Result<()> {
+    let opts = options(&a.model, None)?;
+    let (drawing, t_import) = read_input(&a.input, &opts)?;
+    let mut layers = BTreeMap::new();
+    for e in &drawing.curves {
+        *layers
+            .entry(e.meta.layer.clone().unwrap_or_else(|| "(none)".into()))
+            .or_insert(0usize) += 1;
+    }
+    let bb = drawing.bbox();
+    let p = pipeline::prepare(drawing, &opts, t_import)?;
+    let m = &p.model;
+    let faces: Vec<FaceInfo> = m
+        .faces
+        .iter()
+        .enumerate()
+        .map(|(i, f)| FaceInfo {
+            id: i,
+            layer: f.origin.layer.clone(),
+            name: f.origin.name.clone(),
+            holes: f.holes.len(),
+            edges: f.outer.uses.len() + f.holes.iter().map(|h| h.uses.len()).sum::<usize>(),
+            embedded_edges: f.embedded_edges.len(),
+            area: face_area(m, i),
+            removed: f.attrs.remove,
+        })
+        .collect();
+    let ins = Inspection {
+        file: a.input.display().to_string(),
+        unit: match p.drawing.unit {
+            qdconvert_importers::LengthUnit::Millimetre => "mm".into(),
+            qdconvert_importers::LengthUnit::Unitless => "(none stated)".into(),
+        },
+        extent: [bb.min.x, bb.min.y, bb.max.x, bb.max.y],
+        plane: p.drawing.plane,
+        read: p.drawing.report.read.clone(),
+        skipped: p.drawing.report.skipped.clone(),
+        layers,
+        regions: p.drawing.regions.len(),
+        warnings: p.drawing.report.warnings.clone(),
+        heal_summary: p.heal_report.summary(),
+        heal: serde_json::to_value(&p.heal_report.counts)?,
+        vertices: m.vertices.len(),
+        edges: m.edges.len(),
+        faces,
+        attr_warnings: p.attr_warnings.clone(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&ins)?);
+        return Ok(());
+    }
+    println!("file      {}", ins.file);
+    println!("unit      {}", ins.unit);
+    println!(
+        "extent    x {} .. {}, y {} .. {}",
+        ins.extent[0], ins.extent[2], ins.extent[1], ins.extent[3]
+    );
+    if let Some(pl) = ins.plane {
+        println!(
+            "plane     origin {:?}, x axis {:?}, y axis {:?}",
+            pl.origin, pl.u, pl.v
+        );
+    }
+    println!("read      {}", counts(&ins.read));
+    if !ins.skipped.is_empty() {
+        println!("skipped   {}", counts(&ins.skipped));
+    }
+    println!("layers    {}", counts(&ins.layers));
+    println!("regions   {}", ins.regions);
+    for w in &ins.warnings {
+        println!("warning   {w}");
+    }
+    println!("healing   {}", ins.heal_summary);
+    println!(
+        "model     {} vertices, {} edges, {} faces",
+        ins.vertices,
+        ins.edges,
+        ins.faces.len()
+    );
+    for f in &ins.faces {
+        println!(
+            "  face {:>4}: {} hole{}, {} edges, {} embedded, area {:.6}{}{}",
+            f.id,
+            f.holes,
+            if f.holes == 1 { "" } else { "s" },
+            f.edges,
+            f.embedded_edges,
+            f.area,
+            f.layer
+                .as_ref()
+                .map(|l| format!(", layer {l}"))
+                .unwrap_or_default(),
+            if f.removed { ", removed" } else { "" }
+        );
+    }
+    for w in &ins.attr_warnings {
+        println!("warning   {w}");
+    }
+    Ok(())
+}
+
+fn counts(m: &BTreeMap<String, usize>) -> String {
+    if m.is_empty() {
+        return "-".into();
+    }
+    m.iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Area of a face from its loops, flattened finely.
+fn face_area(m: &qdconvert::model::Model, f: usize) -> f64 {
+    let mut a = 0.0;
+    for (e, s) in m.sides.iter().enumerate() {
+        let edge = &m.edges[e];
+        let c = &m.curves[edge.curve.0 as usize];
+        let pts = c.flatten(edge.t0, edge.t1, c.bbox().diagonal() * 1e-5);
+        let mut w = 0.0;
+        for p in pts.windows(2) {
+            w += 0.5 * p[0].1.cross(p[1].1);
+        }
+        let me = Side::Face(qdconvert::model::FaceId(f as u32));
+        if s[0] == me && s[1] != me {
+            a += w;
+        } else if s[1] == me && s[0] != me {
+            a -= w;
+        }
+    }
+    a
+}

@@ -1,0 +1,656 @@
+//! Command-line front end: parse, validate, orchestrate, print.
+
+mod args;
+mod inspect;
+
+use anyhow::{Context, Result};
+use args::{
+    Cli, Command, ConvertArgs, CoordsArg, ModelArgs, MshVersionArg, RegionsArg, StrokesArg,
+    WriteArgs,
+};
+use clap::{CommandFactory, Parser};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use qdconvert::engine::MeshOptions;
+use qdconvert::heal::{HealOptions, RegionMode};
+use qdconvert::model::Mcp;
+use qdconvert::pipeline::{self, ConvertOptions, Sizing};
+use qdconvert_exporters::{Coordinates, Encoding, GltfBuffer, MshVersion, WriteOptions};
+use qdconvert_importers::{ImportOptions, PlaneChoice, StrokeMode};
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Runs the hidden worker mode used to isolate the Open CASCADE import in a child process;
+/// `None` when the arguments do not ask for it.
+pub fn worker(args: &[std::ffi::OsString]) -> Option<ExitCode> {
+    if args.get(1).and_then(|a| a.to_str()) != Some(OCCT_WORKER) {
+        return None;
+    }
+    #[cfg(feature = "occt")]
+    {
+        let rest: Vec<String> = args[2..]
+            .iter()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect();
+        let code = qdconvert_importers::occt::worker_main(&rest);
+        Some(ExitCode::from(code.clamp(0, 255) as u8))
+    }
+    #[cfg(not(feature = "occt"))]
+    {
+        eprintln!("qdconvert: this build has no STEP/IGES support (feature `occt`)");
+        Some(ExitCode::from(1))
+    }
+}
+
+/// First argument of the Open CASCADE worker mode.
+pub const OCCT_WORKER: &str = "__occt-worker";
+
+/// Parses and runs; returns the exit code.
+pub fn run(args: Vec<std::ffi::OsString>) -> ExitCode {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Some(Command::Completions { shell }) => {
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "qdconvert",
+                &mut std::io::stdout(),
+            );
+            Ok(true)
+        }
+        Some(Command::Man { dir }) => write_man(&dir).map(|_| true),
+        Some(Command::Inspect(a)) => inspect::run(&a).map(|_| true),
+        None => convert_all(&cli.convert),
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            let usage = e.downcast_ref::<UsageError>().is_some();
+            eprintln!("qdconvert: {e:#}");
+            ExitCode::from(if usage { 2 } else { 1 })
+        }
+    }
+}
+
+/// An error in how the command was called (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct UsageError(String);
+
+fn usage(msg: impl Into<String>) -> anyhow::Error {
+    UsageError(msg.into()).into()
+}
+
+fn write_man(dir: &Path) -> Result<()> {
+    let man = clap_mangen::Man::new(Cli::command());
+    let mut buf = Vec::new();
+    man.render(&mut buf)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join("qdconvert.1");
+    std::fs::write(&path, buf).with_context(|| format!("writing {}", path.display()))?;
+    println!("{}", path.display());
+    Ok(())
+}
+
+/// The validated options of a run, from the model arguments.
+pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOptions> {
+    let mut mesh = MeshOptions::default();
+    let p = &mut mesh.partition;
+    if let Some(d) = m.max_depth {
+        if d > 29 {
+            return Err(usage(format!("--max-depth {d}: at most 29")));
+        }
+        p.max_depth = d;
+    }
+    if let Some(s) = m.mcp_size {
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(usage(format!("--mcp-size {s}: not a positive length")));
+        }
+        p.default_face_mcp = Some(Mcp::Length(s));
+    }
+    if let Some(d) = m.mcp.or(m.fmcp) {
+        p.default_face_mcp = Some(Mcp::Depth(d));
+    }
+    p.default_edge_mcp = m.emcp.map(Mcp::Depth);
+    p.default_vertex_mcp = m.vmcp.map(Mcp::Depth);
+    if let Some(margin) = m.exterior {
+        if !(margin >= 0.0 && margin.is_finite()) {
+            return Err(usage(format!(
+                "--exterior {margin}: the margin must be a non-negative fraction"
+            )));
+        }
+        mesh.exterior = true;
+        p.margin = margin;
+        p.exterior_mcp = m.exterior_mcp.map(Mcp::Depth);
+    }
+    if m.partitions == 0 {
+        return Err(usage("--partitions 0: at least 1"));
+    }
+    mesh.partitions = m.partitions;
+    let attrs = match &m.attrs {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            Some(
+                qdconvert::attrs::AttrsFile::parse(&text, &path.display().to_string())
+                    .map_err(|e| usage(e.to_string()))?,
+            )
+        }
+        None => None,
+    };
+    let any_size = m.mcp.is_some()
+        || m.mcp_size.is_some()
+        || m.fmcp.is_some()
+        || m.emcp.is_some()
+        || m.vmcp.is_some()
+        || attrs.as_ref().is_some_and(|a| {
+            a.entity
+                .iter()
+                .any(|r| r.mcp.is_some() || r.mcp_size.is_some())
+        });
+    let sizing = if any_size {
+        Sizing::Explicit
+    } else {
+        Sizing::Auto
+    };
+    let import = ImportOptions {
+        strokes: match m.strokes {
+            StrokesArg::Outline => StrokeMode::Outline,
+            StrokesArg::Centerline => StrokeMode::Centerline,
+            StrokesArg::Ignore => StrokeMode::Ignore,
+        },
+        dpi: if m.dpi > 0.0 && m.dpi.is_finite() {
+            m.dpi
+        } else {
+            return Err(usage(format!("--dpi {}: not a positive number", m.dpi)));
+        },
+        plane: parse_plane(&m.plane)?,
+        faces: m.faces.clone(),
+        heal_tol: m.heal_tol,
+        ..ImportOptions::default()
+    };
+    if let Some(t) = m.heal_tol {
+        if !(t >= 0.0 && t.is_finite()) {
+            return Err(usage(format!("--heal-tol {t}: not a non-negative length")));
+        }
+    }
+    let heal = HealOptions {
+        tolerance: m.heal_tol,
+        region_mode: match m.regions {
+            RegionsArg::Evenodd => RegionMode::EvenOdd,
+            RegionsArg::All => RegionMode::All,
+        },
+        hole_layers: m.hole_layers.clone(),
+        remove_layers: m.remove_layers.clone(),
+        ignore_layers: m.ignore_layers.clone(),
+        ..HealOptions::default()
+    };
+    let mut write = WriteOptions::default();
+    if let Some(w) = w {
+        write.encoding = if w.binary {
+            Some(Encoding::Binary)
+        } else if w.ascii {
+            Some(Encoding::Ascii)
+        } else {
+            None
+        };
+        write.msh_version = match w.msh_version {
+            MshVersionArg::V41 => MshVersion::V4_1,
+            MshVersionArg::V22 => MshVersion::V2_2,
+        };
+        write.coordinates = match w.coords {
+            CoordsArg::D2 => Coordinates::Plane2d,
+            CoordsArg::D3 => Coordinates::Plane3d,
+        };
+        write.vtk_lines = w.vtk_lines;
+        write.msh_physical_only = w.physical_only;
+        write.gltf_buffer = if w.gltf_sidecar {
+            GltfBuffer::Sidecar
+        } else {
+            GltfBuffer::Embedded
+        };
+    }
+    Ok(ConvertOptions {
+        import,
+        heal,
+        mesh,
+        write,
+        sizing,
+        attrs,
+    })
+}
+
+fn parse_plane(s: &str) -> Result<PlaneChoice> {
+    let s = s.trim();
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(PlaneChoice::Auto);
+    }
+    if let Some(v) = s.strip_prefix("z=").or_else(|| s.strip_prefix("Z=")) {
+        let z: f64 = v
+            .parse()
+            .map_err(|_| usage(format!("--plane {s}: z=VALUE needs a number")))?;
+        return Ok(PlaneChoice::Z(z));
+    }
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| {
+            usage(format!(
+                "--plane {s}: expected auto, z=VALUE or X,Y,Z,NX,NY,NZ"
+            ))
+        })?;
+    if v.len() != 6 || v.iter().any(|x| !x.is_finite()) || v[3..].iter().all(|x| *x == 0.0) {
+        return Err(usage(format!(
+            "--plane {s}: expected auto, z=VALUE or X,Y,Z,NX,NY,NZ with a non-zero normal"
+        )));
+    }
+    Ok(PlaneChoice::Plane {
+        origin: [v[0], v[1], v[2]],
+        normal: [v[3], v[4], v[5]],
+    })
+}
+
+/// Known input extensions (lower case).
+fn is_input(p: &Path) -> bool {
+    qdconvert_importers::Format::from_path(p).is_ok()
+}
+
+fn collect_inputs(a: &ConvertArgs) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for i in &a.inputs {
+        if i.is_dir() {
+            let mut stack = vec![i.clone()];
+            while let Some(d) = stack.pop() {
+                let mut entries: Vec<PathBuf> = std::fs::read_dir(&d)
+                    .with_context(|| format!("reading directory {}", d.display()))?
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .collect();
+                entries.sort();
+                for p in entries {
+                    if p.is_dir() {
+                        if a.recursive {
+                            stack.push(p);
+                        }
+                    } else if is_input(&p) {
+                        out.push(p);
+                    }
+                }
+            }
+        } else {
+            out.push(i.clone());
+        }
+    }
+    if out.is_empty() {
+        return Err(usage("no input files found"));
+    }
+    Ok(out)
+}
+
+struct Job {
+    input: PathBuf,
+    output: Option<PathBuf>,
+}
+
+fn plan(a: &ConvertArgs, inputs: Vec<PathBuf>) -> Result<Vec<Job>> {
+    let several = inputs.len() > 1 || a.inputs.iter().any(|i| i.is_dir());
+    if several && a.output.is_some() {
+        return Err(usage(
+            "-o names one output file: with several inputs use --out-dir DIR --format EXT",
+        ));
+    }
+    if several && (a.stats.is_some() || a.report.is_some() || a.heal_report.is_some()) {
+        return Err(usage("--stats, --report and --heal-report take one input"));
+    }
+    if a.output.is_none() && a.out_dir.is_none() && a.stats.is_none() && a.report.is_none() {
+        return Err(usage(
+            "no output: give -o FILE or --out-dir DIR (or --stats / --report)",
+        ));
+    }
+    let ext = a
+        .format
+        .clone()
+        .unwrap_or_else(|| "msh".into())
+        .trim_start_matches('.')
+        .to_ascii_lowercase();
+    if a.out_dir.is_some() {
+        qdconvert_exporters::Format::from_path(Path::new(&format!("x.{ext}")))
+            .map_err(|e| usage(e.to_string()))?;
+    }
+    if let Some(o) = &a.output {
+        qdconvert_exporters::Format::from_path(o).map_err(|e| usage(e.to_string()))?;
+    }
+    let mut jobs = Vec::new();
+    let mut seen_outputs = std::collections::HashSet::new();
+    for input in inputs {
+        let output = match (&a.output, &a.out_dir) {
+            (Some(o), _) => Some(o.clone()),
+            (None, Some(d)) => {
+                let stem = input
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "out".into());
+                Some(d.join(format!("{stem}.{ext}")))
+            }
+            (None, None) => None,
+        };
+        if let Some(o) = &output {
+            if !seen_outputs.insert(o.clone()) {
+                return Err(usage(format!(
+                    "two inputs would both be written to {}",
+                    o.display()
+                )));
+            }
+        }
+        jobs.push(Job { input, output });
+    }
+    // Never overwrite an input.
+    let inputs: Vec<PathBuf> = jobs
+        .iter()
+        .filter_map(|j| std::fs::canonicalize(&j.input).ok())
+        .collect();
+    let mut outs: Vec<&Path> = jobs.iter().filter_map(|j| j.output.as_deref()).collect();
+    outs.extend(
+        [
+            a.stats.as_deref(),
+            a.report.as_deref(),
+            a.heal_report.as_deref(),
+        ]
+        .into_iter()
+        .flatten(),
+    );
+    for o in outs {
+        if let Ok(c) = std::fs::canonicalize(o) {
+            if inputs.contains(&c) {
+                return Err(usage(format!(
+                    "{} is an input; refusing to overwrite it",
+                    o.display()
+                )));
+            }
+        }
+    }
+    Ok(jobs)
+}
+
+struct Outcome {
+    input: PathBuf,
+    result: Result<pipeline::Stats, String>,
+    seconds: f64,
+}
+
+fn convert_all(a: &ConvertArgs) -> Result<bool> {
+    if let Some(n) = a.threads {
+        if n == 0 {
+            return Err(usage("-j 0: at least one thread"));
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .ok();
+    }
+    let opts = options(&a.model, Some(&a.write))?;
+    let inputs = collect_inputs(a)?;
+    let jobs = plan(a, inputs)?;
+    if let Some(d) = &a.out_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
+    let show = !a.quiet && std::io::stderr().is_terminal();
+    let multi = MultiProgress::with_draw_target(if show {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let batch = jobs.len() > 1;
+    let overall = if batch {
+        let pb = multi.add(ProgressBar::new(jobs.len() as u64));
+        pb.set_style(
+            ProgressStyle::with_template("{bar:30} {pos}/{len} files {elapsed}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        Some(pb)
+    } else {
+        None
+    };
+    let printed = Mutex::new(());
+    let outcomes: Vec<Outcome> = jobs
+        .par_iter()
+        .map(|job| {
+            let t0 = Instant::now();
+            let spinner = multi.add(ProgressBar::new_spinner());
+            spinner.set_style(
+                ProgressStyle::with_template("{spinner} {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
+            spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+            let result = convert_one(job, a, &opts, &spinner);
+            spinner.finish_and_clear();
+            multi.remove(&spinner);
+            if let Some(o) = &overall {
+                o.inc(1);
+            }
+            let out = Outcome {
+                input: job.input.clone(),
+                result: result.map_err(|e| format!("{e:#}")),
+                seconds: t0.elapsed().as_secs_f64(),
+            };
+            let _g = printed.lock();
+            let line = match &out.result {
+                Ok(s) if !a.quiet => Some(summary_line(s)),
+                Ok(_) => None,
+                Err(e) => Some(format!("error: {e}")),
+            };
+            if let Some(l) = line {
+                multi.suspend(|| eprintln!("{l}"));
+            }
+            out
+        })
+        .collect();
+    if let Some(o) = overall {
+        o.finish_and_clear();
+    }
+    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+    if batch && !a.quiet {
+        eprintln!(
+            "\n{:<40} {:>8} {:>10} {:>8} {:>8}  result",
+            "input", "seconds", "triangles", "Q min", "Q mean"
+        );
+        for o in &outcomes {
+            let name = o.input.display().to_string();
+            match &o.result {
+                Ok(s) => eprintln!(
+                    "{:<40} {:>8.2} {:>10} {:>8.4} {:>8.4}  ok",
+                    name, o.seconds, s.triangles, s.quality.q_min, s.quality.q_mean
+                ),
+                Err(_) => eprintln!(
+                    "{:<40} {:>8.2} {:>10} {:>8} {:>8}  FAILED",
+                    name, o.seconds, "-", "-", "-"
+                ),
+            }
+        }
+        eprintln!("{} converted, {} failed", outcomes.len() - failed, failed);
+    } else if batch && failed > 0 {
+        eprintln!("{failed} of {} files failed", outcomes.len());
+    }
+    Ok(failed == 0)
+}
+
+fn convert_one(
+    job: &Job,
+    a: &ConvertArgs,
+    opts: &ConvertOptions,
+    pb: &ProgressBar,
+) -> Result<pipeline::Stats> {
+    let name = job.input.display().to_string();
+    pb.set_message(format!("{name}: reading"));
+    let (drawing, t_import) = read_input(&job.input, opts)?;
+    pb.set_message(format!("{name}: healing"));
+    let prepared = pipeline::prepare(drawing, opts, t_import)?;
+    pb.set_message(format!("{name}: meshing"));
+    let converted = pipeline::mesh_and_write(&prepared, job.output.as_deref(), opts)?;
+    let mut stats = converted.stats;
+    if let Some(p) = &a.heal_report {
+        let json = serde_json::to_vec_pretty(&converted.heal_report)?;
+        write_atomic(p, &json)?;
+        stats.outputs.push(p.display().to_string());
+    }
+    if let Some(p) = &a.report {
+        pb.set_message(format!("{name}: drawing the report"));
+        let input = qdconvert::report::ReportInput {
+            mesh: &converted.mesh,
+            title: name.clone(),
+            table: stats_table(&stats),
+        };
+        let files = qdconvert::report::write_report(&input, p)
+            .with_context(|| format!("writing the report {}", p.display()))?;
+        stats
+            .outputs
+            .extend(files.iter().map(|f| f.display().to_string()));
+    }
+    if let Some(p) = &a.stats {
+        let json = serde_json::to_vec_pretty(&stats)?;
+        write_atomic(p, &json)?;
+    }
+    Ok(stats)
+}
+
+/// Reads a file; STEP and IGES go through a child process so that a crash inside Open
+/// CASCADE cannot take the command (or a batch) down.
+pub(crate) fn read_input(
+    path: &Path,
+    opts: &ConvertOptions,
+) -> Result<(qdconvert_importers::Drawing, f64)> {
+    #[cfg(feature = "occt")]
+    {
+        use qdconvert_importers::Format;
+        if matches!(Format::from_path(path), Ok(Format::Step | Format::Iges)) {
+            let t0 = Instant::now();
+            let exe = std::env::current_exe()
+                .context("locating the qdconvert executable for the STEP/IGES worker")?;
+            let mut cmd = std::process::Command::new(exe);
+            cmd.arg(OCCT_WORKER);
+            let d = qdconvert_importers::occt::read_isolated(path, &opts.import, cmd)?;
+            return Ok((d, t0.elapsed().as_secs_f64()));
+        }
+    }
+    Ok(pipeline::import(path, opts)?)
+}
+
+/// Writes a small file atomically (temporary file beside it, then rename).
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
+    use std::io::Write;
+    tmp.write_all(bytes)
+        .with_context(|| format!("writing {}", path.display()))?;
+    tmp.as_file().sync_all().ok();
+    tmp.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("replacing {}", path.display()))?;
+    Ok(())
+}
+
+fn summary_line(s: &pipeline::Stats) -> String {
+    let outs = if s.outputs.is_empty() {
+        String::new()
+    } else {
+        format!(" -> {}", s.outputs.join(", "))
+    };
+    let heal = s
+        .heal
+        .as_object()
+        .map(|o| {
+            let parts: Vec<String> = ["snaps", "splits", "merges", "closures", "drops"]
+                .iter()
+                .filter_map(|k| {
+                    o.get(*k)
+                        .and_then(|v| v.as_u64())
+                        .filter(|n| *n > 0)
+                        .map(|n| format!("{n} {k}"))
+                })
+                .collect();
+            if parts.is_empty() {
+                String::new()
+            } else {
+                format!("; heal: {}", parts.join(", "))
+            }
+        })
+        .unwrap_or_default();
+    format!(
+        "{}{}: {} nodes, {} triangles, {} lines; Q min {:.4} mean {:.4}, min angle {:.1}°; {:.3} s; size {}{}",
+        s.input, outs, s.nodes, s.triangles, s.lines, s.quality.q_min, s.quality.q_mean, s.quality.min_angle_deg, s.times.total, s.sizing, heal
+    )
+}
+
+fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
+    let mut t = vec![
+        ("input".to_string(), s.input.clone()),
+        ("size".to_string(), s.sizing.clone()),
+        ("nodes".to_string(), s.nodes.to_string()),
+        ("triangles".to_string(), s.triangles.to_string()),
+        ("line elements".to_string(), s.lines.to_string()),
+        (
+            "quadtree leaves / depth".to_string(),
+            format!("{} / {}", s.leaves, s.max_depth),
+        ),
+        (
+            "Q min / mean".to_string(),
+            format!("{:.4} / {:.4}", s.quality.q_min, s.quality.q_mean),
+        ),
+        (
+            "min angle".to_string(),
+            format!("{:.2}°", s.quality.min_angle_deg),
+        ),
+    ];
+    for sf in &s.surfaces {
+        t.push((
+            format!("surface {} ({})", sf.tag, sf.physical.join(", ")),
+            format!("{} triangles, area {:.6}", sf.triangles, sf.area),
+        ));
+    }
+    let tm = &s.times;
+    t.push((
+        "times (s)".to_string(),
+        format!(
+            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, merge {:.3}, classify {:.3}, write {:.3}",
+            tm.import, tm.heal, tm.partition, tm.triangulate, tm.merge, tm.classify, tm.write
+        ),
+    ));
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plane_argument() {
+        assert_eq!(parse_plane("auto").unwrap(), PlaneChoice::Auto);
+        assert_eq!(parse_plane("z=1.5").unwrap(), PlaneChoice::Z(1.5));
+        assert!(matches!(
+            parse_plane("0,0,1,0,0,1").unwrap(),
+            PlaneChoice::Plane { .. }
+        ));
+        assert!(parse_plane("0,0,1,0,0,0").is_err());
+        assert!(parse_plane("x=3").is_err());
+    }
+
+    #[test]
+    fn definitions_are_consistent() {
+        Cli::command().debug_assert();
+    }
+}

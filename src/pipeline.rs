@@ -1,0 +1,390 @@
+//! The whole conversion of one file: import → heal → attributes → mesh → write, with the
+//! time of every phase and the statistics the command reports (`--stats`).
+//!
+//! This is the library API behind the `qdconvert` command; a Rust user can call
+//! [`convert`] directly. Nothing here prints or exits.
+
+use crate::attrs::AttrsFile;
+use crate::engine::{mesh_model, EngineError, MeshOptions, MeshStats};
+use crate::heal::{heal, HealError, HealOptions, HealReport};
+use crate::model::{Mcp, Model};
+use crate::quality::QualityStats;
+use qdconvert_exporters::{ExportError, Mesh, WriteOptions};
+use qdconvert_geom::P2;
+use qdconvert_importers::{Drawing, ImportError, ImportOptions, LengthUnit};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How the mesh size was chosen.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Sizing {
+    /// From the options as given (MCPs, attribute file).
+    #[default]
+    Explicit,
+    /// No size was given: faces get depth [`AUTO_FACE_DEPTH`] and every edge a depth from
+    /// its length (cells about half the edge's length, at most [`AUTO_MAX_DEPTH`]), so the
+    /// smallest features are resolved and large faces stay coarse inside.
+    Auto,
+}
+
+/// Face depth of the automatic size.
+pub const AUTO_FACE_DEPTH: u8 = 4;
+/// Deepest edge depth the automatic size asks for.
+pub const AUTO_MAX_DEPTH: u8 = 12;
+
+/// Everything a conversion needs.
+#[derive(Clone, Debug, Default)]
+pub struct ConvertOptions {
+    /// Reader options.
+    pub import: ImportOptions,
+    /// Healing options.
+    pub heal: HealOptions,
+    /// Engine options.
+    pub mesh: MeshOptions,
+    /// Writer options.
+    pub write: WriteOptions,
+    /// How the size was chosen.
+    pub sizing: Sizing,
+    /// Per-entity attributes.
+    pub attrs: Option<AttrsFile>,
+}
+
+/// Wall time of each phase, seconds.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PhaseTimes {
+    /// Reading the file.
+    pub import: f64,
+    /// Healing into a model.
+    pub heal: f64,
+    /// Spatial partition.
+    pub partition: f64,
+    /// Successive triangulation.
+    pub triangulate: f64,
+    /// Vertex merging (0 until merging is enabled).
+    pub merge: f64,
+    /// Classification into the output mesh.
+    pub classify: f64,
+    /// Writing the output.
+    pub write: f64,
+    /// All of it.
+    pub total: f64,
+}
+
+/// Counts of one surface.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SurfaceStats {
+    /// Surface tag in the output.
+    pub tag: u32,
+    /// Its physical group names.
+    pub physical: Vec<String>,
+    /// Nodes used by its triangles.
+    pub nodes: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Line elements on its boundary curves.
+    pub lines: usize,
+    /// Area, model units squared.
+    pub area: f64,
+}
+
+/// Statistics of a conversion (`--stats FILE.json`; keys are documented in the README).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Stats {
+    /// The input file.
+    pub input: String,
+    /// The files written.
+    pub outputs: Vec<String>,
+    /// Unit of the coordinates (`mm` or empty).
+    pub unit: String,
+    /// How the size was chosen, in words.
+    pub sizing: String,
+    /// Totals.
+    pub nodes: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Line elements.
+    pub lines: usize,
+    /// Leaves of the quadtree.
+    pub leaves: usize,
+    /// Deepest leaf.
+    pub max_depth: u8,
+    /// Per surface.
+    pub surfaces: Vec<SurfaceStats>,
+    /// Quality of all triangles.
+    pub quality: QualityStats,
+    /// Healing counts.
+    pub heal: serde_json::Value,
+    /// Entities read and skipped by the importer, and its warnings.
+    pub import: serde_json::Value,
+    /// Warnings from the attribute file.
+    pub attr_warnings: Vec<String>,
+    /// Phase times.
+    pub times: PhaseTimes,
+    /// Peak resident memory of the process so far, bytes (Linux; 0 elsewhere).
+    pub peak_memory: u64,
+}
+
+/// Why a conversion failed, by phase.
+#[derive(Debug, thiserror::Error)]
+pub enum ConvertError {
+    /// Reading the input.
+    #[error(transparent)]
+    Import(#[from] ImportError),
+    /// Healing it into a model.
+    #[error(transparent)]
+    Heal(#[from] HealError),
+    /// Meshing.
+    #[error("{file}: {source}")]
+    Engine {
+        /// The input.
+        file: String,
+        /// The engine's error.
+        source: EngineError,
+    },
+    /// Writing.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+}
+
+/// The result of [`convert`].
+#[derive(Debug)]
+pub struct Converted {
+    /// The mesh.
+    pub mesh: Mesh,
+    /// Its statistics.
+    pub stats: Stats,
+    /// The heal report.
+    pub heal_report: HealReport,
+}
+
+/// A model read and healed, before meshing (what `qdconvert inspect` looks at).
+#[derive(Debug)]
+pub struct Prepared {
+    /// The drawing as read.
+    pub drawing: Drawing,
+    /// The healed model with attributes applied.
+    pub model: Model,
+    /// What healing did.
+    pub heal_report: HealReport,
+    /// Attribute-file warnings.
+    pub attr_warnings: Vec<String>,
+    /// Seconds spent importing and healing.
+    pub times: (f64, f64),
+}
+
+/// Heals an already read drawing and applies the options' attributes and automatic sizes.
+pub fn prepare(
+    drawing: Drawing,
+    opts: &ConvertOptions,
+    import_secs: f64,
+) -> Result<Prepared, ConvertError> {
+    let t0 = Instant::now();
+    let healed = heal(&drawing, &opts.heal)?;
+    let mut model = healed.model;
+    let attr_warnings = match &opts.attrs {
+        Some(a) => a.apply(&mut model),
+        None => Vec::new(),
+    };
+    if opts.sizing == Sizing::Auto {
+        apply_auto_sizes(&mut model);
+    }
+    let heal_secs = t0.elapsed().as_secs_f64();
+    Ok(Prepared {
+        drawing,
+        model,
+        heal_report: healed.report,
+        attr_warnings,
+        times: (import_secs, heal_secs),
+    })
+}
+
+/// Reads a file with the reader its extension names (in process).
+pub fn import(path: &Path, opts: &ConvertOptions) -> Result<(Drawing, f64), ConvertError> {
+    let t0 = Instant::now();
+    let d = qdconvert_importers::read(path, &opts.import)?;
+    Ok((d, t0.elapsed().as_secs_f64()))
+}
+
+/// Meshes a prepared model and writes it to `output` (when given).
+pub fn mesh_and_write(
+    p: &Prepared,
+    output: Option<&Path>,
+    opts: &ConvertOptions,
+) -> Result<Converted, ConvertError> {
+    let t_start = Instant::now();
+    let file = p.drawing.source.display().to_string();
+    let meshed = mesh_model(&p.model, &opts.mesh).map_err(|source| ConvertError::Engine {
+        file: file.clone(),
+        source,
+    })?;
+    let mut mesh = meshed.mesh;
+    mesh.unit = match p.drawing.unit {
+        LengthUnit::Millimetre => "mm".into(),
+        LengthUnit::Unitless => String::new(),
+    };
+    mesh.plane = p.drawing.plane.map(|pl| qdconvert_exporters::Plane {
+        origin: pl.origin,
+        u: pl.u,
+        v: pl.v,
+    });
+    let t_write = Instant::now();
+    let outputs: Vec<PathBuf> = match output {
+        Some(o) => qdconvert_exporters::write(&mesh, o, &opts.write)?,
+        None => Vec::new(),
+    };
+    let write = t_write.elapsed().as_secs_f64();
+    let ms: &MeshStats = &meshed.stats;
+    let times = PhaseTimes {
+        import: p.times.0,
+        heal: p.times.1,
+        partition: ms.timings.partition,
+        triangulate: ms.timings.triangulate,
+        merge: ms.timings.merge,
+        classify: ms.timings.classify,
+        write,
+        total: p.times.0 + p.times.1 + t_start.elapsed().as_secs_f64(),
+    };
+    let stats = Stats {
+        input: file,
+        outputs: outputs.iter().map(|o| o.display().to_string()).collect(),
+        unit: mesh.unit.clone(),
+        sizing: sizing_words(opts, &p.model),
+        nodes: ms.nodes,
+        triangles: ms.triangles,
+        lines: ms.lines,
+        leaves: ms.leaves,
+        max_depth: ms.max_depth,
+        surfaces: surface_stats(&mesh),
+        quality: ms.quality.clone(),
+        heal: serde_json::to_value(&p.heal_report.counts).unwrap_or_default(),
+        import: serde_json::to_value(&p.drawing.report).unwrap_or_default(),
+        attr_warnings: p.attr_warnings.clone(),
+        times,
+        peak_memory: peak_memory(),
+    };
+    Ok(Converted {
+        mesh,
+        stats,
+        heal_report: p.heal_report.clone(),
+    })
+}
+
+/// Reads, heals, meshes and writes one file.
+pub fn convert(
+    input: &Path,
+    output: Option<&Path>,
+    opts: &ConvertOptions,
+) -> Result<Converted, ConvertError> {
+    let (d, t) = import(input, opts)?;
+    let p = prepare(d, opts, t)?;
+    mesh_and_write(&p, output, opts)
+}
+
+/// Sets the automatic sizes (see [`Sizing::Auto`]) on entities that have no MCP.
+pub fn apply_auto_sizes(model: &mut Model) {
+    for f in &mut model.faces {
+        if f.attrs.mcp.is_none() {
+            f.attrs.mcp = Some(Mcp::Depth(AUTO_FACE_DEPTH));
+        }
+    }
+    let root = root_side(model);
+    for i in 0..model.edges.len() {
+        if model.edges[i].attrs.mcp.is_some() {
+            continue;
+        }
+        let e = &model.edges[i];
+        let len = model.curves[e.curve.0 as usize].length(e.t0, e.t1);
+        let d = Mcp::Length(0.5 * len)
+            .depth(root, AUTO_MAX_DEPTH)
+            .max(AUTO_FACE_DEPTH);
+        model.edges[i].attrs.mcp = Some(Mcp::Depth(d));
+    }
+}
+
+fn root_side(model: &Model) -> f64 {
+    let s = model.bbox().size();
+    s.x.max(s.y).max(f64::MIN_POSITIVE)
+}
+
+fn sizing_words(opts: &ConvertOptions, model: &Model) -> String {
+    match opts.sizing {
+        Sizing::Explicit => "as given".into(),
+        Sizing::Auto => {
+            let (lo, hi) =
+                model
+                    .edges
+                    .iter()
+                    .fold((u8::MAX, 0u8), |(lo, hi), e| match e.attrs.mcp {
+                        Some(Mcp::Depth(d)) => (lo.min(d), hi.max(d)),
+                        _ => (lo, hi),
+                    });
+            if hi == 0 {
+                format!("automatic: faces depth {AUTO_FACE_DEPTH}")
+            } else {
+                format!("automatic: faces depth {AUTO_FACE_DEPTH}, edges depth {lo}-{hi} from their lengths")
+            }
+        }
+    }
+}
+
+fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
+    let mut out: Vec<SurfaceStats> = mesh
+        .surfaces
+        .iter()
+        .map(|s| SurfaceStats {
+            tag: s.tag,
+            physical: s
+                .physicals
+                .iter()
+                .filter_map(|t| {
+                    mesh.physical_groups
+                        .iter()
+                        .find(|g| g.dim == 2 && g.tag == *t)
+                        .map(|g| g.name.clone())
+                })
+                .collect(),
+            ..Default::default()
+        })
+        .collect();
+    let index: std::collections::HashMap<u32, usize> =
+        out.iter().enumerate().map(|(i, s)| (s.tag, i)).collect();
+    let pos = |tag: u32| index.get(&tag).copied();
+    let mut nodes: Vec<std::collections::HashSet<u32>> = vec![Default::default(); out.len()];
+    for (t, &s) in mesh.triangles.iter().zip(&mesh.triangle_surface) {
+        if let Some(i) = pos(s) {
+            out[i].triangles += 1;
+            let [a, b, c] =
+                t.map(|v| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]));
+            out[i].area += 0.5 * (b - a).cross(c - a);
+            nodes[i].extend(t.iter().copied());
+        }
+    }
+    for (i, s) in out.iter_mut().enumerate() {
+        s.nodes = nodes[i].len();
+        let curves: std::collections::HashSet<u32> = mesh.surfaces[i]
+            .boundary
+            .iter()
+            .map(|b| b.unsigned_abs() as u32)
+            .collect();
+        s.lines = mesh
+            .line_curve
+            .iter()
+            .filter(|c| curves.contains(c))
+            .count();
+    }
+    out
+}
+
+/// Peak resident memory of this process, bytes (`VmHWM` on Linux; 0 elsewhere).
+pub fn peak_memory() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse::<u64>().ok())
+        })
+        .map_or(0, |kib| kib * 1024)
+}
