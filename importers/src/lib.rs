@@ -7,6 +7,8 @@
 pub mod dxf;
 mod drawing;
 mod error;
+#[cfg(feature = "occt")]
+pub mod occt;
 pub mod svg;
 
 pub use drawing::{Drawing, Entity, FillRule, ImportReport, LengthUnit, Meta, Plane3, PointEntity, Region};
@@ -60,6 +62,32 @@ pub struct ImportOptions {
     pub heal_tol: Option<f64>,
     /// Largest input accepted, bytes. Default 1 GiB.
     pub max_file_size: u64,
+    /// STEP/IGES: where Open CASCADE runs. Default [`OcctRun::Unset`]: [`read`] refuses
+    /// STEP and IGES until a caller chooses.
+    pub occt: OcctRun,
+}
+
+/// Where [`read`] runs Open CASCADE for a STEP or IGES file (feature `occt`).
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub enum OcctRun {
+    /// Not chosen: [`read`] refuses STEP and IGES files with [`ImportError::Unsupported`],
+    /// naming the two choices.
+    #[default]
+    Unset,
+    /// In a child process, `program args… FILE OPTIONS_JSON`, so that a crash inside
+    /// Open CASCADE becomes an error for that one file (`occt::read_isolated`). The
+    /// `qdconvert` command runs itself this way.
+    Worker {
+        /// The worker executable.
+        program: std::path::PathBuf,
+        /// Arguments before the file (e.g. a hidden subcommand).
+        args: Vec<std::ffi::OsString>,
+        /// Longest a read may take before the worker is stopped.
+        timeout: std::time::Duration,
+    },
+    /// In this process (`occt::read_in_process`): no process start-up, but a crash inside
+    /// Open CASCADE ends the process.
+    InProcess,
 }
 
 impl Default for ImportOptions {
@@ -71,6 +99,7 @@ impl Default for ImportOptions {
             faces: Vec::new(),
             heal_tol: None,
             max_file_size: 1 << 30,
+            occt: OcctRun::Unset,
         }
     }
 }
@@ -90,9 +119,12 @@ pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
         Format::Dxf => dxf::read_dxf(path, opts),
         Format::Dwg => dxf::read_dwg(path, opts),
         Format::Svg => svg::read_svg(path, opts),
+        #[cfg(feature = "occt")]
+        Format::Step | Format::Iges => occt::read(path, opts),
+        #[cfg(not(feature = "occt"))]
         Format::Step | Format::Iges => Err(ImportError::Unsupported {
             path: path.to_path_buf(),
-            message: format!("no {format:?} reader in this build"),
+            message: format!("no {format:?} reader in this build (feature `occt` is off)"),
         }),
     }
 }
