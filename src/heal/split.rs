@@ -1,0 +1,511 @@
+//! Edge stages of healing: curves split at every crossing, touch and T-junction into
+//! parameter intervals of the same curve (never re-fitted), duplicate pieces merged into one
+//! edge, short overshoots beyond a crossing trimmed.
+
+use super::curves::{kind_rank, piece_bbox, pieces};
+use super::index::BoxTree;
+use super::intersect::{meet, Piece};
+use super::report::{ActionKind, Cause};
+use super::snap::{deviation, same_direction};
+use super::work::{Role, WVertex, Work};
+use qdconvert_geom::{BBox, Curve, P2};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// A model edge in the making: `[t0, t1]` of a work curve between two vertices.
+#[derive(Clone, Debug)]
+pub(crate) struct WEdge {
+    /// Work curve.
+    pub curve: usize,
+    /// Start parameter.
+    pub t0: f64,
+    /// End parameter.
+    pub t1: f64,
+    /// Start and end vertex.
+    pub v: [usize; 2],
+    /// Work curves running along this edge, and whether each runs the edge's way.
+    pub members: Vec<(usize, bool)>,
+    /// Face role (boundary if any member bounds faces).
+    pub role: Role,
+    /// False once dropped.
+    pub alive: bool,
+}
+
+/// The edges, and each curve's edges in its own parameter order.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Edges {
+    /// Edges.
+    pub edges: Vec<WEdge>,
+    /// For each work curve: `(edge, same direction as the curve)` from its start to its end.
+    pub of_curve: Vec<Vec<(usize, bool)>>,
+}
+
+/// Merges vertices closer than the floating-point resolution (two holds that landed on the
+/// same point).
+pub(crate) fn merge_coincident_vertices(w: &mut Work) {
+    let exact = w.tol.exact;
+    let alive: Vec<usize> = (0..w.verts.len()).filter(|&v| w.verts[v].alive).collect();
+    let tree = BoxTree::new(
+        alive
+            .iter()
+            .map(|&v| {
+                (
+                    BBox {
+                        min: w.verts[v].pos,
+                        max: w.verts[v].pos,
+                    },
+                    v as u32,
+                )
+            })
+            .collect(),
+    );
+    let mut into: Vec<usize> = (0..w.verts.len()).collect();
+    let mut hits = Vec::new();
+    let mut any = false;
+    for &v in &alive {
+        if into[v] != v {
+            continue;
+        }
+        let p = w.verts[v].pos;
+        tree.query(BBox { min: p, max: p }.inflate(exact), &mut hits);
+        for &h in &hits {
+            let u = h as usize;
+            if u > v && into[u] == u && w.verts[u].pos.dist(p) <= exact {
+                into[u] = v;
+                any = true;
+            }
+        }
+    }
+    if !any {
+        return;
+    }
+    for u in 0..w.verts.len() {
+        let v = into[u];
+        if v != u {
+            let pts = std::mem::take(&mut w.verts[u].points);
+            w.verts[v].points.extend(pts);
+            if w.verts[v].hosts.is_empty() {
+                w.verts[v].hosts = std::mem::take(&mut w.verts[u].hosts);
+            }
+            w.verts[u].alive = false;
+        }
+    }
+    for ci in 0..w.curves.len() {
+        let c = &mut w.curves[ci];
+        c.v = [into[c.v[0]], into[c.v[1]]];
+    }
+    w.rebuild_incidence();
+}
+
+/// Splits every live curve at its crossings, touches and holds, merges duplicate pieces and
+/// trims overshoots.
+pub(crate) fn split(w: &mut Work) -> Edges {
+    let exact = w.tol.exact;
+    let snap = w.tol.snap;
+    // pieces of live curves
+    let mut ps: Vec<(usize, f64, f64)> = Vec::new();
+    let mut boxes = Vec::new();
+    for (i, c) in w.curves.iter().enumerate() {
+        if !c.live() {
+            continue;
+        }
+        for (a, b) in pieces(&c.curve) {
+            boxes.push((piece_bbox(&c.curve, a, b).inflate(exact), ps.len() as u32));
+            ps.push((i, a, b));
+        }
+    }
+    let tree = BoxTree::new(boxes.clone());
+    // events: (curve, t, vertex)
+    let mut events: Vec<(usize, f64, usize)> = Vec::new();
+    // crossings in the interior of both curves, positioned, to be given vertices
+    let mut inner: Vec<(usize, f64, usize, f64, P2, bool)> = Vec::new();
+    let mut hits = Vec::new();
+    for (pi, &(ci, a0, a1)) in ps.iter().enumerate() {
+        tree.query(boxes[pi].0, &mut hits);
+        for &h in &hits {
+            let pj = h as usize;
+            if pj <= pi {
+                continue;
+            }
+            let (cj, b0, b1) = ps[pj];
+            let (ca, cb) = (&w.curves[ci].curve, &w.curves[cj].curve);
+            if ci == cj && matches!(ca, Curve::Line(_) | Curve::Arc(_) | Curve::Elliptic(_)) {
+                continue;
+            }
+            let (alo, ahi) = ca.range();
+            let (blo, bhi) = cb.range();
+            for (s, t) in meet(
+                Piece {
+                    curve: ca,
+                    t0: a0,
+                    t1: a1,
+                },
+                Piece {
+                    curve: cb,
+                    t0: b0,
+                    t1: b1,
+                },
+                exact,
+                snap,
+            ) {
+                if ci == cj {
+                    let span = (ahi - alo).abs();
+                    if (s - t).abs() <= 1e-12 * span {
+                        continue;
+                    }
+                    let closed = w.curves[ci].v[0] == w.curves[ci].v[1];
+                    let ends = |x: f64| x == alo || x == ahi;
+                    if closed && ends(s) && ends(t) {
+                        continue;
+                    }
+                }
+                let s_end = if s == alo {
+                    Some(0)
+                } else if s == ahi {
+                    Some(1)
+                } else {
+                    None
+                };
+                let t_end = if t == blo {
+                    Some(0)
+                } else if t == bhi {
+                    Some(1)
+                } else {
+                    None
+                };
+                match (s_end, t_end) {
+                    (Some(_), Some(_)) => {}
+                    (Some(e), None) => events.push((cj, t, w.curves[ci].v[e])),
+                    (None, Some(e)) => events.push((ci, s, w.curves[cj].v[e])),
+                    (None, None) => inner.push((ci, s, cj, t, ca.eval(s), false)),
+                }
+            }
+        }
+    }
+    // a spline that stands still over a knot span (repeated control points at a corner)
+    // is cut at both ends of the standstill, which then falls away as a zero-length piece
+    for &(ci, a0, a1) in &ps {
+        let c = &w.curves[ci].curve;
+        if let Curve::Nurbs(_) = c {
+            let p0 = c.eval(a0);
+            let still = [0.25, 0.5, 0.75, 1.0]
+                .iter()
+                .all(|f| c.eval(a0 + (a1 - a0) * f).dist(p0) <= exact);
+            if still {
+                inner.push((ci, a0, ci, a1, p0, true));
+            }
+        }
+    }
+    // held vertices split their curves
+    for (v, x) in w.verts.iter().enumerate() {
+        if x.alive {
+            for &(c, t) in &x.hosts {
+                if w.curves[c].live() {
+                    events.push((c, t, v));
+                }
+            }
+        }
+    }
+    // vertices for interior crossings: an existing vertex within `exact`, or a new one
+    let vtree = BoxTree::new(
+        w.verts
+            .iter()
+            .enumerate()
+            .filter(|(_, x)| x.alive)
+            .map(|(i, x)| {
+                (
+                    BBox {
+                        min: x.pos,
+                        max: x.pos,
+                    },
+                    i as u32,
+                )
+            })
+            .collect(),
+    );
+    let cell = 4.0 * exact;
+    let key = |p: P2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut grid: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
+    let mut created: BTreeSet<usize> = BTreeSet::new();
+    let mut split_sources: BTreeMap<usize, BTreeSet<usize>> = BTreeMap::new();
+    let mut still_at: BTreeSet<usize> = BTreeSet::new();
+    let mut crossing_at: BTreeSet<usize> = BTreeSet::new();
+    for (ci, s, cj, t, p, still) in inner {
+        let mut best: Option<(f64, usize)> = None;
+        vtree.query(BBox { min: p, max: p }.inflate(exact), &mut hits);
+        for &h in &hits {
+            let d = w.verts[h as usize].pos.dist(p);
+            if d <= exact && best.is_none_or(|b| d < b.0) {
+                best = Some((d, h as usize));
+            }
+        }
+        if best.is_none() {
+            let (kx, ky) = key(p);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    if let Some(list) = grid.get(&(kx + dx, ky + dy)) {
+                        for &u in list {
+                            let d = w.verts[u].pos.dist(p);
+                            if d <= exact && best.is_none_or(|b| d < b.0) {
+                                best = Some((d, u));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let v = match best {
+            Some((_, v)) => v,
+            None => {
+                let v = w.verts.len();
+                w.verts.push(WVertex::new(p));
+                w.inc.push(Vec::new());
+                grid.entry(key(p)).or_default().push(v);
+                created.insert(v);
+                v
+            }
+        };
+        if still {
+            still_at.insert(v);
+        } else {
+            crossing_at.insert(v);
+        }
+        events.push((ci, s, v));
+        events.push((cj, t, v));
+    }
+    for &(c, _, v) in &events {
+        split_sources.entry(v).or_default().insert(c);
+    }
+    // assemble each curve's pieces
+    let mut raw: Vec<(usize, f64, f64, usize, usize)> = Vec::new();
+    let mut per_curve: Vec<Vec<(f64, usize)>> = vec![Vec::new(); w.curves.len()];
+    for (c, t, v) in events {
+        per_curve[c].push((t, v));
+    }
+    let mut split_vertices: BTreeSet<usize> = BTreeSet::new();
+    for (ci, list) in per_curve.iter_mut().enumerate() {
+        let c = &w.curves[ci];
+        if !c.live() {
+            continue;
+        }
+        let (lo, hi) = c.curve.range();
+        list.push((lo, c.v[0]));
+        list.push((hi, c.v[1]));
+        list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        // runs of one vertex along a negligible stretch (a standstill, a crossing found twice)
+        // become one stop: the piece before ends where the run starts, the piece after
+        // starts where it ends
+        let mut kept: Vec<(f64, f64, usize)> = Vec::new();
+        for &(t, v) in list.iter() {
+            if !(t >= lo && t <= hi) {
+                continue;
+            }
+            if let Some(last) = kept.last_mut() {
+                let (lin, lout, lv) = *last;
+                if lv == v && (t == lout || c.curve.length(lout, t) <= 4.0 * snap) {
+                    last.1 = t;
+                    continue;
+                }
+                if t <= lout || t <= lin {
+                    continue;
+                }
+            }
+            kept.push((t, t, v));
+        }
+        let n = kept.len();
+        if n < 2 || kept[0].0 != lo || kept[n - 1].1 != hi {
+            let label = c.label.clone();
+            w.report.warn(format!(
+                "{label}: its split points could not be ordered; the curve is left out"
+            ));
+            continue;
+        }
+        for k in &kept[1..n - 1] {
+            split_vertices.insert(k.2);
+        }
+        for wdw in kept.windows(2) {
+            if wdw[1].0 > wdw[0].1 {
+                raw.push((ci, wdw[0].1, wdw[1].0, wdw[0].2, wdw[1].2));
+            }
+        }
+    }
+    for v in split_vertices {
+        let mut src: Vec<String> = split_sources
+            .get(&v)
+            .map(|s| s.iter().map(|&c| w.curves[c].label.clone()).collect())
+            .unwrap_or_default();
+        src.extend(w.labels_at(v));
+        let cause = if created.contains(&v) && crossing_at.contains(&v) {
+            Cause::Crossing
+        } else if still_at.contains(&v) && !crossing_at.contains(&v) {
+            Cause::Standstill
+        } else {
+            Cause::Junction
+        };
+        w.report
+            .act(ActionKind::Split, cause, w.verts[v].pos, 0.0, src);
+    }
+    dedupe(w, raw)
+}
+
+/// Merges pieces that run between the same vertices within the snap tolerance; builds the
+/// edge list and each curve's edge sequence, then trims overshoots.
+fn dedupe(w: &mut Work, raw: Vec<(usize, f64, f64, usize, usize)>) -> Edges {
+    let snap = w.tol.snap;
+    let mut groups: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
+    for (i, r) in raw.iter().enumerate() {
+        groups
+            .entry((r.3.min(r.4), r.3.max(r.4)))
+            .or_default()
+            .push(i);
+    }
+    // piece -> (edge, same direction as the edge)
+    let mut piece_edge: Vec<(usize, bool)> = vec![(usize::MAX, true); raw.len()];
+    let mut edges: Vec<WEdge> = Vec::new();
+    for (_, mut g) in groups {
+        g.sort_by(|&a, &b| {
+            let (ca, cb) = (&w.curves[raw[a].0], &w.curves[raw[b].0]);
+            (
+                kind_rank(&ca.curve),
+                ca.entity.unwrap_or(usize::MAX),
+                raw[a].0,
+            )
+                .cmp(&(
+                    kind_rank(&cb.curve),
+                    cb.entity.unwrap_or(usize::MAX),
+                    raw[b].0,
+                ))
+                .then(raw[a].1.total_cmp(&raw[b].1))
+        });
+        let mut kept: Vec<usize> = Vec::new();
+        for &i in &g {
+            let (ci, t0, t1, v0, v1) = raw[i];
+            let mut hit = None;
+            if g.len() > 1 {
+                for &k in &kept {
+                    let (ck, k0, k1, kv0, _) = raw[k];
+                    let d = deviation(&w.curves[ck].curve, (k0, k1), &w.curves[ci].curve, (t0, t1));
+                    if d <= snap {
+                        let same = if v0 != v1 {
+                            v0 == kv0
+                        } else {
+                            same_direction(
+                                &w.curves[ci].curve,
+                                (t0, t1),
+                                &w.curves[ck].curve,
+                                (k0, k1),
+                            )
+                        };
+                        hit = Some((k, same, d));
+                        break;
+                    }
+                }
+            }
+            match hit {
+                Some((k, same, d)) => {
+                    let (e, kdir) = piece_edge[k];
+                    piece_edge[i] = (e, same == kdir);
+                    edges[e].members.push((ci, same == kdir));
+                    if w.curves[ci].role == Role::Boundary {
+                        edges[e].role = Role::Boundary;
+                    }
+                    let c = &w.curves[ci].curve;
+                    let at = c.eval(0.5 * (t0 + t1));
+                    let src = vec![w.curves[raw[k].0].label.clone(), w.curves[ci].label.clone()];
+                    w.report
+                        .act(ActionKind::Merge, Cause::Duplicate, at, d, src);
+                }
+                None => {
+                    piece_edge[i] = (edges.len(), true);
+                    edges.push(WEdge {
+                        curve: ci,
+                        t0,
+                        t1,
+                        v: [v0, v1],
+                        members: vec![(ci, true)],
+                        role: w.curves[ci].role,
+                        alive: true,
+                    });
+                    kept.push(i);
+                }
+            }
+        }
+    }
+    let mut of_curve: Vec<Vec<(usize, bool)>> = vec![Vec::new(); w.curves.len()];
+    for (i, r) in raw.iter().enumerate() {
+        of_curve[r.0].push(piece_edge[i]);
+    }
+    // whole-curve duplicates follow the curve they duplicate
+    for ci in 0..w.curves.len() {
+        if let (true, Some((k, same))) = (w.curves[ci].alive, w.curves[ci].dup) {
+            let mut k = k;
+            let mut same = same;
+            let mut guard = 0;
+            while let Some((k2, s2)) = w.curves[k].dup {
+                k = k2;
+                same = same == s2;
+                guard += 1;
+                if guard > w.curves.len() {
+                    break;
+                }
+            }
+            let mut seq = of_curve[k].clone();
+            if !same {
+                seq.reverse();
+                for x in &mut seq {
+                    x.1 = !x.1;
+                }
+            }
+            for &(e, dir) in &seq {
+                edges[e].members.push((ci, dir));
+                if w.curves[ci].role == Role::Boundary {
+                    edges[e].role = Role::Boundary;
+                }
+            }
+            of_curve[ci] = seq;
+        }
+    }
+    let mut out = Edges { edges, of_curve };
+    trim_overshoots(w, &mut out);
+    out
+}
+
+/// Drops dangling edges no longer than the gap tolerance that end in a free curve end and
+/// start at a junction of three or more edges: the bits of a line drawn past the line it
+/// meets.
+fn trim_overshoots(w: &mut Work, e: &mut Edges) {
+    let gap = w.tol.gap;
+    let mut deg = vec![0usize; w.verts.len()];
+    for x in &e.edges {
+        if x.alive {
+            deg[x.v[0]] += 1;
+            deg[x.v[1]] += 1;
+        }
+    }
+    for i in 0..e.edges.len() {
+        let x = &e.edges[i];
+        if !x.alive || x.v[0] == x.v[1] {
+            continue;
+        }
+        for end in 0..2 {
+            let (v, o) = (x.v[end], x.v[1 - end]);
+            if deg[v] == 1 && w.verts[v].free_end && deg[o] >= 3 {
+                let c = &w.curves[x.curve].curve;
+                let len = c.length(x.t0, x.t1);
+                if len <= gap {
+                    let src: Vec<String> = x
+                        .members
+                        .iter()
+                        .map(|&(m, _)| w.curves[m].label.clone())
+                        .collect();
+                    let at = w.verts[v].pos;
+                    deg[v] -= 1;
+                    deg[o] -= 1;
+                    e.edges[i].alive = false;
+                    w.report
+                        .act(ActionKind::Drop, Cause::Overshoot, at, len, src);
+                    break;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,217 @@
+//! The healing tolerances, derived from the drawing itself (never one global constant).
+//!
+//! Three distances, all in drawing units:
+//!
+//! * **snap** — points closer than this are one point: curve ends merge into one vertex, a
+//!   vertex this close to a curve moves onto it, coincident curves merge. Unless the caller
+//!   gives it, it is the largest of
+//!   - `1e-6 ×` the drawing's extent (bounding-box diagonal): what CAD exporters lose in
+//!     round trips (the world map's 2e-6 gaps on a 27-unit extent heal; a 65 mm board
+//!     snaps at 69 nm);
+//!   - the file's stated tolerance (STEP uncertainty, IGES resolution), when it states one;
+//!   - for millimetre drawings, 1 nm (`1e-6` mm): no manufacturing process resolves less;
+//!   - the floating-point floor, `2^-40 ×` the largest coordinate magnitude, so that
+//!     coordinates far from the origin still snap what their last bits scatter.
+//!
+//!   The snap tolerance is not capped by the smallest feature: a curve shorter than it
+//!   collapses, and the report warns with that curve's name and length.
+//! * **gap** — a *free* curve end (one no other curve meets) joins the nearest vertex or
+//!   curve within this distance: the near-miss joins of hand-made drawings. Unless given, it
+//!   is `min(1e-3 × extent, ½ × smallest feature)`, never below the snap tolerance, where the
+//!   smallest feature is the shortest curve longer than the snap tolerance (a closed curve
+//!   counts its diameter). Half the smallest feature keeps every join from swallowing a whole
+//!   curve; closed outlines have no free ends, so nothing that is already closed moves.
+//! * **exact** — the floating-point resolution of the drawing, `2^-44 ×` (largest coordinate
+//!   magnitude + extent): intersection points and vertices closer than this are one point.
+
+use super::HealError;
+
+/// Relative snap tolerance (of the extent).
+pub const REL_SNAP: f64 = 1e-6;
+/// Relative gap tolerance (of the extent), before the smallest-feature cap.
+pub const REL_GAP: f64 = 1e-3;
+/// Fraction of the smallest feature the gap tolerance may reach.
+pub const FEATURE_GAP: f64 = 0.5;
+/// Smallest snap tolerance of a millimetre drawing, mm.
+pub const MM_FLOOR: f64 = 1e-6;
+
+/// The tolerances of one healing run.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Tolerances {
+    /// Snap tolerance.
+    pub snap: f64,
+    /// Gap tolerance for free ends.
+    pub gap: f64,
+    /// Floating-point resolution.
+    pub exact: f64,
+    /// Bounding-box diagonal.
+    pub extent: f64,
+    /// Smallest feature size.
+    pub smallest_feature: Option<f64>,
+    /// The rule in words, for the report.
+    pub rule: String,
+}
+
+/// What the tolerance rule needs to know about the drawing.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct DrawingStats {
+    /// Bounding-box diagonal.
+    pub extent: f64,
+    /// Largest coordinate magnitude.
+    pub max_coord: f64,
+    /// Size of every curve: length, or diameter for a closed curve.
+    pub sizes: Vec<f64>,
+    /// True when coordinates are millimetres.
+    pub millimetre: bool,
+    /// The file's own tolerance.
+    pub stated: Option<f64>,
+}
+
+fn check(option: &'static str, v: Option<f64>) -> Result<Option<f64>, HealError> {
+    match v {
+        Some(x) if !(x.is_finite() && x > 0.0) => Err(HealError::BadOption {
+            option,
+            value: format!("{x}"),
+            reason: "must be a positive finite length".into(),
+        }),
+        _ => Ok(v),
+    }
+}
+
+/// Derives the tolerances (see the module documentation); `snap` and `gap` override.
+pub(crate) fn derive(
+    s: &DrawingStats,
+    snap: Option<f64>,
+    gap: Option<f64>,
+) -> Result<Tolerances, HealError> {
+    let snap_opt = check("tolerance", snap)?;
+    let gap_opt = check("gap", gap)?;
+    let extent = if s.extent.is_finite() { s.extent } else { 0.0 };
+    let max_coord = if s.max_coord.is_finite() {
+        s.max_coord
+    } else {
+        0.0
+    };
+    let exact = ((max_coord + extent) * 2f64.powi(-44)).max(f64::MIN_POSITIVE);
+    let float_floor = max_coord * 2f64.powi(-40);
+    let stated = s.stated.filter(|t| t.is_finite() && *t > 0.0);
+    let mut parts = Vec::new();
+    let snap = match snap_opt {
+        Some(t) => {
+            parts.push(format!("snap {t:e} given"));
+            t
+        }
+        None => {
+            let mut t = REL_SNAP * extent;
+            let mut why = format!("snap = {REL_SNAP:e} x extent {extent:e}");
+            if let Some(st) = stated {
+                if st > t {
+                    t = st;
+                    why = format!("snap = the file's stated tolerance {st:e}");
+                }
+            }
+            if s.millimetre && MM_FLOOR > t {
+                t = MM_FLOOR;
+                why = format!("snap = the millimetre floor {MM_FLOOR:e} mm");
+            }
+            if float_floor > t {
+                t = float_floor;
+                why = format!("snap = the floating-point floor 2^-40 x |coordinate| {max_coord:e}");
+            }
+            if !(t > exact) {
+                t = exact * 16.0;
+                why = "snap = 16 x the floating-point resolution".to_string();
+            }
+            parts.push(why);
+            t
+        }
+    };
+    let smallest = s
+        .sizes
+        .iter()
+        .copied()
+        .filter(|&l| l.is_finite() && l > snap)
+        .min_by(|a, b| a.total_cmp(b));
+    let gap = match gap_opt {
+        Some(g) => {
+            parts.push(format!("gap {g:e} given"));
+            g.max(snap)
+        }
+        None => {
+            let by_extent = REL_GAP * extent;
+            let (g, why) = match smallest {
+                Some(f) if FEATURE_GAP * f < by_extent => (
+                    FEATURE_GAP * f,
+                    format!("gap = {FEATURE_GAP} x smallest feature {f:e}"),
+                ),
+                _ => (by_extent, format!("gap = {REL_GAP:e} x extent")),
+            };
+            if g > snap {
+                parts.push(why);
+                g
+            } else {
+                parts.push("gap = snap".to_string());
+                snap
+            }
+        }
+    };
+    Ok(Tolerances {
+        snap,
+        gap,
+        exact: exact.min(snap / 16.0),
+        extent,
+        smallest_feature: smallest,
+        rule: parts.join("; "),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stats(extent: f64, sizes: &[f64]) -> DrawingStats {
+        DrawingStats {
+            extent,
+            max_coord: extent,
+            sizes: sizes.to_vec(),
+            millimetre: false,
+            stated: None,
+        }
+    }
+
+    #[test]
+    fn relative_to_extent_and_features() {
+        let t = derive(&stats(100.0, &[10.0, 20.0]), None, None).unwrap();
+        assert!((t.snap - 1e-4).abs() < 1e-18);
+        assert!((t.gap - 0.1).abs() < 1e-15); // 1e-3 x extent, below half the smallest feature
+        assert_eq!(t.smallest_feature, Some(10.0));
+        let t = derive(&stats(200.0, &[0.216, 5.0, 1e-7]), None, None).unwrap();
+        assert!((t.gap - 0.108).abs() < 1e-12, "{t:?}"); // half the smallest feature
+        assert_eq!(t.smallest_feature, Some(0.216)); // the 1e-7 curve is below snap
+        assert!(t.exact < t.snap);
+    }
+
+    #[test]
+    fn stated_units_floor_and_options() {
+        let mut s = stats(1.0, &[0.5]);
+        s.stated = Some(1e-3);
+        assert_eq!(derive(&s, None, None).unwrap().snap, 1e-3);
+        let mut s = stats(0.01, &[0.005]);
+        s.millimetre = true;
+        assert_eq!(derive(&s, None, None).unwrap().snap, MM_FLOOR);
+        // far from the origin the floating-point floor wins
+        let mut s = stats(1.0, &[0.5]);
+        s.max_coord = 1e9;
+        assert!(derive(&s, None, None).unwrap().snap > 1e-4);
+        let t = derive(&stats(1.0, &[0.5]), Some(0.01), Some(0.001)).unwrap();
+        assert_eq!((t.snap, t.gap), (0.01, 0.01));
+        assert!(matches!(
+            derive(&stats(1.0, &[]), Some(-1.0), None),
+            Err(HealError::BadOption { .. })
+        ));
+        assert!(matches!(
+            derive(&stats(1.0, &[]), None, Some(f64::NAN)),
+            Err(HealError::BadOption { .. })
+        ));
+    }
+}
