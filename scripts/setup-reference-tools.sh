@@ -11,7 +11,8 @@ fi
 "$VENV/bin/python" -m pip install --quiet -r "$(dirname "$0")/reference-requirements.txt"
 if [ "${QDCONVERT_NO_FREECAD:-0}" != 1 ] && ! command -v freecadcmd >/dev/null 2>&1; then
   export DEBIAN_FRONTEND=noninteractive
-  apt-get update -qq
-  apt-get install -y -qq --no-install-recommends freecad >/dev/null
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends freecad >/dev/null
 fi
 echo "$VENV/bin/python"
