@@ -253,7 +253,7 @@ fn bad_inputs_are_clear_errors() {
                 heal_tol: Some(-1.0),
                 ..ImportOptions::default()
             },
-            "healing tolerance",
+            "healing tolerance -1 is not a length",
         ),
         (
             ImportOptions {

@@ -30,7 +30,8 @@
 //!    (`ADVANCED_FACE` `#123`, `IGES 144` `D45`) where the transfer recorded it.
 //! 2. Healing, with the file's own tolerance (STEP `UNCERTAINTY_MEASURE_WITH_UNIT`, IGES
 //!    resolution; 1e-7 of the model size when it states none) unless
-//!    [`ImportOptions::heal_tol`](crate::ImportOptions) (millimetres) is given: bodies
+//!    [`ImportOptions::heal_tol`](crate::ImportOptions) (millimetres; 0 means OCCT's
+//!    confusion distance, 1e-7 mm) is given: bodies
 //!    with free edges are sewn (`BRepBuilderAPI_Sewing`), then everything goes through
 //!    `ShapeFix_Shape` (which runs `ShapeFix_Wire` on every wire). Every repair is counted
 //!    in the report (`repair: …: N` warnings). Face context is carried through both.
@@ -81,6 +82,9 @@ use std::sync::Mutex;
 
 /// Stack of the thread an in-process read runs on (OCCT recurses deeply on some models).
 const STACK: usize = 256 << 20;
+
+/// The smallest healing tolerance, mm (OCCT's `Precision::Confusion()`).
+const MIN_HEAL_TOL: f64 = 1e-7;
 
 /// Serialises in-process reads: OCCT's readers share global state.
 static OCCT_LOCK: Mutex<()> = Mutex::new(());
@@ -151,7 +155,8 @@ pub fn read_in_process(path: &Path, opts: &ImportOptions) -> Result<Drawing, Imp
     let params = ffi::ReadParams {
         path: path_str.to_string(),
         iges,
-        heal_tol: opts.heal_tol.unwrap_or(0.0),
+        // 0 asks for the tightest healing: OCCT's own confusion distance.
+        heal_tol: opts.heal_tol.unwrap_or(0.0).max(MIN_HEAL_TOL),
         has_heal_tol: opts.heal_tol.is_some(),
     };
     let owned_path = path.to_path_buf();
@@ -219,11 +224,11 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// Checks the options a STEP/IGES read uses.
 fn validate(path: &Path, opts: &ImportOptions) -> Result<(), ImportError> {
     if let Some(t) = opts.heal_tol {
-        if !(t.is_finite() && t > 0.0) {
+        if !(t.is_finite() && t >= 0.0) {
             return Err(ImportError::invalid(
                 path,
                 None,
-                format!("the healing tolerance {t} is not a positive length"),
+                format!("the healing tolerance {t} is not a length (finite, 0 or more)"),
             ));
         }
     }

@@ -22,7 +22,7 @@
 use super::read_in_process;
 use crate::{Drawing, ImportError, ImportOptions, OcctRun, PlaneChoice};
 use serde::{Deserialize, Serialize};
-use std::ffi::OsString;
+use std::ffi::{OsStr, OsString};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
@@ -365,8 +365,15 @@ fn signal_text(status: &ExitStatus) -> String {
 ///
 /// The `qdconvert` binary calls this for its hidden first argument `__occt-worker`:
 /// `qdconvert __occt-worker FILE OPTIONS_JSON`.
-pub fn worker_main<I: IntoIterator<Item = OsString>>(args: I) -> i32 {
-    let args: Vec<OsString> = args.into_iter().collect();
+pub fn worker_main<I, S>(args: I) -> i32
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let args: Vec<OsString> = args
+        .into_iter()
+        .map(|a| a.as_ref().to_os_string())
+        .collect();
     if args.len() != 2 {
         eprintln!(
             "usage: WORKER FILE OPTIONS_JSON (the Open CASCADE import worker; got {} argument(s))",
