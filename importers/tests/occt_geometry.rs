@@ -196,6 +196,39 @@ fn shared_edges_are_one_curve() {
 }
 
 #[test]
+fn assembly_names_colours_layers_and_placements() {
+    // CAx-IF AS1: a plate and two instances of one L-bracket, placed apart.
+    let d = drawing("step/occt_trj2_as1-ac-214.stp");
+    let names: Vec<&str> = d
+        .regions
+        .iter()
+        .map(|r| r.meta.name.as_deref().unwrap_or(""))
+        .collect();
+    assert_eq!(names, ["PLATE", "L-BRACKET", "L-BRACKET"]);
+    assert_eq!(d.regions[0].meta.color, Some([255, 0, 0]));
+    assert_eq!(d.regions[1].meta.color, Some([255, 255, 0]));
+    assert!(d
+        .regions
+        .iter()
+        .all(|r| r.meta.layer.as_deref() == Some("0")));
+    // The two brackets are one part at two placements, turned half a turn about the
+    // middle of the 180 × 150 plate: same area, centres mirrored about x = 90.
+    let a = region_geom(&d, &d.regions[1]);
+    let b = region_geom(&d, &d.regions[2]);
+    assert!(rel(a.area, b.area) < 1e-12);
+    assert!(
+        (a.centroid.x + b.centroid.x - 180.0).abs() < 1e-9,
+        "{a:?} {b:?}",
+        a = a.centroid,
+        b = b.centroid
+    );
+    assert!((a.centroid.y - 75.0).abs() < 1e-9 && (b.centroid.y - 75.0).abs() < 1e-9);
+    assert!((a.centroid.x - b.centroid.x).abs() > 100.0);
+    // Curves carry the context of their body too.
+    assert!(d.curves.iter().all(|c| c.meta.name.is_some()));
+}
+
+#[test]
 fn sections_of_a_solid() {
     // The gasket cut at mid-height: two circles, no face lies in that plane.
     let d = read_isolated(
