@@ -77,10 +77,26 @@ pub fn run(args: Vec<std::ffi::OsString>) -> ExitCode {
         Ok(false) => ExitCode::from(1),
         Err(e) => {
             let usage = e.downcast_ref::<UsageError>().is_some();
-            eprintln!("qdconvert: {e:#}");
+            eprintln!("qdconvert: {}", chain(&e));
             ExitCode::from(if usage { 2 } else { 1 })
         }
     }
+}
+
+/// An error and its causes, each cause once: a cause whose text the message already holds
+/// is not repeated.
+pub(crate) fn chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if !out.contains(&s) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&s);
+        }
+    }
+    out
 }
 
 /// An error in how the command was called (exit code 2).
@@ -441,7 +457,7 @@ fn convert_all(a: &ConvertArgs) -> Result<bool> {
             }
             let out = Outcome {
                 input: job.input.clone(),
-                result: result.map_err(|e| format!("{e:#}")),
+                result: result.map_err(|e| chain(&e)),
                 seconds: t0.elapsed().as_secs_f64(),
             };
             let _g = printed.lock();

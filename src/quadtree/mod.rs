@@ -386,12 +386,17 @@ impl Tree {
         }
         let mut content = Content::default();
         for (i, e) in model.edges.iter().enumerate() {
+            let (a, b) = (
+                t.vertex_node[e.start.0 as usize],
+                t.vertex_node[e.end.0 as usize],
+            );
+            let (ta, tb) = t.own_straight_curve(i, e, &model.curves[e.curve.0 as usize], a, b);
             content.pieces.push(Piece {
                 edge: i as u32,
-                ta: e.t0,
-                tb: e.t1,
-                a: t.vertex_node[e.start.0 as usize],
-                b: t.vertex_node[e.end.0 as usize],
+                ta,
+                tb,
+                a,
+                b,
             });
         }
         content.vertices = (0..model.vertices.len() as u32).collect();
@@ -412,9 +417,45 @@ impl Tree {
         t
     }
 
+    /// Straight edges (lines and polylines) get a unit-frame curve of their own that runs
+    /// exactly through their end nodes, so that an edge along a grid line lies on it bit for
+    /// bit (a transformed shared curve can miss its clamped end vertices by an ulp). Returns
+    /// the edge's parameter interval on the curve it uses.
+    fn own_straight_curve(
+        &mut self,
+        i: usize,
+        e: &crate::model::Edge,
+        c: &Curve,
+        a: u32,
+        b: u32,
+    ) -> (f64, f64) {
+        let (pa, pb) = (self.nodes[a as usize], self.nodes[b as usize]);
+        let own = match c {
+            Curve::Line(_) => Curve::line(pa, pb),
+            Curve::Polyline(p) => {
+                let to_unit = self.frame.to_unit();
+                let mut pts = vec![pa];
+                let mut k = e.t0.floor() as usize + 1;
+                while (k as f64) < e.t1 && k < p.len() {
+                    pts.push(clamp_unit(to_unit.apply(p[k])));
+                    k += 1;
+                }
+                pts.push(pb);
+                Curve::Polyline(pts)
+            }
+            _ => return (e.t0, e.t1),
+        };
+        let range = own.range();
+        self.curves.push(own);
+        self.edge_curve[i] = self.curves.len() as u32 - 1;
+        range
+    }
+
     /// The node at exactly `p`, created with `kind` if new; an existing node is upgraded to
     /// `kind` when that has priority.
     pub(crate) fn node(&mut self, p: P2, kind: NodeKind) -> u32 {
+        // -0.0 + 0.0 is +0.0: one bit pattern per coordinate, so lookups by bits agree
+        let p = P2::new(p.x + 0.0, p.y + 0.0);
         let key = (p.x.to_bits(), p.y.to_bits());
         if let Some(&n) = self.node_index.get(&key) {
             let k = &mut self.kinds[n as usize];
@@ -562,8 +603,8 @@ impl Tree {
             }
             for piece in &content.pieces {
                 // vertical bisector, then horizontal
-                for (h, side_x) in self.split_piece(piece, qdconvert_geom::Axis::X, cx)? {
-                    for (q, side_y) in self.split_piece(&h, qdconvert_geom::Axis::Y, cy)? {
+                for (h, side_x) in self.split_piece(piece, qdconvert_geom::Axis::X, cx, &bb)? {
+                    for (q, side_y) in self.split_piece(&h, qdconvert_geom::Axis::Y, cy, &bb)? {
                         for k in 0..4usize {
                             let (dx, dy) = ((k & 1) as i8, (k >> 1) as i8);
                             let okx = side_x == 0 || (side_x < 0) == (dx == 0);

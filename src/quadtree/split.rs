@@ -13,7 +13,13 @@
 
 use super::{NodeKind, Piece, Tree};
 use crate::quadtree::PartitionError;
-use qdconvert_geom::{Axis, P2};
+use qdconvert_geom::{Axis, BBox, P2};
+
+/// The point moved into the closed box: a crossing of a piece of this cell lies on the
+/// bisector inside the cell, whatever rounding the curve evaluation did.
+fn clamp_to(p: P2, b: &BBox) -> P2 {
+    P2::new(p.x.clamp(b.min.x, b.max.x), p.y.clamp(b.min.y, b.max.y))
+}
 
 fn side(v: f64, c: f64) -> i8 {
     if v < c {
@@ -33,6 +39,7 @@ impl Tree {
         p: &Piece,
         axis: Axis,
         c: f64,
+        cell: &BBox,
     ) -> Result<Vec<(Piece, i8)>, PartitionError> {
         let k = axis.index();
         let curve_idx = self.edge_curve[p.edge as usize] as usize;
@@ -57,7 +64,7 @@ impl Tree {
             if (sa == 0 && t - p.ta <= eps) || (sb == 0 && p.tb - t <= eps) {
                 continue;
             }
-            let q = self.curves[curve_idx].eval(t).with_coord(k, c);
+            let q = clamp_to(self.curves[curve_idx].eval(t).with_coord(k, c), cell);
             let n = self.node(q, NodeKind::OnEdge(p.edge, t));
             if n == p.a || n == p.b || stops.last().is_some_and(|s| s.1 == n) {
                 continue;
@@ -72,7 +79,7 @@ impl Tree {
             let (t2, _, s2) = stops[i + 1];
             if s1 * s2 == -1 {
                 let t = self.bisect(curve_idx, k, c, t1, t2, s1);
-                let q = self.curves[curve_idx].eval(t).with_coord(k, c);
+                let q = clamp_to(self.curves[curve_idx].eval(t).with_coord(k, c), cell);
                 let n = self.node(q, NodeKind::OnEdge(p.edge, t));
                 stops.insert(i + 1, (t, n, 0));
             }
