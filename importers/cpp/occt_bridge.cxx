@@ -952,9 +952,8 @@ std::unique_ptr<Model> read_model(const ReadParams& params) {
   return model;
 }
 
-ModelInfo model_info(const Model& cmodel) {
-  // Exploring faces adds their edges to the edge map, which is part of the model's state.
-  Model& model = const_cast<Model&>(cmodel);
+ModelInfo model_info(Model& model) {
+  // Exploring faces adds their edges to the edge map.
   ModelInfo info{};
   for (Standard_Integer i = 1; i <= model.faces.Extent(); ++i) {
     const TopoDS_Face& f = TopoDS::Face(model.faces(i));
@@ -997,7 +996,7 @@ ModelInfo model_info(const Model& cmodel) {
   return info;
 }
 
-CurveInfo edge_curve(const Model& model, uint32_t edge) {
+CurveInfo edge_curve(Model& model, uint32_t edge) {
   if (edge >= static_cast<uint32_t>(model.edges.Extent())) {
     throw Standard_Failure("edge index out of range");
   }

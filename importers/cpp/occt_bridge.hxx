@@ -93,8 +93,8 @@ class Model {
 
 void init_occt(bool quiet_stdout);
 std::unique_ptr<Model> read_model(const ReadParams& params);
-ModelInfo model_info(const Model& model);
-CurveInfo edge_curve(const Model& model, uint32_t edge);
+ModelInfo model_info(Model& model);
+CurveInfo edge_curve(Model& model, uint32_t edge);
 rust::Vec<uint32_t> section(Model& model, V3 origin, V3 normal, rust::Vec<rust::String>& warnings);
 PlaneFit fit_plane(const Model& model, rust::Slice<const uint32_t> edges, double tol);
 

@@ -37,7 +37,8 @@ pub(crate) fn to_drawing(
     opts: &ImportOptions,
 ) -> Result<Drawing, ImportError> {
     let invalid = |m: String| ImportError::invalid(path, None, m);
-    let info = ffi::model_info(model).map_err(|e| invalid(format!("exploring the model: {e}")))?;
+    let info = ffi::model_info(model.pin_mut())
+        .map_err(|e| invalid(format!("exploring the model: {e}")))?;
     let unit = if info.unit.is_empty() {
         LengthUnit::Unitless
     } else {
@@ -504,7 +505,7 @@ impl Converter<'_> {
         meta: &MetaInfo,
         loose: bool,
     ) -> Result<Option<usize>, String> {
-        let ci = ffi::edge_curve(self.model, edge).map_err(|e| e.to_string())?;
+        let ci = ffi::edge_curve(self.model.pin_mut(), edge).map_err(|e| e.to_string())?;
         if ci.kind == ffi::CurveKind::Degenerate {
             return Ok(None);
         }

@@ -232,11 +232,13 @@ pub(crate) mod bridge {
         /// Reads and heals a STEP or IGES file.
         fn read_model(params: &ReadParams) -> Result<UniquePtr<Model>>;
 
-        /// Faces, free edges, tolerances and the repair counts.
-        fn model_info(model: &Model) -> Result<ModelInfo>;
+        /// Faces, free edges, tolerances and the repair counts (the faces' edges are added
+        /// to the model's edge map).
+        fn model_info(model: Pin<&mut Model>) -> Result<ModelInfo>;
 
-        /// The exact curve of edge `edge`.
-        fn edge_curve(model: &Model, edge: u32) -> Result<CurveInfo>;
+        /// The exact curve of edge `edge` (an edge with curves on surfaces only gets its 3D
+        /// curve built).
+        fn edge_curve(model: Pin<&mut Model>, edge: u32) -> Result<CurveInfo>;
 
         /// Cuts the model's faces, shells and solids with a plane; returns the indices of
         /// the section edges (new ones are added to the model's edge map) and appends any

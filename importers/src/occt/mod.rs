@@ -42,7 +42,8 @@
 //!    order the healed model's faces are explored in) or by name, which must be planar
 //!    and coplanar; [`PlaneChoice::Z`] and [`PlaneChoice::Plane`] cut the model's faces
 //!    with that plane (`BRepAlgoAPI_Section`): the section edges become curves, and the
-//!    faces lying in the plane become regions. A model of curves only (an IGES drawing)
+//!    faces lying in the plane become regions (the section repeats their boundary as
+//!    curves of its own, which the healing builder merges as duplicates). A model of curves only (an IGES drawing)
 //!    is read on the plane of its curves (`BRepBuilderAPI_FindPlane`). Edges that bound no
 //!    face and lie in the chosen plane are added as curves in every case. The choice is
 //!    the report's `plane (…)` warning, and [`Drawing::plane`](crate::Drawing) holds it.
