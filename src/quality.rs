@@ -4,7 +4,9 @@
 //! one. The common triangles of the quadtree templates have Q = √3/2 ≈ 0.8660 (right
 //! isosceles), 2√3/5 ≈ 0.6928 (1:2 right) and 4√3/7 ≈ 0.9897 (isosceles, base = height).
 
+use qdconvert_exporters::Mesh;
 use qdconvert_geom::P2;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Quality of a triangle (eq. 3.1); signed like its area.
@@ -70,6 +72,101 @@ impl QualityStats {
     }
 }
 
+impl QualityStats {
+    /// Statistics of a mesh's triangles, from its per-triangle quality (which must be
+    /// [`quality`] of each triangle) and its nodes; in parallel over fixed chunks of
+    /// triangles combined in order, so the result is the same for any number of threads.
+    /// The smallest angle is evaluated exactly only where a cheap monotone proxy (the
+    /// squared sine of the angle opposite the shortest side) reaches a new minimum within a
+    /// chunk, so it may differ from the exact minimum in the last bits.
+    pub fn of_mesh(mesh: &Mesh) -> QualityStats {
+        const CHUNK: usize = 1 << 16;
+        #[derive(Clone)]
+        struct Part {
+            count: usize,
+            sum: f64,
+            q_min: f64,
+            key: f64,
+            angle: f64,
+            histogram: [usize; 20],
+        }
+        let nodes = &mesh.nodes;
+        let parts: Vec<Part> = mesh
+            .triangles
+            .par_chunks(CHUNK)
+            .zip(mesh.triangle_quality.par_chunks(CHUNK))
+            .map(|(tris, qs)| {
+                let mut p = Part {
+                    count: 0,
+                    sum: 0.0,
+                    q_min: f64::INFINITY,
+                    key: f64::INFINITY,
+                    angle: f64::INFINITY,
+                    histogram: [0; 20],
+                };
+                for (t, &q) in tris.iter().zip(qs) {
+                    p.count += 1;
+                    p.sum += q;
+                    p.q_min = p.q_min.min(q);
+                    let bin = ((q * 20.0).floor().max(0.0) as usize).min(19);
+                    p.histogram[bin] += 1;
+                    let [a, b, c] = t.map(|v| P2::new(nodes[v as usize][0], nodes[v as usize][1]));
+                    let k = min_angle_key(a, b, c);
+                    if k < p.key {
+                        p.key = k;
+                        p.angle = p.angle.min(min_angle(a, b, c));
+                    }
+                }
+                p
+            })
+            .collect();
+        let mut s = QualityStats {
+            q_min: f64::INFINITY,
+            min_angle_deg: f64::INFINITY,
+            histogram: vec![0; 20],
+            ..Default::default()
+        };
+        let mut sum = 0.0;
+        for p in &parts {
+            s.count += p.count;
+            sum += p.sum;
+            s.q_min = s.q_min.min(p.q_min);
+            for (h, &x) in s.histogram.iter_mut().zip(&p.histogram) {
+                *h += x;
+            }
+            s.min_angle_deg = s.min_angle_deg.min(p.angle);
+        }
+        if s.count == 0 {
+            s.q_min = 0.0;
+            s.min_angle_deg = 0.0;
+        } else {
+            s.q_mean = sum / s.count as f64;
+        }
+        s
+    }
+}
+
+/// A cheap quantity increasing with a triangle's smallest angle: the squared sine of the
+/// angle opposite its shortest side (that angle is at most 60°).
+fn min_angle_key(a: P2, b: P2, c: P2) -> f64 {
+    let (ab, bc, ca) = (b - a, c - b, a - c);
+    let (lab, lbc, lca) = (ab.dot(ab), bc.dot(bc), ca.dot(ca));
+    // the vertex opposite the shortest side, with its two sides
+    let (u, w) = if lbc <= lab && lbc <= lca {
+        (ab, ca) // at a
+    } else if lca <= lab {
+        (bc, ab) // at b
+    } else {
+        (ca, bc) // at c
+    };
+    let cr = u.cross(w);
+    let d = u.dot(u) * w.dot(w);
+    if d == 0.0 {
+        return 0.0;
+    }
+    cr * cr / d
+}
+
 /// The quality cut-off q_t guaranteed by merge tolerance m_t under Condition 2.1.1 (eq. 2.4).
 pub fn merge_cutoff(mt: f64) -> f64 {
     mt * (1.0 - mt) * 3f64.sqrt() / (2.0 * mt * mt - mt + 1.0)
@@ -88,6 +185,29 @@ mod tests {
         assert_eq!(r(quality(p(0., 0.), p(1., 0.), p(0.5, 1.))), 0.9897);
         assert!((quality(p(0., 0.), p(1., 0.), p(0.5, 3f64.sqrt() / 2.)) - 1.0).abs() < 1e-12);
         assert!((min_angle(p(0., 0.), p(1., 0.), p(0., 1.)) - 45.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn mesh_stats_match_the_plain_ones() {
+        let nodes = vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, 3.0]];
+        let triangles = vec![[0u32, 1, 2], [1, 3, 2], [2, 3, 4]];
+        let p = |i: u32| P2::new(nodes[i as usize][0], nodes[i as usize][1]);
+        let mesh = Mesh {
+            triangle_quality: triangles
+                .iter()
+                .map(|t| quality(p(t[0]), p(t[1]), p(t[2])))
+                .collect(),
+            nodes: nodes.clone(),
+            triangles: triangles.clone(),
+            ..Default::default()
+        };
+        let fast = QualityStats::of_mesh(&mesh);
+        let plain = QualityStats::of(triangles.iter().map(|t| (p(t[0]), p(t[1]), p(t[2]))));
+        assert_eq!(fast.count, plain.count);
+        assert_eq!(fast.q_min, plain.q_min);
+        assert_eq!(fast.histogram, plain.histogram);
+        assert!((fast.q_mean - plain.q_mean).abs() < 1e-15);
+        assert_eq!(fast.min_angle_deg, plain.min_angle_deg);
     }
 
     #[test]

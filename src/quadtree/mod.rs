@@ -37,6 +37,33 @@
 //!   located among the boundary cell's chords. Interior leaves are then refined to their
 //!   face's MCP, and the loop repeats until stable.
 //!
+//! # Uniform blocks: the implicit part of the tree
+//!
+//! A leaf without content whose face asks for more depth is not split: it becomes a
+//! *uniform block* — it stands for its complete subtree down to `target`, all of whose
+//! (implicit) leaves are at that one depth. Balance is kept in terms of the implicit leaves:
+//! a block's neighbours are refined until they are at least `target − 1` deep along its
+//! sides, and a block is *expanded* (materialised one level: four blocks with the same
+//! target) only where a neighbour or a split needs a finer implicit leaf. After the
+//! partition, blocks that touch a node other than their implicit corners are expanded until
+//! the leaf touching it is materialised, and four sibling blocks with the same label and
+//! target merge into their parent, so the blocks are exactly the maximal uniform empty
+//! subtrees of the final tree. The final tree — materialised leaves plus the implicit
+//! leaves of the blocks — is the same unique minimal balanced tree; only its storage is
+//! smaller: materialised cells grow with the boundary, not with the area.
+//!
+//! # Nodes
+//!
+//! A node is named by a [`Key`]: a grid point of the `2^max_depth` lattice (every cell
+//! corner, never stored), a *special* node (model vertex, crossing, extra curve node; stored,
+//! unique by exact coordinates, and the key of the grid point it may sit on), or a node
+//! local to one leaf (a template centre). Special nodes on grid lines are registered per
+//! line, so the perimeter of a materialised leaf is its corners, the midpoints of sides
+//! whose neighbour is finer, and the registered special nodes on its sides, counter-clockwise.
+//! Every node of the final tree lies in the half-open box `[x0, x1) × [y0, y1)` of exactly
+//! one leaf (closed at the root's east and north sides): its *owner*, found by descending
+//! the tree ([`Tree::find_leaf`]).
+//!
 //! # Extra subdivision (not in the thesis) and its guarantee
 //!
 //! A leaf is *simple* when: no edge piece starts and ends at the same node or on the same
@@ -49,13 +76,17 @@
 //! it is, or the partition fails with [`PartitionError::TooFine`] naming the place.
 //! Guarantee: after a successful partition, in every leaf the chords and the cell perimeter
 //! form a planar straight-line graph whose faces are in one-to-one correspondence with the
-//! pieces of model faces inside the cell, each labelled with its model face.
+//! pieces of model faces inside the cell, each labelled with its model face. Uniform blocks
+//! hold no geometry at all: every implicit leaf is empty and lies in the block's face.
 
+mod label;
+mod simple;
 mod split;
 
 use crate::model::{Mcp, Model, Side};
 use qdconvert_geom::{Affine2, BBox, Curve, P2};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 /// Sentinel for "no cell".
 pub(crate) const NONE: u32 = u32::MAX;
@@ -128,19 +159,66 @@ pub enum PartitionError {
     Options(String),
 }
 
-/// What a node is, in order of priority (a node that is several things is the first).
+/// What a special node is, in order of priority (a node that is several things is the
+/// first). Grid points that are no special node are quadtree corners.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum NodeKind {
     /// A model vertex.
     Vertex(u32),
     /// A point on a model edge at parameter `t` (a crossing or an extra curve node).
     OnEdge(u32, f64),
-    /// A quadtree corner.
-    Corner,
+}
+
+/// A node name (see the module doc): a grid point `(i, j)` of the `2^max_depth` lattice, a
+/// special node (index into [`Tree::nodes`]), or a node local to one leaf.
+pub(crate) type Key = u64;
+
+const TAG_SHIFT: u32 = 62;
+const TAG_SPECIAL: u64 = 1 << TAG_SHIFT;
+const TAG_LOCAL: u64 = 2 << TAG_SHIFT;
+const PAYLOAD: u64 = (1 << TAG_SHIFT) - 1;
+
+/// Key of the lattice point `(i, j)` (both at most `2^29`).
+#[inline]
+pub(crate) fn corner_key(i: u32, j: u32) -> Key {
+    ((i as u64) << 31) | j as u64
+}
+
+/// Key of special node `n`.
+#[inline]
+pub(crate) fn special_key(n: u32) -> Key {
+    TAG_SPECIAL | n as u64
+}
+
+/// Key of the `k`-th local node (`k < 16`) of the leaf at position `leaf` in the leaf order.
+#[inline]
+pub(crate) fn local_key(leaf: u32, k: u32) -> Key {
+    TAG_LOCAL | ((leaf as u64) << 4) | k as u64
+}
+
+/// What a key names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum KeyKind {
+    /// Lattice point `(i, j)`.
+    Corner(u32, u32),
+    /// Special node index.
+    Special(u32),
+    /// Local node `k` of the leaf at position `leaf`.
+    Local(u32, u32),
+}
+
+/// Decodes a key.
+#[inline]
+pub(crate) fn key_kind(k: Key) -> KeyKind {
+    match k >> TAG_SHIFT {
+        0 => KeyKind::Corner((k >> 31) as u32, (k & ((1 << 31) - 1)) as u32),
+        1 => KeyKind::Special((k & PAYLOAD) as u32),
+        _ => KeyKind::Local(((k & PAYLOAD) >> 4) as u32, (k & 15) as u32),
+    }
 }
 
 /// A piece of a model edge inside one cell: the parameter interval `[ta, tb]` of edge
-/// `edge`, from node `a` to node `b`.
+/// `edge`, from node `a` to node `b` (special node indices).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Piece {
     pub edge: u32,
@@ -148,6 +226,9 @@ pub(crate) struct Piece {
     pub tb: f64,
     pub a: u32,
     pub b: u32,
+    /// Bit 0: the piece lies on the vertical line through its ends (both ends and its
+    /// middle share x); bit 1: on the horizontal line (they share y).
+    pub line: u8,
 }
 
 /// What a leaf holds.
@@ -183,15 +264,21 @@ impl From<Side> for Label {
     }
 }
 
-/// A cell of the tree.
+/// A materialised cell of the tree.
 #[derive(Clone, Debug)]
 pub(crate) struct Cell {
-    pub depth: u8,
     pub ix: u32,
     pub iy: u32,
     pub parent: u32,
     /// First of four consecutive children, or NONE for a leaf.
     pub children: u32,
+    pub depth: u8,
+    /// For a leaf: the depth of its leaves — its own depth for an ordinary leaf, deeper for
+    /// a uniform block standing for its complete subtree.
+    pub target: u8,
+    /// After the partition: the leaf is empty (no content, touches no special node), so it
+    /// and every implicit leaf of its block are meshed from templates.
+    pub empty: bool,
     pub label: Label,
     pub content: Option<Box<Content>>,
 }
@@ -218,6 +305,7 @@ impl Frame {
         Affine2::scale(s, s).then_after(&Affine2::translate(-self.origin.x, -self.origin.y))
     }
     /// Unit frame → model coordinates.
+    #[inline]
     pub fn to_model(&self, p: P2) -> P2 {
         P2::new(
             self.origin.x + p.x * self.side,
@@ -237,13 +325,39 @@ pub(crate) enum Dir {
 
 pub(crate) const DIRS: [Dir; 4] = [Dir::W, Dir::E, Dir::S, Dir::N];
 
-/// The partitioned model: the tree, its nodes and the per-leaf geometry.
+/// A small multiplicative hasher for the node and line tables (keys are exact float bits).
+#[derive(Default, Clone, Copy)]
+pub(crate) struct FastHasher(u64);
+
+impl Hasher for FastHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    #[inline]
+    fn write_u8(&mut self, x: u8) {
+        self.write_u64(x as u64);
+    }
+    #[inline]
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(26) ^ x).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+}
+
+pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
+
+/// The partitioned model: the tree, its special nodes and the per-leaf geometry.
 pub struct Tree {
     pub(crate) frame: Frame,
     pub(crate) cells: Vec<Cell>,
+    /// Special nodes (model vertices, crossings, extra curve nodes), unit frame.
     pub(crate) nodes: Vec<P2>,
     pub(crate) kinds: Vec<NodeKind>,
-    node_index: HashMap<(u64, u64), u32>,
+    node_index: FastMap<(u64, u64), u32>,
     /// Model curves in the unit frame.
     pub(crate) curves: Vec<Curve>,
     /// Per edge: curve index.
@@ -257,13 +371,15 @@ pub struct Tree {
     exterior_mcp: u8,
     refine_mcp: Vec<u8>,
     refine_at: Vec<P2>,
-    /// Model vertex → node.
+    /// Model vertex → special node.
     pub(crate) vertex_node: Vec<u32>,
     pub(crate) opts: PartitionOptions,
-    /// Points on grid lines: (axis, coordinate bits) → sorted (position along, node).
-    lines: HashMap<(u8, u64), Vec<(f64, u32)>>,
+    /// Special nodes on grid lines: (axis, coordinate bits) → sorted (position along, node).
+    lines: FastMap<(u8, u64), Vec<(f64, u32)>>,
     /// Leaves created since they were last checked against their required depth.
     dirty: Vec<u32>,
+    /// Leaves in Z order (after the partition).
+    pub(crate) leaf_order: Vec<u32>,
 }
 
 impl Tree {
@@ -295,6 +411,8 @@ impl Tree {
         let mut t = Tree::new(model, opts, exterior);
         t.partition()?;
         t.finish_lines();
+        t.finish_blocks();
+        t.leaf_order = t.leaves();
         Ok(t)
     }
 
@@ -348,7 +466,7 @@ impl Tree {
             cells: Vec::new(),
             nodes: Vec::new(),
             kinds: Vec::new(),
-            node_index: HashMap::new(),
+            node_index: FastMap::default(),
             curves,
             edge_curve: model.edges.iter().map(|e| e.curve.0).collect(),
             edge_sides: model
@@ -372,13 +490,10 @@ impl Tree {
                 .collect(),
             vertex_node: Vec::new(),
             opts: opts.clone(),
-            lines: HashMap::new(),
+            lines: FastMap::default(),
             dirty: Vec::new(),
+            leaf_order: Vec::new(),
         };
-        // Root corners, then model vertices.
-        for (x, y) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
-            t.node(P2::new(x, y), NodeKind::Corner);
-        }
         for (i, v) in model.vertices.iter().enumerate() {
             let p = clamp_unit(to_unit.apply(v.pos));
             let n = t.node(p, NodeKind::Vertex(i as u32));
@@ -391,22 +506,19 @@ impl Tree {
                 t.vertex_node[e.end.0 as usize],
             );
             let (ta, tb) = t.own_straight_curve(i, e, &model.curves[e.curve.0 as usize], a, b);
-            content.pieces.push(Piece {
-                edge: i as u32,
-                ta,
-                tb,
-                a,
-                b,
-            });
+            let p = t.make_piece(i as u32, ta, tb, a, b);
+            content.pieces.push(p);
         }
         content.vertices = (0..model.vertices.len() as u32).collect();
         content.refine = (0..model.refine_points.len() as u32).collect();
         t.cells.push(Cell {
-            depth: 0,
             ix: 0,
             iy: 0,
             parent: NONE,
             children: NONE,
+            depth: 0,
+            target: 0,
+            empty: false,
             label: Label::Unknown,
             content: if content.is_empty() {
                 None
@@ -451,20 +563,15 @@ impl Tree {
         range
     }
 
-    /// The node at exactly `p`, created with `kind` if new; an existing node is upgraded to
-    /// `kind` when that has priority.
+    /// The special node at exactly `p`, created with `kind` if new; an existing node is
+    /// upgraded to `kind` when that has priority.
     pub(crate) fn node(&mut self, p: P2, kind: NodeKind) -> u32 {
         // -0.0 + 0.0 is +0.0: one bit pattern per coordinate, so lookups by bits agree
         let p = P2::new(p.x + 0.0, p.y + 0.0);
         let key = (p.x.to_bits(), p.y.to_bits());
         if let Some(&n) = self.node_index.get(&key) {
             let k = &mut self.kinds[n as usize];
-            let upgrade = matches!(
-                (&*k, kind),
-                (NodeKind::Corner, NodeKind::OnEdge(..))
-                    | (NodeKind::Corner, NodeKind::Vertex(_))
-                    | (NodeKind::OnEdge(..), NodeKind::Vertex(_))
-            );
+            let upgrade = matches!((&*k, kind), (NodeKind::OnEdge(..), NodeKind::Vertex(_)));
             if upgrade {
                 *k = kind;
             }
@@ -477,7 +584,32 @@ impl Tree {
         n
     }
 
+    /// A piece of edge `edge` over `[ta, tb]` from special node `a` to `b`, with its
+    /// on-a-grid-line flags.
+    pub(crate) fn make_piece(&self, edge: u32, ta: f64, tb: f64, a: u32, b: u32) -> Piece {
+        let (pa, pb) = (self.nodes[a as usize], self.nodes[b as usize]);
+        let mut line = 0u8;
+        if pa.x == pb.x || pa.y == pb.y {
+            let m = self.curves[self.edge_curve[edge as usize] as usize].eval(0.5 * (ta + tb));
+            if pa.x == pb.x && m.x == pa.x {
+                line |= 1;
+            }
+            if pa.y == pb.y && m.y == pa.y {
+                line |= 2;
+            }
+        }
+        Piece {
+            edge,
+            ta,
+            tb,
+            a,
+            b,
+            line,
+        }
+    }
+
     /// Box of a cell in the unit frame.
+    #[inline]
     pub(crate) fn cell_box(&self, c: u32) -> BBox {
         let cell = &self.cells[c as usize];
         let s = cell_side(cell.depth);
@@ -486,6 +618,19 @@ impl Tree {
         BBox {
             min: P2::new(x0, y0),
             max: P2::new(x0 + s, y0 + s),
+        }
+    }
+
+    /// Position of a tree key (corner or special node), unit frame.
+    #[inline]
+    pub(crate) fn key_pos(&self, k: Key) -> P2 {
+        match key_kind(k) {
+            KeyKind::Corner(i, j) => {
+                let u = cell_side(self.opts.max_depth);
+                P2::new(i as f64 * u, j as f64 * u)
+            }
+            KeyKind::Special(n) => self.nodes[n as usize],
+            KeyKind::Local(..) => P2::new(f64::NAN, f64::NAN),
         }
     }
 
@@ -516,51 +661,69 @@ impl Tree {
         }
     }
 
-    /// The leaves adjacent to leaf `c` across side `dir` (one or two under 2:1 balance).
-    pub(crate) fn leaf_neighbors(&self, c: u32, dir: Dir) -> Vec<u32> {
+    /// The materialised leaves across side `dir` of cell `c` that share a piece of that
+    /// side with it, in order along the side (appended to `out`).
+    pub(crate) fn across_leaves(&self, c: u32, dir: Dir, out: &mut Vec<u32>) {
         let Some(n) = self.neighbor_ge(c, dir) else {
-            return Vec::new();
+            return;
         };
-        let nc = &self.cells[n as usize];
-        if nc.is_leaf() {
-            return vec![n];
-        }
-        let ch = nc.children;
-        // children of n touching the shared side
+        // children of a cell touching side `dir` of `c`, in order along the side
         let pair = match dir {
             Dir::W => [1, 3],
             Dir::E => [0, 2],
             Dir::S => [2, 3],
             Dir::N => [0, 1],
         };
-        pair.iter().map(|&k| ch + k).collect()
+        let mut stack = [0u32; 64];
+        let mut top = 1;
+        stack[0] = n;
+        while top > 0 {
+            top -= 1;
+            let x = stack[top];
+            let cx = &self.cells[x as usize];
+            if cx.is_leaf() {
+                out.push(x);
+            } else {
+                stack[top] = cx.children + pair[1];
+                stack[top + 1] = cx.children + pair[0];
+                top += 2;
+            }
+        }
     }
 
-    /// Splits leaf `c` into four, splitting larger neighbours first (Algorithm 3) and
+    /// True when the leaves across side `dir` of leaf `c` are finer than `c` (so the side
+    /// has a hanging midpoint).
+    pub(crate) fn finer_across(&self, c: u32, dir: Dir) -> bool {
+        let Some(n) = self.neighbor_ge(c, dir) else {
+            return false;
+        };
+        let nc = &self.cells[n as usize];
+        !nc.is_leaf() || nc.target > self.cells[c as usize].target
+    }
+
+    /// Splits leaf `c` into four, splitting coarser neighbouring leaves first (Algorithm
+    /// 3; a uniform block whose implicit leaves are too coarse is expanded towards `c`) and
     /// distributing its content (Algorithm 2). Returns the first child.
     pub(crate) fn split(&mut self, c: u32) -> Result<u32, PartitionError> {
         debug_assert!(self.cells[c as usize].is_leaf());
         let depth = self.cells[c as usize].depth;
         for dir in DIRS {
-            if let Some(n) = self.neighbor_ge(c, dir) {
-                if self.cells[n as usize].depth < depth && self.cells[n as usize].is_leaf() {
+            while let Some(n) = self.neighbor_ge(c, dir) {
+                let nc = &self.cells[n as usize];
+                if !nc.is_leaf() || nc.target >= depth {
+                    break;
+                }
+                if nc.target > nc.depth {
+                    self.expand(n);
+                } else {
                     self.split(n)?;
+                    break;
                 }
             }
         }
         let bb = self.cell_box(c);
         let (cx, cy) = (0.5 * (bb.min.x + bb.max.x), 0.5 * (bb.min.y + bb.max.y));
-        // corners of the children
-        for (x, y) in [
-            (cx, cy),
-            (cx, bb.min.y),
-            (cx, bb.max.y),
-            (bb.min.x, cy),
-            (bb.max.x, cy),
-        ] {
-            self.node(P2::new(x, y), NodeKind::Corner);
-        }
-        let inherit = self.chords(c).is_empty();
+        let inherit = !self.has_chords(c);
         let content = self.cells[c as usize].content.take();
         let label = if inherit {
             self.cells[c as usize].label
@@ -568,15 +731,17 @@ impl Tree {
             Label::Unknown
         };
         let first = self.cells.len() as u32;
-        let cell = self.cells[c as usize].clone();
+        let (pix, piy) = (self.cells[c as usize].ix, self.cells[c as usize].iy);
         for k in 0..4u32 {
             let (dx, dy) = (k & 1, k >> 1);
             self.cells.push(Cell {
-                depth: depth + 1,
-                ix: cell.ix * 2 + dx,
-                iy: cell.iy * 2 + dy,
+                ix: pix * 2 + dx,
+                iy: piy * 2 + dy,
                 parent: c,
                 children: NONE,
+                depth: depth + 1,
+                target: depth + 1,
+                empty: false,
                 label,
                 content: None,
             });
@@ -585,10 +750,16 @@ impl Tree {
         self.dirty.extend(first..first + 4);
         if let Some(content) = content {
             let mut kids: [Content; 4] = Default::default();
+            let inside = |p: P2, k: usize| {
+                let (dx, dy) = (k & 1, k >> 1);
+                let okx = if dx == 0 { p.x <= cx } else { p.x >= cx };
+                let oky = if dy == 0 { p.y <= cy } else { p.y >= cy };
+                okx && oky && bb.contains(p)
+            };
             for &v in &content.vertices {
                 let p = self.nodes[self.vertex_node[v as usize] as usize];
                 for (k, kid) in kids.iter_mut().enumerate() {
-                    if self.cell_box(first + k as u32).contains(p) {
+                    if inside(p, k) {
                         kid.vertices.push(v);
                     }
                 }
@@ -596,7 +767,7 @@ impl Tree {
             for &r in &content.refine {
                 let p = self.refine_at[r as usize];
                 for (k, kid) in kids.iter_mut().enumerate() {
-                    if self.cell_box(first + k as u32).contains(p) {
+                    if inside(p, k) {
                         kid.refine.push(r);
                     }
                 }
@@ -605,12 +776,12 @@ impl Tree {
                 // vertical bisector, then horizontal
                 for (h, side_x) in self.split_piece(piece, qdconvert_geom::Axis::X, cx, &bb)? {
                     for (q, side_y) in self.split_piece(&h, qdconvert_geom::Axis::Y, cy, &bb)? {
-                        for k in 0..4usize {
+                        for (k, kid) in kids.iter_mut().enumerate() {
                             let (dx, dy) = ((k & 1) as i8, (k >> 1) as i8);
                             let okx = side_x == 0 || (side_x < 0) == (dx == 0);
                             let oky = side_y == 0 || (side_y < 0) == (dy == 0);
                             if okx && oky {
-                                kids[k].pieces.push(q);
+                                kid.pieces.push(q);
                             }
                         }
                     }
@@ -623,6 +794,36 @@ impl Tree {
             }
         }
         Ok(first)
+    }
+
+    /// Materialises one level of uniform block `b`: four blocks (or ordinary leaves) with
+    /// the same target and label. The final tree does not change.
+    fn expand(&mut self, b: u32) {
+        let cell = &self.cells[b as usize];
+        debug_assert!(cell.is_leaf() && cell.content.is_none() && cell.target > cell.depth);
+        let (ix, iy, depth, target, label, empty) = (
+            cell.ix,
+            cell.iy,
+            cell.depth,
+            cell.target,
+            cell.label,
+            cell.empty,
+        );
+        let first = self.cells.len() as u32;
+        for k in 0..4u32 {
+            self.cells.push(Cell {
+                ix: ix * 2 + (k & 1),
+                iy: iy * 2 + (k >> 1),
+                parent: b,
+                children: NONE,
+                depth: depth + 1,
+                target,
+                empty,
+                label,
+                content: None,
+            });
+        }
+        self.cells[b as usize].children = first;
     }
 
     /// Leaves in Z order.
@@ -665,37 +866,55 @@ impl Tree {
         d.min(self.opts.max_depth)
     }
 
-    /// The whole partition: MCP and simplicity refinement, labels, face refinement, until
-    /// stable; then extra curve nodes where the depth limit was reached.
+    /// The whole partition: MCP and simplicity refinement, labels, face refinement (as
+    /// uniform blocks where the leaf is empty), until stable; then extra curve nodes where
+    /// the depth limit was reached.
     fn partition(&mut self) -> Result<(), PartitionError> {
-        self.dirty = self.leaves();
-        self.dirty.reverse();
+        self.dirty = vec![0];
         loop {
             // 1. refine every new leaf to its required depth and until simple
             while let Some(c) = self.dirty.pop() {
-                if !self.cells[c as usize].is_leaf() {
-                    continue; // its children were queued when it was split
+                let cell = &self.cells[c as usize];
+                if !cell.is_leaf() || cell.target > cell.depth {
+                    continue; // split meanwhile (its children are queued), or a block
                 }
-                let depth = self.cells[c as usize].depth;
+                let depth = cell.depth;
+                let has_content = cell.content.is_some();
                 if depth < self.required_depth(c)
-                    || (depth < self.opts.max_depth && !self.simple(c).is_empty())
+                    || (has_content && depth < self.opts.max_depth && !self.is_simple(c))
                 {
                     self.split(c)?;
                 }
             }
             // 2. labels of chord-free leaves
             self.label_leaves()?;
-            // 3. face (and exterior) refinement of labelled leaves; children inherit labels
+            // 3. face (and exterior) refinement of labelled leaves: empty leaves become
+            //    uniform blocks, the others are split (their children inherit the label)
+            let mut blocks = Vec::new();
             for c in self.leaves() {
                 let mut stack = vec![c];
                 while let Some(c) = stack.pop() {
-                    if self.cells[c as usize].is_leaf()
-                        && self.cells[c as usize].depth < self.required_depth(c)
-                    {
+                    let cell = &self.cells[c as usize];
+                    if !cell.is_leaf() {
+                        continue;
+                    }
+                    let req = self.required_depth(c);
+                    if cell.target >= req {
+                        continue;
+                    }
+                    if cell.content.is_none() && cell.label != Label::Unknown {
+                        self.cells[c as usize].target = req;
+                        blocks.push((c, req));
+                    } else {
                         let ch = self.split(c)?;
                         stack.extend(ch..ch + 4);
                     }
                 }
+            }
+            // 4. balance around the new blocks
+            let mut scratch = Vec::new();
+            for (b, target) in blocks {
+                self.balance_block(b, target, &mut scratch)?;
             }
             if self.dirty.is_empty() {
                 break;
@@ -704,482 +923,125 @@ impl Tree {
         self.fix_at_depth_limit()
     }
 
-    /// Chord end nodes, as positions, of the pieces of a leaf that are not on its boundary.
+    /// Refines the leaves across the sides of the region of block `b` (which may have been
+    /// expanded meanwhile) until they are at least `target − 1` deep, as splitting the
+    /// region down to its target would.
+    fn balance_block(
+        &mut self,
+        b: u32,
+        target: u8,
+        scratch: &mut Vec<u32>,
+    ) -> Result<(), PartitionError> {
+        let need = target.saturating_sub(1);
+        for dir in DIRS {
+            let Some(n) = self.neighbor_ge(b, dir) else {
+                continue;
+            };
+            let pair = match dir {
+                Dir::W => [1, 3],
+                Dir::E => [0, 2],
+                Dir::S => [2, 3],
+                Dir::N => [0, 1],
+            };
+            scratch.clear();
+            scratch.push(n);
+            while let Some(x) = scratch.pop() {
+                let cx = &self.cells[x as usize];
+                if !cx.is_leaf() {
+                    if cx.depth < self.cells[b as usize].depth {
+                        // a larger cell was split: only its children along b's side matter
+                        let bb = self.cell_box(b);
+                        for k in pair {
+                            let y = cx.children + k;
+                            let yb = self.cell_box(y);
+                            let overlap = match dir {
+                                Dir::W | Dir::E => yb.min.y < bb.max.y && yb.max.y > bb.min.y,
+                                Dir::S | Dir::N => yb.min.x < bb.max.x && yb.max.x > bb.min.x,
+                            };
+                            if overlap {
+                                scratch.push(y);
+                            }
+                        }
+                    } else {
+                        scratch.push(cx.children + pair[0]);
+                        scratch.push(cx.children + pair[1]);
+                    }
+                    continue;
+                }
+                if cx.target >= need {
+                    continue;
+                }
+                if cx.target > cx.depth {
+                    self.expand(x);
+                } else {
+                    self.split(x)?;
+                }
+                scratch.push(x);
+            }
+        }
+        Ok(())
+    }
+
+    /// True when the leaf has a piece that does not run along one of its sides.
+    pub(crate) fn has_chords(&self, c: u32) -> bool {
+        match &self.cells[c as usize].content {
+            None => false,
+            Some(ct) => {
+                if ct.pieces.is_empty() {
+                    return false;
+                }
+                let bb = self.cell_box(c);
+                ct.pieces.iter().any(|p| self.on_side(p, &bb).is_none())
+            }
+        }
+    }
+
+    /// The pieces of a leaf that are not on its boundary (its chords).
     pub(crate) fn chords(&self, c: u32) -> Vec<Piece> {
-        let bb = self.cell_box(c);
         match &self.cells[c as usize].content {
             None => Vec::new(),
-            Some(ct) => ct
-                .pieces
-                .iter()
-                .filter(|p| self.on_side(p, &bb).is_none())
-                .copied()
-                .collect(),
+            Some(ct) => {
+                let bb = self.cell_box(c);
+                ct.pieces
+                    .iter()
+                    .filter(|p| self.on_side(p, &bb).is_none())
+                    .copied()
+                    .collect()
+            }
         }
     }
 
     /// When a piece runs along a side of the box: that side.
+    #[inline]
     pub(crate) fn on_side(&self, p: &Piece, bb: &BBox) -> Option<Dir> {
-        let (a, b) = (self.nodes[p.a as usize], self.nodes[p.b as usize]);
-        let m = self.curves[self.edge_curve[p.edge as usize] as usize].eval(0.5 * (p.ta + p.tb));
-        let on = |v: f64, a: f64, b: f64, m: f64| a == v && b == v && m == v;
-        if on(bb.min.x, a.x, b.x, m.x) {
-            Some(Dir::W)
-        } else if on(bb.max.x, a.x, b.x, m.x) {
-            Some(Dir::E)
-        } else if on(bb.min.y, a.y, b.y, m.y) {
-            Some(Dir::S)
-        } else if on(bb.max.y, a.y, b.y, m.y) {
-            Some(Dir::N)
-        } else {
-            None
+        if p.line == 0 {
+            return None;
         }
-    }
-
-    /// Reasons the leaf is not simple (empty when it is), each with the pieces to blame.
-    pub(crate) fn simple(&self, c: u32) -> Vec<(String, Vec<usize>)> {
-        let Some(ct) = &self.cells[c as usize].content else {
-            return Vec::new();
-        };
-        let bb = self.cell_box(c);
-        let side = bb.size().x;
-        let mut why = Vec::new();
-        let inner_vertices = ct
-            .vertices
-            .iter()
-            .filter(|&&v| {
-                let p = self.nodes[self.vertex_node[v as usize] as usize];
-                p.x > bb.min.x && p.x < bb.max.x && p.y > bb.min.y && p.y < bb.max.y
-            })
-            .count();
-        if inner_vertices > 1 {
-            why.push((
-                format!("{inner_vertices} model vertices in one cell"),
-                Vec::new(),
-            ));
-        }
-        let pieces: Vec<(usize, Piece)> = ct
-            .pieces
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|(_, p)| self.on_side(p, &bb).is_none())
-            .collect();
-        let pos = |n: u32| self.nodes[n as usize];
-        let side_of = |p: P2| -> [bool; 4] {
-            [
-                p.x == bb.min.x,
-                p.x == bb.max.x,
-                p.y == bb.min.y,
-                p.y == bb.max.y,
-            ]
-        };
-        // all nodes of the cell: chord ends and interior vertices
-        let mut cell_nodes: Vec<u32> = pieces.iter().flat_map(|(_, p)| [p.a, p.b]).collect();
-        cell_nodes.extend(ct.vertices.iter().map(|&v| self.vertex_node[v as usize]));
-        cell_nodes.sort_unstable();
-        cell_nodes.dedup();
-        for &(i, p) in &pieces {
-            let (a, b) = (pos(p.a), pos(p.b));
-            if p.a == p.b {
-                why.push(("a curve starts and ends at the same node".into(), vec![i]));
-                continue;
+        let a = self.nodes[p.a as usize];
+        if p.line & 1 != 0 {
+            if a.x == bb.min.x {
+                return Some(Dir::W);
             }
-            let (sa, sb) = (side_of(a), side_of(b));
-            if (0..4).any(|k| sa[k] && sb[k]) {
-                why.push((
-                    "a curve enters and leaves through the same side".into(),
-                    vec![i],
-                ));
-                continue;
-            }
-            for &n in &cell_nodes {
-                if n != p.a && n != p.b && on_segment(a, b, pos(n)) {
-                    why.push(("a chord passes through another node".into(), vec![i]));
-                }
+            if a.x == bb.max.x {
+                return Some(Dir::E);
             }
         }
-        for (k, &(i, p)) in pieces.iter().enumerate() {
-            for &(j, q) in &pieces[k + 1..] {
-                if crate::predicates::segments_conflict(pos(p.a), pos(p.b), pos(q.a), pos(q.b)) {
-                    why.push(("two chords cross".into(), vec![i, j]));
-                }
+        if p.line & 2 != 0 {
+            if a.y == bb.min.y {
+                return Some(Dir::S);
             }
-        }
-        if !why.is_empty() {
-            return why;
-        }
-        // fidelity: the lens between each curve and its chord
-        for &(i, p) in &pieces {
-            let curve = &self.curves[self.edge_curve[p.edge as usize] as usize];
-            if matches!(curve, Curve::Line(_)) {
-                continue;
-            }
-            let (a, b) = (pos(p.a), pos(p.b));
-            let mut poly: Vec<P2> = curve
-                .flatten(p.ta, p.tb, side * 0.02)
-                .into_iter()
-                .map(|(_, q)| q)
-                .collect();
-            let n = poly.len();
-            poly[0] = a;
-            poly[n - 1] = b;
-            let dev = poly
-                .iter()
-                .map(|&q| crate::geometry::dist_to_segment(q, a, b))
-                .fold(0.0, f64::max);
-            if dev > self.opts.chord_tolerance * side {
-                why.push((
-                    format!("a curve strays {:.3} cell sides from its chord", dev / side),
-                    vec![i],
-                ));
-                continue;
-            }
-            for &m in &cell_nodes {
-                if m != p.a && m != p.b && crate::geometry::point_in_polygon(pos(m), &poly) {
-                    why.push(("a node lies between a curve and its chord".into(), vec![i]));
-                }
-            }
-            for &(j, q) in &pieces {
-                if j == i {
-                    continue;
-                }
-                let (qa, qb) = (pos(q.a), pos(q.b));
-                for w in poly.windows(2) {
-                    if crate::predicates::segments_conflict(w[0], w[1], qa, qb) {
-                        why.push(("a chord crosses another curve".into(), vec![i, j]));
-                        break;
-                    }
-                }
-            }
-        }
-        why
-    }
-
-    /// At the depth limit, splits offending pieces at interior parameters until every leaf
-    /// is simple.
-    fn fix_at_depth_limit(&mut self) -> Result<(), PartitionError> {
-        for c in self.leaves() {
-            for round in 0..12 {
-                let why = self.simple(c);
-                let blamed: Vec<usize> = {
-                    let mut b: Vec<usize> =
-                        why.iter().flat_map(|(_, v)| v.iter().copied()).collect();
-                    b.sort_unstable();
-                    b.dedup();
-                    b
-                };
-                if why.is_empty()
-                    || (blamed.is_empty() && why.iter().all(|(w, _)| w.contains("model vertices")))
-                {
-                    break;
-                }
-                if round == 11 || blamed.is_empty() {
-                    return Err(self.too_fine(c, &why[0].0));
-                }
-                let bb = self.cell_box(c);
-                let mut ct = self.cells[c as usize]
-                    .content
-                    .take()
-                    .expect("non-simple leaf has content");
-                let mut new_pieces = Vec::with_capacity(ct.pieces.len() + blamed.len());
-                let mut failed = None;
-                for (i, p) in ct.pieces.iter().enumerate() {
-                    if blamed.binary_search(&i).is_err() {
-                        new_pieces.push(*p);
-                        continue;
-                    }
-                    match self.curve_node(p, &bb) {
-                        Some((t, n)) => {
-                            new_pieces.push(Piece { tb: t, b: n, ..*p });
-                            new_pieces.push(Piece { ta: t, a: n, ..*p });
-                        }
-                        None => {
-                            failed = Some(i);
-                            new_pieces.push(*p);
-                        }
-                    }
-                }
-                ct.pieces = new_pieces;
-                self.cells[c as usize].content = Some(ct);
-                if failed.is_some() {
-                    return Err(self.too_fine(c, &why[0].0));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// A new node on a piece's curve strictly inside the box, near the middle of the piece.
-    fn curve_node(&mut self, p: &Piece, bb: &BBox) -> Option<(f64, u32)> {
-        let curve = &self.curves[self.edge_curve[p.edge as usize] as usize];
-        for f in [0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8] {
-            let t = p.ta + f * (p.tb - p.ta);
-            if !(t > p.ta && t < p.tb) {
-                continue;
-            }
-            let q = curve.eval(t);
-            if q.x > bb.min.x && q.x < bb.max.x && q.y > bb.min.y && q.y < bb.max.y {
-                let n = self.node(q, NodeKind::OnEdge(p.edge, t));
-                return Some((t, n));
+            if a.y == bb.max.y {
+                return Some(Dir::N);
             }
         }
         None
     }
 
-    fn too_fine(&self, c: u32, what: &str) -> PartitionError {
-        let bb = self.cell_box(c);
-        let m = self.frame.to_model(bb.center());
-        PartitionError::TooFine {
-            x: m.x,
-            y: m.y,
-            depth: self.cells[c as usize].depth,
-            side: bb.size().x * self.frame.side,
-            what: what.to_string(),
-        }
-    }
-
-    /// Labels every leaf without chords (§2.1.1.5 sweep), by propagation across shared
-    /// sides from leaves whose label is known.
-    fn label_leaves(&mut self) -> Result<(), PartitionError> {
-        let leaves = self.leaves();
-        let mut queue = std::collections::VecDeque::new();
-        for &c in &leaves {
-            if !self.chords(c).is_empty() {
-                continue;
-            }
-            if self.cells[c as usize].label != Label::Unknown {
-                queue.push_back(c);
-                continue;
-            }
-            // on-side pieces tell the interior label directly
-            if let Some(l) = self.label_from_on_side(c)? {
-                self.cells[c as usize].label = l;
-                queue.push_back(c);
-            }
-        }
-        // seeds from leaves with chords: their unlabeled chord-free neighbours
-        for &c in &leaves {
-            if self.chords(c).is_empty() {
-                continue;
-            }
-            for dir in DIRS {
-                for n in self.leaf_neighbors(c, dir) {
-                    if self.cells[n as usize].label == Label::Unknown && self.chords(n).is_empty() {
-                        if let Some(l) = self.label_across(c, n, dir) {
-                            self.cells[n as usize].label = l;
-                            queue.push_back(n);
-                        }
-                    }
-                }
-            }
-        }
-        while let Some(c) = queue.pop_front() {
-            for dir in DIRS {
-                for n in self.leaf_neighbors(c, dir) {
-                    if self.cells[n as usize].label != Label::Unknown || !self.chords(n).is_empty()
-                    {
-                        continue;
-                    }
-                    let l = self
-                        .label_across(c, n, dir)
-                        .unwrap_or(self.cells[c as usize].label);
-                    self.cells[n as usize].label = l;
-                    queue.push_back(n);
-                }
-            }
-        }
-        // components touching nothing (a model without edges)
-        for &c in &leaves {
-            if self.cells[c as usize].label == Label::Unknown && self.chords(c).is_empty() {
-                self.cells[c as usize].label = Label::Exterior;
-            }
-        }
-        Ok(())
-    }
-
-    /// The interior label of a chord-free leaf from the on-side pieces it holds.
-    fn label_from_on_side(&self, c: u32) -> Result<Option<Label>, PartitionError> {
-        let Some(ct) = &self.cells[c as usize].content else {
-            return Ok(None);
-        };
-        let bb = self.cell_box(c);
-        let center = bb.center();
-        let mut found = None;
-        for p in &ct.pieces {
-            if self.on_side(p, &bb).is_some() {
-                let l = self.interior_side_label(p, center);
-                match found {
-                    None => found = Some(l),
-                    Some(f) if f != l => {
-                        let m = self.frame.to_model(center);
-                        return Err(PartitionError::Inconsistent { x: m.x, y: m.y });
-                    }
-                    _ => {}
-                }
-            }
-        }
-        Ok(found)
-    }
-
-    /// The label on the side of piece `p` where point `q` lies.
-    pub(crate) fn interior_side_label(&self, p: &Piece, q: P2) -> Label {
-        let (a, b) = (self.nodes[p.a as usize], self.nodes[p.b as usize]);
-        let s = &self.edge_sides[p.edge as usize];
-        if crate::predicates::orient(a, b, q) > 0.0 {
-            s[0]
-        } else {
-            s[1]
-        }
-    }
-
-    /// The label that chord-free leaf `n` gets from its neighbour `c` (across `dir` of `c`):
-    /// located at a point of the shared side away from every node on it.
-    fn label_across(&self, c: u32, n: u32, dir: Dir) -> Option<Label> {
-        let (bc, bn) = (self.cell_box(c), self.cell_box(n));
-        // shared segment
-        let (axis, v, lo, hi) = match dir {
-            Dir::W => (
-                0u8,
-                bc.min.x,
-                bc.min.y.max(bn.min.y),
-                bc.max.y.min(bn.max.y),
-            ),
-            Dir::E => (
-                0u8,
-                bc.max.x,
-                bc.min.y.max(bn.min.y),
-                bc.max.y.min(bn.max.y),
-            ),
-            Dir::S => (
-                1u8,
-                bc.min.y,
-                bc.min.x.max(bn.min.x),
-                bc.max.x.min(bn.max.x),
-            ),
-            Dir::N => (
-                1u8,
-                bc.max.y,
-                bc.min.x.max(bn.min.x),
-                bc.max.x.min(bn.max.x),
-            ),
-        };
-        // widest gap between nodes on the shared segment (from the cells' pieces)
-        let mut stops = vec![lo, hi];
-        for cell in [c, n] {
-            if let Some(ct) = &self.cells[cell as usize].content {
-                for p in &ct.pieces {
-                    for node in [p.a, p.b] {
-                        let q = self.nodes[node as usize];
-                        let (on, along) = if axis == 0 { (q.x, q.y) } else { (q.y, q.x) };
-                        if on == v && along > lo && along < hi {
-                            stops.push(along);
-                        }
-                    }
-                }
-                for &vx in &ct.vertices {
-                    let q = self.nodes[self.vertex_node[vx as usize] as usize];
-                    let (on, along) = if axis == 0 { (q.x, q.y) } else { (q.y, q.x) };
-                    if on == v && along > lo && along < hi {
-                        stops.push(along);
-                    }
-                }
-            }
-        }
-        stops.sort_by(|a, b| a.total_cmp(b));
-        let (mut best, mut gap) = (0.5 * (lo + hi), -1.0);
-        for w in stops.windows(2) {
-            if w[1] - w[0] > gap {
-                gap = w[1] - w[0];
-                best = 0.5 * (w[0] + w[1]);
-            }
-        }
-        let p = if axis == 0 {
-            P2::new(v, best)
-        } else {
-            P2::new(best, v)
-        };
-        // an edge lying along the shared side at p separates the two leaves
-        for cell in [c, n] {
-            if let Some(ct) = &self.cells[cell as usize].content {
-                let bb = self.cell_box(cell);
-                for pc in &ct.pieces {
-                    if self.on_side(pc, &bb).is_some() {
-                        let (a, b) = (self.nodes[pc.a as usize], self.nodes[pc.b as usize]);
-                        if on_segment(a, b, p) {
-                            return Some(self.interior_side_label(pc, bn.center()));
-                        }
-                    }
-                }
-            }
-        }
-        let chords = self.chords(c);
-        if chords.is_empty() {
-            let l = self.cells[c as usize].label;
-            return if l == Label::Unknown { None } else { Some(l) };
-        }
-        self.locate(&chords, p)
-    }
-
-    /// The label of the region, among the given chords, that holds point `p` (a ray from
-    /// `p` to a point on a chord; the first chord crossed tells the side).
-    pub(crate) fn locate(&self, chords: &[Piece], p: P2) -> Option<Label> {
-        let pos = |n: u32| self.nodes[n as usize];
-        let mut order: Vec<usize> = (0..chords.len()).collect();
-        let mid = |c: &Piece| pos(c.a).mid(pos(c.b));
-        order.sort_by(|&i, &j| {
-            mid(&chords[i])
-                .dist(p)
-                .total_cmp(&mid(&chords[j]).dist(p))
-                .then(i.cmp(&j))
-        });
-        for f in [0.5, 0.3, 0.7, 0.1, 0.9] {
-            'target: for &i in &order {
-                let target = pos(chords[i].a).lerp(pos(chords[i].b), f);
-                let mut best: Option<(f64, usize)> = None;
-                for (j, ch) in chords.iter().enumerate() {
-                    let (a, b) = (pos(ch.a), pos(ch.b));
-                    let o1 = crate::predicates::orient(a, b, p);
-                    if o1 == 0.0 {
-                        continue 'target; // p on the chord's line: try another ray
-                    }
-                    if j == i {
-                        let s = 1.0;
-                        if best.is_none_or(|(d, _)| s < d) {
-                            best = Some((s, j));
-                        }
-                        continue;
-                    }
-                    let o2 = crate::predicates::orient(a, b, target);
-                    let o3 = crate::predicates::orient(p, target, a);
-                    let o4 = crate::predicates::orient(p, target, b);
-                    if o3 == 0.0 || o4 == 0.0 {
-                        if (o1 > 0.0) != (o2 > 0.0) || o2 == 0.0 {
-                            continue 'target; // the ray passes through a chord end
-                        }
-                        continue;
-                    }
-                    if (o1 > 0.0) != (o2 > 0.0) && o2 != 0.0 && (o3 > 0.0) != (o4 > 0.0) {
-                        // crossing at fraction s along p → target
-                        let s = o1 / (o1 - o2);
-                        if best.is_none_or(|(d, _)| s < d) {
-                            best = Some((s, j));
-                        }
-                    }
-                }
-                if let Some((_, j)) = best {
-                    return Some(self.interior_side_label(&chords[j], p));
-                }
-            }
-        }
-        None
-    }
-
-    /// Registers every node lying on a dyadic grid line, for perimeter queries.
+    /// Registers every special node lying on a dyadic grid line, for perimeter queries.
     fn finish_lines(&mut self) {
         let scale = (1u64 << self.opts.max_depth.max(1)) as f64;
         let dyadic = |v: f64| (0.0..=1.0).contains(&v) && (v * scale).fract() == 0.0;
-        let mut lines: HashMap<(u8, u64), Vec<(f64, u32)>> = HashMap::new();
+        let mut lines: FastMap<(u8, u64), Vec<(f64, u32)>> = FastMap::default();
         for (i, p) in self.nodes.iter().enumerate() {
             if dyadic(p.x) {
                 lines
@@ -1200,40 +1062,177 @@ impl Tree {
         self.lines = lines;
     }
 
-    /// Nodes on the perimeter of a leaf, counter-clockwise from its lower-left corner.
-    pub(crate) fn perimeter(&self, c: u32) -> Vec<u32> {
-        let bb = self.cell_box(c);
-        let mut out = Vec::with_capacity(8);
-        let mut push_range = |axis: u8, v: f64, lo: f64, hi: f64, rev: bool| {
-            let Some(line) = self.lines.get(&(axis, v.to_bits())) else {
-                return;
-            };
-            let start = line.partition_point(|e| e.0 < lo);
-            let end = line.partition_point(|e| e.0 <= hi);
-            let slice = &line[start..end];
-            // each side from its first corner up to (excluding) the next side's corner
-            if rev {
-                for e in slice.iter().rev() {
-                    if e.0 > lo {
-                        out.push(e.1);
-                    }
-                }
-            } else {
-                for e in slice {
-                    if e.0 < hi {
-                        out.push(e.1);
-                    }
-                }
-            }
+    /// Special nodes on the grid line `axis = v` (0: x = v, 1: y = v) with position along
+    /// it in `[lo, hi]`.
+    pub(crate) fn specials_on(&self, axis: u8, v: f64, lo: f64, hi: f64) -> &[(f64, u32)] {
+        let Some(line) = self.lines.get(&(axis, v.to_bits())) else {
+            return &[];
         };
-        push_range(1, bb.min.y, bb.min.x, bb.max.x, false); // south, west → east
-        push_range(0, bb.max.x, bb.min.y, bb.max.y, false); // east, south → north
-        push_range(1, bb.max.y, bb.min.x, bb.max.x, true); // north, east → west
-        push_range(0, bb.min.x, bb.min.y, bb.max.y, true); // west, north → south
-        out
+        let start = line.partition_point(|e| e.0 < lo);
+        let end = line.partition_point(|e| e.0 <= hi);
+        &line[start..end]
     }
 
-    /// Model vertices strictly inside a leaf, and extra curve nodes strictly inside.
+    /// True when a special node lies on the closed boundary of cell `c`.
+    fn touches_special(&self, c: u32) -> bool {
+        let bb = self.cell_box(c);
+        !self.specials_on(1, bb.min.y, bb.min.x, bb.max.x).is_empty()
+            || !self.specials_on(1, bb.max.y, bb.min.x, bb.max.x).is_empty()
+            || !self.specials_on(0, bb.min.x, bb.min.y, bb.max.y).is_empty()
+            || !self.specials_on(0, bb.max.x, bb.min.y, bb.max.y).is_empty()
+    }
+
+    /// Marks the empty leaves: blocks touching a special node are expanded until the leaf
+    /// touching it is an ordinary leaf (which is then not empty); then sibling blocks with
+    /// the same label and target merge into their parent, bottom-up.
+    fn finish_blocks(&mut self) {
+        let mut stack: Vec<u32> = self
+            .leaves()
+            .into_iter()
+            .filter(|&c| self.cells[c as usize].content.is_none())
+            .collect();
+        while let Some(c) = stack.pop() {
+            if self.touches_special(c) {
+                let cell = &self.cells[c as usize];
+                if cell.target > cell.depth {
+                    self.expand(c);
+                    let ch = self.cells[c as usize].children;
+                    stack.extend(ch..ch + 4);
+                } else {
+                    self.cells[c as usize].empty = false;
+                }
+            } else {
+                self.cells[c as usize].empty = true;
+            }
+        }
+        // Children always come after their parent: a reverse sweep is bottom-up.
+        for p in (0..self.cells.len()).rev() {
+            let ch = self.cells[p].children;
+            if ch == NONE {
+                continue;
+            }
+            let first = &self.cells[ch as usize];
+            let (label, target) = (first.label, first.target);
+            let mergeable = (ch..ch + 4).all(|k| {
+                let c = &self.cells[k as usize];
+                c.is_leaf() && c.empty && c.label == label && c.target == target
+            });
+            if mergeable {
+                let cell = &mut self.cells[p];
+                cell.children = NONE;
+                cell.target = target;
+                cell.label = label;
+                cell.empty = true;
+                cell.content = None;
+            }
+        }
+    }
+
+    /// Nodes on the perimeter of a materialised leaf, counter-clockwise from its lower-left
+    /// corner, as keys with their positions (appended to `out`).
+    pub(crate) fn perimeter(&self, c: u32, out: &mut Vec<(Key, P2)>) {
+        let cell = &self.cells[c as usize];
+        let md = self.opts.max_depth;
+        let sh = md - cell.depth;
+        let (i0, j0) = (cell.ix << sh, cell.iy << sh);
+        let w = 1u32 << sh;
+        let bb = self.cell_box(c);
+        let (xm, ym) = (0.5 * (bb.min.x + bb.max.x), 0.5 * (bb.min.y + bb.max.y));
+        // (axis of the side line, its coordinate, from, to, grid start, grid mid, dir)
+        let sides = [
+            (
+                1u8,
+                bb.min.y,
+                bb.min.x,
+                bb.max.x,
+                (i0, j0),
+                (i0 + w / 2, j0),
+                Dir::S,
+            ),
+            (
+                0u8,
+                bb.max.x,
+                bb.min.y,
+                bb.max.y,
+                (i0 + w, j0),
+                (i0 + w, j0 + w / 2),
+                Dir::E,
+            ),
+            (
+                1u8,
+                bb.max.y,
+                bb.max.x,
+                bb.min.x,
+                (i0 + w, j0 + w),
+                (i0 + w / 2, j0 + w),
+                Dir::N,
+            ),
+            (
+                0u8,
+                bb.min.x,
+                bb.max.y,
+                bb.min.y,
+                (i0, j0 + w),
+                (i0, j0 + w / 2),
+                Dir::W,
+            ),
+        ];
+        for (axis, v, from, to, start, mid, dir) in sides {
+            let (lo, hi) = if from < to { (from, to) } else { (to, from) };
+            let line = self.specials_on(axis, v, lo, hi);
+            let at = |along: f64| {
+                if axis == 0 {
+                    P2::new(v, along)
+                } else {
+                    P2::new(along, v)
+                }
+            };
+            let mid_along = if axis == 0 { ym } else { xm };
+            let has_mid = w > 1 && self.finer_across(c, dir);
+            let mut mid_done = !has_mid;
+            let emit_mid = |out: &mut Vec<(Key, P2)>| {
+                out.push((corner_key(mid.0, mid.1), at(mid_along)));
+            };
+            // the start corner, then the nodes strictly inside the side, in walking order
+            let start_special = if from < to {
+                line.first().filter(|e| e.0 == from)
+            } else {
+                line.last().filter(|e| e.0 == from)
+            };
+            match start_special {
+                Some(&(_, n)) => out.push((special_key(n), self.nodes[n as usize])),
+                None => out.push((corner_key(start.0, start.1), at(from))),
+            }
+            let inner = |e: &&(f64, u32)| e.0 > lo && e.0 < hi;
+            if from < to {
+                for e in line.iter().filter(inner) {
+                    if !mid_done && e.0 >= mid_along {
+                        if e.0 > mid_along {
+                            emit_mid(out);
+                        }
+                        mid_done = true;
+                    }
+                    out.push((special_key(e.1), self.nodes[e.1 as usize]));
+                }
+            } else {
+                for e in line.iter().rev().filter(inner) {
+                    if !mid_done && e.0 <= mid_along {
+                        if e.0 < mid_along {
+                            emit_mid(out);
+                        }
+                        mid_done = true;
+                    }
+                    out.push((special_key(e.1), self.nodes[e.1 as usize]));
+                }
+            }
+            if !mid_done {
+                emit_mid(out);
+            }
+        }
+    }
+
+    /// Model vertices strictly inside a leaf, and extra curve nodes strictly inside, as
+    /// special node indices.
     pub(crate) fn interior_nodes(&self, c: u32) -> Vec<u32> {
         let bb = self.cell_box(c);
         let inside = |p: P2| p.x > bb.min.x && p.x < bb.max.x && p.y > bb.min.y && p.y < bb.max.y;
@@ -1258,9 +1257,51 @@ impl Tree {
         out
     }
 
-    /// Number of leaves.
+    /// The leaf whose half-open box `[x0, x1) × [y0, y1)` (closed at the root's east and
+    /// north sides) holds `p` (unit frame, inside the root cell).
+    #[inline]
+    pub(crate) fn find_leaf(&self, p: P2) -> u32 {
+        self.find_leaf_from(0, p)
+    }
+
+    /// [`Tree::find_leaf`] starting from cell `c`, which must hold `p`.
+    #[inline]
+    pub(crate) fn find_leaf_from(&self, mut c: u32, p: P2) -> u32 {
+        loop {
+            let cell = &self.cells[c as usize];
+            if cell.is_leaf() {
+                return c;
+            }
+            let s = cell_side(cell.depth + 1);
+            let cx = (2 * cell.ix + 1) as f64 * s;
+            let cy = (2 * cell.iy + 1) as f64 * s;
+            c = cell.children + (p.x >= cx) as u32 + 2 * (p.y >= cy) as u32;
+        }
+    }
+
+    /// Number of leaves of the final tree (the implicit leaves of uniform blocks included).
     pub fn num_leaves(&self) -> usize {
-        self.cells.iter().filter(|c| c.is_leaf()).count()
+        self.leaf_order
+            .iter()
+            .map(|&c| {
+                let cell = &self.cells[c as usize];
+                1usize << (2 * (cell.target - cell.depth) as u32)
+            })
+            .sum()
+    }
+
+    /// Depth of the deepest leaf of the final tree.
+    pub fn depth(&self) -> u8 {
+        self.leaf_order
+            .iter()
+            .map(|&c| self.cells[c as usize].target)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Number of materialised cells (internal cells, leaves and uniform blocks).
+    pub fn num_cells(&self) -> usize {
+        self.cells.len()
     }
 
     /// The unit frame of the root cell.
@@ -1270,6 +1311,7 @@ impl Tree {
 }
 
 /// Side of a cell at `depth` in the unit frame.
+#[inline]
 pub(crate) fn cell_side(depth: u8) -> f64 {
     1.0 / (1u64 << depth) as f64
 }

@@ -99,16 +99,7 @@ impl Tree {
                 let m: P2 = self.curves[curve_idx].eval(0.5 * (t1 + t2));
                 side(m.coord(k), c)
             };
-            out.push((
-                Piece {
-                    edge: p.edge,
-                    ta: t1,
-                    tb: t2,
-                    a: n1,
-                    b: n2,
-                },
-                s,
-            ));
+            out.push((self.make_piece(p.edge, t1, t2, n1, n2), s));
         }
         Ok(out)
     }

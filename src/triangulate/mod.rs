@@ -1,38 +1,48 @@
 //! Successive triangulation (thesis §2.1.2): every leaf of the partition is triangulated on
-//! its own, in parallel, from its perimeter nodes, its interior nodes and its chords.
+//! its own, from its perimeter nodes, its interior nodes and its chords.
 //!
-//! * **Empty leaves** (no chords, no interior node) whose perimeter holds only corners and
-//!   hanging side midpoints use templates (thesis Fig. 3.1): no midpoint — two triangles
+//! * **Empty leaves** — the implicit leaves of uniform blocks, and materialised leaves
+//!   without chords or interior nodes whose perimeter holds only corners and hanging side
+//!   midpoints — use templates (thesis Fig. 3.1, [`template`]): no midpoint — two triangles
 //!   split along the lower-left/upper-right diagonal (Q = 0.8660 each); one midpoint — a fan
 //!   from it (one isosceles triangle, Q = 4√3/7 ≈ 0.9897, and two 1:2 right triangles,
 //!   Q = 2√3/5 ≈ 0.6928); two or more — a fan from the cell centre (all Q = √3/2 ≈ 0.8660).
-//! * **Other leaves** use a constrained Delaunay triangulation (`spade`) of the perimeter
-//!   nodes, interior nodes and chords as constraints. The perimeter is fixed (every point on
-//!   a side is a node shared with the neighbour, see `quadtree`), so neighbouring cells
-//!   conform without Steiner points on their sides (thesis approach (a), §2.1.2).
-//! * **Labels**: each chord gives the model face on its left and right; those seed a flood
-//!   fill across non-constraint edges inside the cell. Leaves without chords take the label
-//!   the partition gave them.
+//!   Uniform blocks are emitted directly as grids of templates during assembly
+//!   (`classify`), without a per-leaf triangulation.
+//! * **Boundary leaves without interior nodes**: the chords (which join perimeter nodes and
+//!   do not cross, by the partition's guarantee) cut the convex cell into convex regions;
+//!   each region gets the Delaunay triangulation of its vertices (every vertex is on the
+//!   region's hull; the apex of each triangle is the vertex seeing its base under the
+//!   largest angle, decided by the exact in-circle predicate, ties to the first vertex in
+//!   counter-clockwise order). The union is the constrained Delaunay triangulation of the
+//!   cell with its chords as constraints. A cell with `n` perimeter nodes gets `n − 2`
+//!   triangles.
+//! * **Leaves with interior nodes** (a model vertex, or extra curve nodes at the depth
+//!   limit) use a constrained Delaunay triangulation (`spade`) of the perimeter nodes,
+//!   interior nodes and chords as constraints.
+//! * The perimeter is fixed (every point on a side is a node shared with the neighbour, see
+//!   `quadtree`), so neighbouring cells conform without Steiner points on their sides
+//!   (thesis approach (a), §2.1.2).
+//! * **Labels**: each chord gives the model face on its left and right; in the convex
+//!   path each region takes the label of the chords bounding it (they must agree); in the
+//!   CDT path those seed a flood fill across non-constraint edges. Leaves without chords
+//!   take the label the partition gave them.
 //!
 //! The output of a leaf depends only on the leaf, so the result is identical for any number
-//! of threads; the caller numbers nodes in quadtree order afterwards.
+//! of threads; nodes are numbered in quadtree order afterwards.
 
-use crate::quadtree::{Label, Tree};
+use crate::quadtree::{key_kind, local_key, special_key, Key, KeyKind, Label, Piece, Tree};
 use qdconvert_geom::P2;
-use rayon::prelude::*;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
-/// Marks a triangle corner that refers to one of the leaf's own new nodes
-/// ([`CellMesh::extra`]) rather than a node of the tree.
-pub(crate) const LOCAL: u32 = 1 << 31;
-
-/// The triangles of one leaf.
+/// The triangles of one materialised leaf.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub(crate) struct CellMesh {
-    /// New nodes made in this leaf (a template's centre), unit frame.
+    /// New nodes made in this leaf (a template's centre), unit frame; triangle corners refer
+    /// to them by local keys.
     pub extra: Vec<P2>,
-    /// Triangles, counter-clockwise: tree node ids, or `LOCAL | i` for `extra[i]`.
-    pub tris: Vec<[u32; 3]>,
+    /// Triangles, counter-clockwise, as node keys.
+    pub tris: Vec<[Key; 3]>,
     /// Label of each triangle.
     pub labels: Vec<Label>,
 }
@@ -52,16 +62,6 @@ pub enum TriangulateError {
     },
 }
 
-/// Triangulates every leaf (in parallel) and returns the leaves in Z order with their
-/// triangles.
-pub(crate) fn triangulate(tree: &Tree) -> Result<Vec<(u32, CellMesh)>, TriangulateError> {
-    let leaves = tree.leaves();
-    leaves
-        .par_iter()
-        .map(|&c| triangulate_leaf(tree, c).map(|m| (c, m)))
-        .collect()
-}
-
 fn cell_error(tree: &Tree, c: u32, what: impl Into<String>) -> TriangulateError {
     let p = tree.cell_box(c).center();
     TriangulateError::Cell {
@@ -71,21 +71,317 @@ fn cell_error(tree: &Tree, c: u32, what: impl Into<String>) -> TriangulateError 
     }
 }
 
-/// Triangulates one leaf.
-pub(crate) fn triangulate_leaf(tree: &Tree, c: u32) -> Result<CellMesh, TriangulateError> {
-    let perim = tree.perimeter(c);
+/// The template triangles of an empty cell (thesis Fig. 3.1) over its 8-slot ring of
+/// perimeter nodes — corners at the even slots 0 (lower left), 2, 4, 6 counter-clockwise,
+/// side midpoints at the odd slots (present where the neighbour is finer) — and its centre
+/// (used with two or more midpoints). Calls `emit` for each counter-clockwise triangle and
+/// returns whether the centre was used.
+#[inline]
+pub(crate) fn template<T: Copy>(
+    ring: &[Option<T>; 8],
+    centre: T,
+    mut emit: impl FnMut([T; 3]),
+) -> bool {
+    let corner = |k: usize| ring[k].expect("template corners are always present");
+    let mids = (ring[1].is_some() as u32)
+        + (ring[3].is_some() as u32)
+        + (ring[5].is_some() as u32)
+        + (ring[7].is_some() as u32);
+    match mids {
+        0 => {
+            let (bl, br, tr, tl) = (corner(0), corner(2), corner(4), corner(6));
+            emit([bl, br, tr]);
+            emit([bl, tr, tl]);
+            false
+        }
+        1 => {
+            let s = (0..4)
+                .map(|k| 2 * k + 1)
+                .find(|&s| ring[s].is_some())
+                .unwrap_or(1);
+            let m = corner(s);
+            // fan from the midpoint over the other ring nodes in order: the four corners
+            let order = [1usize, 3, 5, 7].map(|k| corner((s + k) % 8));
+            for w in order.windows(2) {
+                emit([m, w[0], w[1]]);
+            }
+            false
+        }
+        _ => {
+            let mut order = [centre; 8];
+            let mut len = 0;
+            for r in ring.iter().flatten() {
+                order[len] = *r;
+                len += 1;
+            }
+            for i in 0..len {
+                emit([centre, order[i], order[(i + 1) % len]]);
+            }
+            true
+        }
+    }
+}
+
+/// Number of template triangles for a cell with `mids` hanging midpoints.
+#[inline]
+pub(crate) fn template_count(mids: u32) -> u32 {
+    match mids {
+        0 => 2,
+        1 => 3,
+        k => 4 + k,
+    }
+}
+
+/// Triangulates materialised leaf `c` (at position `pos` in the leaf order, which names
+/// its local nodes).
+pub(crate) fn triangulate_leaf(
+    tree: &Tree,
+    pos: u32,
+    c: u32,
+) -> Result<CellMesh, TriangulateError> {
+    let mut perim: Vec<(Key, P2)> = Vec::with_capacity(12);
+    tree.perimeter(c, &mut perim);
     let chords = tree.chords(c);
     let interior = tree.interior_nodes(c);
     let label = tree.cells[c as usize].label;
     if chords.is_empty() && interior.is_empty() {
-        if let Some(m) = template(tree, c, &perim, label) {
+        if let Some(m) = template_leaf(tree, pos, c, &perim, label) {
             return Ok(m);
         }
     }
-    let pts: Vec<u32> = perim.iter().chain(interior.iter()).copied().collect();
-    let index = |n: u32| pts.iter().position(|&q| q == n);
+    if interior.is_empty() {
+        if let Some(m) = convex_regions(tree, c, &perim, &chords, label)? {
+            return Ok(m);
+        }
+    }
+    cdt_leaf(tree, c, &perim, &interior, &chords, label)
+}
+
+/// The 8-slot template ring of a leaf (see [`template`]) when its perimeter holds its four
+/// corners and side midpoints only; `None` for any other perimeter.
+pub(crate) fn template_ring(tree: &Tree, c: u32, perim: &[(Key, P2)]) -> Option<[Option<Key>; 8]> {
+    let bb = tree.cell_box(c);
+    let center = bb.center();
+    let mut ring: [Option<Key>; 8] = [None; 8];
+    for &(k, p) in perim {
+        let slot = match (p.x, p.y) {
+            (x, y) if x == bb.min.x && y == bb.min.y => 0,
+            (x, y) if x == center.x && y == bb.min.y => 1,
+            (x, y) if x == bb.max.x && y == bb.min.y => 2,
+            (x, y) if x == bb.max.x && y == center.y => 3,
+            (x, y) if x == bb.max.x && y == bb.max.y => 4,
+            (x, y) if x == center.x && y == bb.max.y => 5,
+            (x, y) if x == bb.min.x && y == bb.max.y => 6,
+            (x, y) if x == bb.min.x && y == center.y => 7,
+            _ => return None,
+        };
+        ring[slot] = Some(k);
+    }
+    if [0, 2, 4, 6].iter().any(|&k| ring[k].is_none()) {
+        return None;
+    }
+    Some(ring)
+}
+
+/// Template triangulation of a leaf whose perimeter holds corners and side midpoints only;
+/// `None` for any other perimeter.
+fn template_leaf(
+    tree: &Tree,
+    pos: u32,
+    c: u32,
+    perim: &[(Key, P2)],
+    label: Label,
+) -> Option<CellMesh> {
+    let ring = template_ring(tree, c, perim)?;
+    let mut tris = Vec::with_capacity(8);
+    let used = template(&ring, local_key(pos, 0), |t| tris.push(t));
+    let labels = vec![label; tris.len()];
+    Some(CellMesh {
+        extra: if used {
+            vec![tree.cell_box(c).center()]
+        } else {
+            Vec::new()
+        },
+        tris,
+        labels,
+    })
+}
+
+/// The boundary-leaf path without interior nodes: convex regions cut by the chords, each
+/// triangulated by [`convex_delaunay`]. `None` when the chords do not fit that picture
+/// (then the CDT path decides).
+fn convex_regions(
+    tree: &Tree,
+    c: u32,
+    perim: &[(Key, P2)],
+    chords: &[Piece],
+    label: Label,
+) -> Result<Option<CellMesh>, TriangulateError> {
+    let Some(regions) = chord_regions(tree, c, perim, chords, label)? else {
+        return Ok(None);
+    };
+    let pts: Vec<P2> = perim.iter().map(|e| e.1).collect();
+    let m = perim.len();
+    let mut tris = Vec::with_capacity(m);
+    let mut labels = Vec::with_capacity(m);
+    let mut local = Vec::with_capacity(m);
+    for (reg, l) in &regions {
+        local.clear();
+        if !convex_delaunay(reg, &pts, &mut local) {
+            return Ok(None);
+        }
+        for t in &local {
+            tris.push(t.map(|i| perim[i as usize].0));
+            labels.push(*l);
+        }
+    }
+    Ok(Some(CellMesh {
+        extra: Vec::new(),
+        tris,
+        labels,
+    }))
+}
+
+/// The convex regions the chords cut a leaf into (each as perimeter indices,
+/// counter-clockwise) with the label of each, read from the chords bounding it. `None`
+/// when a chord does not join two perimeter nodes of one region across it.
+pub(crate) fn chord_regions(
+    tree: &Tree,
+    c: u32,
+    perim: &[(Key, P2)],
+    chords: &[Piece],
+    label: Label,
+) -> Result<Option<Vec<(Vec<u32>, Label)>>, TriangulateError> {
+    let m = perim.len();
+    let index = |n: u32| {
+        let k = special_key(n);
+        perim.iter().position(|e| e.0 == k)
+    };
+    // chords as ring index pairs (from, to) in the piece's direction
+    let mut ends = Vec::with_capacity(chords.len());
+    for ch in chords {
+        let (Some(a), Some(b)) = (index(ch.a), index(ch.b)) else {
+            return Ok(None);
+        };
+        if a == b {
+            return Ok(None);
+        }
+        ends.push((a as u32, b as u32));
+    }
+    // split the ring into regions
+    let mut regions: Vec<Vec<u32>> = vec![(0..m as u32).collect()];
+    for &(a, b) in &ends {
+        let Some((r, pa, pb)) = regions.iter().enumerate().find_map(|(r, reg)| {
+            let pa = reg.iter().position(|&v| v == a)?;
+            let pb = reg.iter().position(|&v| v == b)?;
+            Some((r, pa.min(pb), pa.max(pb)))
+        }) else {
+            return Ok(None);
+        };
+        let reg = &regions[r];
+        if pb - pa < 2 || (pa == 0 && pb == reg.len() - 1) {
+            return Ok(None); // the chord is a side of the region
+        }
+        let r1: Vec<u32> = reg[pa..=pb].to_vec();
+        let mut r2: Vec<u32> = reg[pb..].to_vec();
+        r2.extend_from_slice(&reg[..=pa]);
+        regions[r] = r1;
+        regions.push(r2);
+    }
+    let mut out = Vec::with_capacity(regions.len());
+    for reg in regions {
+        let l = if chords.is_empty() {
+            label
+        } else {
+            let mut found = None;
+            for k in 0..reg.len() {
+                let (u, v) = (reg[k], reg[(k + 1) % reg.len()]);
+                for (ch, &(a, b)) in chords.iter().zip(&ends) {
+                    let side = if (u, v) == (a, b) {
+                        0
+                    } else if (u, v) == (b, a) {
+                        1
+                    } else {
+                        continue;
+                    };
+                    let l = tree.edge_sides[ch.edge as usize][side];
+                    match found {
+                        None => found = Some(l),
+                        Some(f) if f != l => {
+                            return Err(cell_error(tree, c, "conflicting face labels"));
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            match found {
+                Some(l) => l,
+                None => return Ok(None),
+            }
+        };
+        out.push((reg, l));
+    }
+    Ok(Some(out))
+}
+
+/// Delaunay triangulation of a convex polygon whose vertices (counter-clockwise, consecutive
+/// ones possibly collinear) are `poly` (indices into `pts`); appends counter-clockwise
+/// triangles of indices to `out`. Returns false for a degenerate polygon.
+pub(crate) fn convex_delaunay(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>) -> bool {
+    // sub-polygons poly[lo..=hi] closed by the side poly[hi] → poly[lo]
+    let mut stack: Vec<(usize, usize)> = vec![(0, poly.len() - 1)];
+    while let Some((lo, hi)) = stack.pop() {
+        if hi < lo + 2 {
+            continue;
+        }
+        let (a, b) = (pts[poly[hi] as usize], pts[poly[lo] as usize]);
+        let mut best: Option<usize> = None;
+        for k in lo + 1..hi {
+            let v = pts[poly[k] as usize];
+            if crate::predicates::orient(a, b, v) <= 0.0 {
+                continue;
+            }
+            match best {
+                None => best = Some(k),
+                Some(bk) => {
+                    if crate::predicates::incircle(a, b, pts[poly[bk] as usize], v) > 0.0 {
+                        best = Some(k);
+                    }
+                }
+            }
+        }
+        let Some(k) = best else {
+            return false;
+        };
+        out.push([poly[hi], poly[lo], poly[k]]);
+        stack.push((k, hi));
+        stack.push((lo, k));
+    }
+    true
+}
+
+/// The general path: a constrained Delaunay triangulation of the perimeter, the interior
+/// nodes and the chords, labelled by a flood fill from the chords.
+fn cdt_leaf(
+    tree: &Tree,
+    c: u32,
+    perim: &[(Key, P2)],
+    interior: &[u32],
+    chords: &[Piece],
+    label: Label,
+) -> Result<CellMesh, TriangulateError> {
+    let mut pts: Vec<(Key, P2)> = perim.to_vec();
+    pts.extend(
+        interior
+            .iter()
+            .map(|&n| (special_key(n), tree.nodes[n as usize])),
+    );
+    let index = |n: u32| {
+        let k = special_key(n);
+        pts.iter().position(|e| e.0 == k)
+    };
     let mut edges = Vec::with_capacity(chords.len());
-    for ch in &chords {
+    for ch in chords {
         let (Some(a), Some(b)) = (index(ch.a), index(ch.b)) else {
             return Err(cell_error(
                 tree,
@@ -95,13 +391,7 @@ pub(crate) fn triangulate_leaf(tree: &Tree, c: u32) -> Result<CellMesh, Triangul
         };
         edges.push([a, b]);
     }
-    let vertices: Vec<Point2<f64>> = pts
-        .iter()
-        .map(|&n| {
-            let p = tree.nodes[n as usize];
-            Point2::new(p.x, p.y)
-        })
-        .collect();
+    let vertices: Vec<Point2<f64>> = pts.iter().map(|e| Point2::new(e.1.x, e.1.y)).collect();
     let mut conflict = false;
     let cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
         vertices,
@@ -119,7 +409,7 @@ pub(crate) fn triangulate_leaf(tree: &Tree, c: u32) -> Result<CellMesh, Triangul
     for f in cdt.inner_faces() {
         face_tri[f.fix().index()] = tris.len();
         let vs = f.vertices();
-        tris.push(vs.map(|v| pts[v.fix().index()]));
+        tris.push(vs.map(|v| pts[v.fix().index()].0));
     }
     let mut labels = vec![Label::Unknown; tris.len()];
     if chords.is_empty() {
@@ -164,7 +454,7 @@ pub(crate) fn triangulate_leaf(tree: &Tree, c: u32) -> Result<CellMesh, Triangul
             let inside = tree.interior_side_label(pc, bb.center());
             for i in 0..perim.len() {
                 let j = (i + 1) % perim.len();
-                let m = tree.nodes[perim[i] as usize].mid(tree.nodes[perim[j] as usize]);
+                let m = perim[i].1.mid(perim[j].1);
                 if crate::quadtree::on_segment(a, b, m) {
                     seed_edge(i, j, inside, inside, &mut seeds);
                 }
@@ -208,63 +498,89 @@ pub(crate) fn triangulate_leaf(tree: &Tree, c: u32) -> Result<CellMesh, Triangul
     })
 }
 
-/// Template triangulation of an empty leaf whose perimeter holds corners and side
-/// midpoints only; `None` for any other perimeter.
-fn template(tree: &Tree, c: u32, perim: &[u32], label: Label) -> Option<CellMesh> {
-    let bb = tree.cell_box(c);
-    let center = bb.center();
-    // perimeter positions: corners at 0, 2, 4, 6 of an 8-slot ring, midpoints at odd slots
-    let mut ring: [Option<u32>; 8] = [None; 8];
-    for &n in perim {
-        let p = tree.nodes[n as usize];
-        let slot = match (p.x, p.y) {
-            (x, y) if x == bb.min.x && y == bb.min.y => 0,
-            (x, y) if x == center.x && y == bb.min.y => 1,
-            (x, y) if x == bb.max.x && y == bb.min.y => 2,
-            (x, y) if x == bb.max.x && y == center.y => 3,
-            (x, y) if x == bb.max.x && y == bb.max.y => 4,
-            (x, y) if x == center.x && y == bb.max.y => 5,
-            (x, y) if x == bb.min.x && y == bb.max.y => 6,
-            (x, y) if x == bb.min.x && y == center.y => 7,
-            _ => return None,
-        };
-        ring[slot] = Some(n);
+/// Position (unit frame) of a key used by leaf mesh `cm`.
+#[inline]
+pub(crate) fn key_pos_in(tree: &Tree, cm: &CellMesh, k: Key) -> P2 {
+    match key_kind(k) {
+        KeyKind::Local(_, i) => cm.extra[i as usize],
+        _ => tree.key_pos(k),
     }
-    let corners = [ring[0]?, ring[2]?, ring[4]?, ring[6]?];
-    let mids: Vec<usize> = (0..4).filter(|&k| ring[2 * k + 1].is_some()).collect();
-    let mut tris = Vec::new();
-    let mut extra = Vec::new();
-    match mids.len() {
-        0 => {
-            let [bl, br, tr, tl] = corners;
-            tris.push([bl, br, tr]);
-            tris.push([bl, tr, tl]);
-        }
-        1 => {
-            let s = 2 * mids[0] + 1;
-            let m = ring[s]?;
-            // fan from the midpoint over the other ring nodes in order
-            let order: Vec<u32> = (1..8)
-                .map(|k| (s + k) % 8)
-                .filter_map(|k| ring[k])
-                .collect();
-            for w in order.windows(2) {
-                tris.push([m, w[0], w[1]]);
-            }
-        }
-        _ => {
-            extra.push(center);
-            let cn = LOCAL;
-            let order: Vec<u32> = (0..8).filter_map(|k| ring[k]).collect();
-            for i in 0..order.len() {
-                tris.push([cn, order[i], order[(i + 1) % order.len()]]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn area(t: [u32; 3], pts: &[P2]) -> f64 {
+        let [a, b, c] = t.map(|i| pts[i as usize]);
+        0.5 * (b - a).cross(c - a)
+    }
+
+    #[test]
+    fn convex_polygon_with_collinear_sides() {
+        // a square with extra nodes on its sides: n nodes, n − 2 triangles, all positive,
+        // areas summing to the square's
+        let pts = vec![
+            P2::new(0.0, 0.0),
+            P2::new(0.3, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, 0.5),
+            P2::new(1.0, 0.75),
+            P2::new(1.0, 1.0),
+            P2::new(0.0, 1.0),
+            P2::new(0.0, 0.2),
+        ];
+        let poly: Vec<u32> = (0..pts.len() as u32).collect();
+        let mut out = Vec::new();
+        assert!(convex_delaunay(&poly, &pts, &mut out));
+        assert_eq!(out.len(), pts.len() - 2);
+        let total: f64 = out.iter().map(|&t| area(t, &pts)).sum();
+        assert!(out.iter().all(|&t| area(t, &pts) > 0.0));
+        assert!((total - 1.0).abs() < 1e-15);
+        // Delaunay: no vertex strictly inside any triangle's circumcircle
+        for t in &out {
+            let [a, b, c] = t.map(|i| pts[i as usize]);
+            for p in &pts {
+                assert!(crate::predicates::incircle(a, b, c, *p) <= 0.0);
             }
         }
     }
-    let labels = vec![label; tris.len()];
-    Some(CellMesh {
-        extra,
-        tris,
-        labels,
-    })
+
+    #[test]
+    fn degenerate_polygon_is_refused() {
+        let pts = vec![P2::new(0.0, 0.0), P2::new(0.5, 0.0), P2::new(1.0, 0.0)];
+        let mut out = Vec::new();
+        assert!(!convex_delaunay(&[0, 1, 2], &pts, &mut out));
+    }
+
+    #[test]
+    fn templates_cover_the_cell() {
+        // every mask of midpoints on the unit cell: counts and total area
+        let pos = [
+            P2::new(0.0, 0.0),
+            P2::new(0.5, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, 0.5),
+            P2::new(1.0, 1.0),
+            P2::new(0.5, 1.0),
+            P2::new(0.0, 1.0),
+            P2::new(0.0, 0.5),
+            P2::new(0.5, 0.5),
+        ];
+        for mask in 0u32..16 {
+            let mut ring: [Option<u32>; 8] = [None; 8];
+            for k in 0..4 {
+                ring[2 * k] = Some(2 * k as u32);
+                if mask & (1 << k) != 0 {
+                    ring[2 * k + 1] = Some(2 * k as u32 + 1);
+                }
+            }
+            let mut tris = Vec::new();
+            template(&ring, 8, |t| tris.push(t));
+            assert_eq!(tris.len() as u32, template_count(mask.count_ones()));
+            let total: f64 = tris.iter().map(|&t| area(t, &pos)).sum();
+            assert!(tris.iter().all(|&t| area(t, &pos) > 0.0), "mask {mask}");
+            assert!((total - 1.0).abs() < 1e-15, "mask {mask}");
+        }
+    }
 }

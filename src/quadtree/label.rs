@@ -1,0 +1,261 @@
+//! Classification of chord-free leaves (thesis §2.1.1.5): each gets the label of the face
+//! (or the exterior) its interior lies in, by propagation across shared sides from the
+//! leaves whose label is known, locating a point of the shared side among a boundary
+//! cell's chords.
+
+use super::{on_segment, Dir, Label, Piece, Tree, DIRS};
+use crate::quadtree::PartitionError;
+use qdconvert_geom::P2;
+use std::collections::VecDeque;
+
+impl Tree {
+    /// Labels every leaf without chords (§2.1.1.5 sweep), by propagation across shared
+    /// sides from leaves whose label is known.
+    pub(crate) fn label_leaves(&mut self) -> Result<(), PartitionError> {
+        let leaves = self.leaves();
+        let chordy: Vec<bool> = leaves.iter().map(|&c| self.has_chords(c)).collect();
+        let mut queue = VecDeque::new();
+        for (k, &c) in leaves.iter().enumerate() {
+            if chordy[k] {
+                continue;
+            }
+            if self.cells[c as usize].label != Label::Unknown {
+                queue.push_back(c);
+                continue;
+            }
+            // on-side pieces tell the interior label directly
+            if let Some(l) = self.label_from_on_side(c)? {
+                self.cells[c as usize].label = l;
+                queue.push_back(c);
+            }
+        }
+        let mut across = Vec::new();
+        // seeds from leaves with chords: their unlabeled chord-free neighbours
+        for (k, &c) in leaves.iter().enumerate() {
+            if !chordy[k] {
+                continue;
+            }
+            for dir in DIRS {
+                across.clear();
+                self.across_leaves(c, dir, &mut across);
+                for &n in &across {
+                    if self.cells[n as usize].label == Label::Unknown && !self.has_chords(n) {
+                        if let Some(l) = self.label_across(c, n, dir) {
+                            self.cells[n as usize].label = l;
+                            queue.push_back(n);
+                        }
+                    }
+                }
+            }
+        }
+        while let Some(c) = queue.pop_front() {
+            for dir in DIRS {
+                across.clear();
+                self.across_leaves(c, dir, &mut across);
+                for &n in &across {
+                    if self.cells[n as usize].label != Label::Unknown || self.has_chords(n) {
+                        continue;
+                    }
+                    let l = self
+                        .label_across(c, n, dir)
+                        .unwrap_or(self.cells[c as usize].label);
+                    self.cells[n as usize].label = l;
+                    queue.push_back(n);
+                }
+            }
+        }
+        // components touching nothing (a model without edges)
+        for (k, &c) in leaves.iter().enumerate() {
+            if !chordy[k] && self.cells[c as usize].label == Label::Unknown {
+                self.cells[c as usize].label = Label::Exterior;
+            }
+        }
+        Ok(())
+    }
+
+    /// The interior label of a chord-free leaf from the on-side pieces it holds.
+    fn label_from_on_side(&self, c: u32) -> Result<Option<Label>, PartitionError> {
+        let Some(ct) = &self.cells[c as usize].content else {
+            return Ok(None);
+        };
+        let bb = self.cell_box(c);
+        let center = bb.center();
+        let mut found = None;
+        for p in &ct.pieces {
+            if self.on_side(p, &bb).is_some() {
+                let l = self.interior_side_label(p, center);
+                match found {
+                    None => found = Some(l),
+                    Some(f) if f != l => {
+                        let m = self.frame.to_model(center);
+                        return Err(PartitionError::Inconsistent { x: m.x, y: m.y });
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Ok(found)
+    }
+
+    /// The label on the side of piece `p` where point `q` lies.
+    pub(crate) fn interior_side_label(&self, p: &Piece, q: P2) -> Label {
+        let (a, b) = (self.nodes[p.a as usize], self.nodes[p.b as usize]);
+        let s = &self.edge_sides[p.edge as usize];
+        if crate::predicates::orient(a, b, q) > 0.0 {
+            s[0]
+        } else {
+            s[1]
+        }
+    }
+
+    /// The label that chord-free leaf `n` gets from its neighbour `c` (across `dir` of `c`):
+    /// located at a point of the shared side away from every node on it.
+    fn label_across(&self, c: u32, n: u32, dir: Dir) -> Option<Label> {
+        let cc = &self.cells[c as usize];
+        if cc.content.is_none() {
+            // nothing of the model in `c`: the label carries over as it is
+            return if cc.label == Label::Unknown {
+                None
+            } else {
+                Some(cc.label)
+            };
+        }
+        let (bc, bn) = (self.cell_box(c), self.cell_box(n));
+        // shared segment
+        let (axis, v, lo, hi) = match dir {
+            Dir::W => (
+                0u8,
+                bc.min.x,
+                bc.min.y.max(bn.min.y),
+                bc.max.y.min(bn.max.y),
+            ),
+            Dir::E => (
+                0u8,
+                bc.max.x,
+                bc.min.y.max(bn.min.y),
+                bc.max.y.min(bn.max.y),
+            ),
+            Dir::S => (
+                1u8,
+                bc.min.y,
+                bc.min.x.max(bn.min.x),
+                bc.max.x.min(bn.max.x),
+            ),
+            Dir::N => (
+                1u8,
+                bc.max.y,
+                bc.min.x.max(bn.min.x),
+                bc.max.x.min(bn.max.x),
+            ),
+        };
+        // widest gap between nodes on the shared segment (from the cells' pieces)
+        let mut stops = vec![lo, hi];
+        for cell in [c, n] {
+            if let Some(ct) = &self.cells[cell as usize].content {
+                for p in &ct.pieces {
+                    for node in [p.a, p.b] {
+                        let q = self.nodes[node as usize];
+                        let (on, along) = if axis == 0 { (q.x, q.y) } else { (q.y, q.x) };
+                        if on == v && along > lo && along < hi {
+                            stops.push(along);
+                        }
+                    }
+                }
+                for &vx in &ct.vertices {
+                    let q = self.nodes[self.vertex_node[vx as usize] as usize];
+                    let (on, along) = if axis == 0 { (q.x, q.y) } else { (q.y, q.x) };
+                    if on == v && along > lo && along < hi {
+                        stops.push(along);
+                    }
+                }
+            }
+        }
+        stops.sort_by(|a, b| a.total_cmp(b));
+        let (mut best, mut gap) = (0.5 * (lo + hi), -1.0);
+        for w in stops.windows(2) {
+            if w[1] - w[0] > gap {
+                gap = w[1] - w[0];
+                best = 0.5 * (w[0] + w[1]);
+            }
+        }
+        let p = if axis == 0 {
+            P2::new(v, best)
+        } else {
+            P2::new(best, v)
+        };
+        // an edge lying along the shared side at p separates the two leaves
+        for cell in [c, n] {
+            if let Some(ct) = &self.cells[cell as usize].content {
+                let bb = self.cell_box(cell);
+                for pc in &ct.pieces {
+                    if self.on_side(pc, &bb).is_some() {
+                        let (a, b) = (self.nodes[pc.a as usize], self.nodes[pc.b as usize]);
+                        if on_segment(a, b, p) {
+                            return Some(self.interior_side_label(pc, bn.center()));
+                        }
+                    }
+                }
+            }
+        }
+        let chords = self.chords(c);
+        if chords.is_empty() {
+            let l = self.cells[c as usize].label;
+            return if l == Label::Unknown { None } else { Some(l) };
+        }
+        self.locate(&chords, p)
+    }
+
+    /// The label of the region, among the given chords, that holds point `p` (a ray from
+    /// `p` to a point on a chord; the first chord crossed tells the side).
+    pub(crate) fn locate(&self, chords: &[Piece], p: P2) -> Option<Label> {
+        let pos = |n: u32| self.nodes[n as usize];
+        let mut order: Vec<usize> = (0..chords.len()).collect();
+        let mid = |c: &Piece| pos(c.a).mid(pos(c.b));
+        order.sort_by(|&i, &j| {
+            mid(&chords[i])
+                .dist(p)
+                .total_cmp(&mid(&chords[j]).dist(p))
+                .then(i.cmp(&j))
+        });
+        for f in [0.5, 0.3, 0.7, 0.1, 0.9] {
+            'target: for &i in &order {
+                let target = pos(chords[i].a).lerp(pos(chords[i].b), f);
+                let mut best: Option<(f64, usize)> = None;
+                for (j, ch) in chords.iter().enumerate() {
+                    let (a, b) = (pos(ch.a), pos(ch.b));
+                    let o1 = crate::predicates::orient(a, b, p);
+                    if o1 == 0.0 {
+                        continue 'target; // p on the chord's line: try another ray
+                    }
+                    if j == i {
+                        let s = 1.0;
+                        if best.is_none_or(|(d, _)| s < d) {
+                            best = Some((s, j));
+                        }
+                        continue;
+                    }
+                    let o2 = crate::predicates::orient(a, b, target);
+                    let o3 = crate::predicates::orient(p, target, a);
+                    let o4 = crate::predicates::orient(p, target, b);
+                    if o3 == 0.0 || o4 == 0.0 {
+                        if (o1 > 0.0) != (o2 > 0.0) || o2 == 0.0 {
+                            continue 'target; // the ray passes through a chord end
+                        }
+                        continue;
+                    }
+                    if (o1 > 0.0) != (o2 > 0.0) && o2 != 0.0 && (o3 > 0.0) != (o4 > 0.0) {
+                        // crossing at fraction s along p → target
+                        let s = o1 / (o1 - o2);
+                        if best.is_none_or(|(d, _)| s < d) {
+                            best = Some((s, j));
+                        }
+                    }
+                }
+                if let Some((_, j)) = best {
+                    return Some(self.interior_side_label(&chords[j], p));
+                }
+            }
+        }
+        None
+    }
+}
