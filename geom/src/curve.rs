@@ -441,8 +441,28 @@ impl Curve {
 
     /// Points `(t, P(t))` along `[t0, t1]` such that the chord between consecutive points
     /// stays within `tol` of the curve (estimated at chord midpoints), including both ends.
+    ///
+    /// `tol` is floored at 1e-12 of the curve's bounding-box diagonal plus eight units of
+    /// rounding of its largest coordinate (below that, rounding in the evaluation is larger
+    /// than the deviation measured, and a curve shrunk to a point far from the origin would
+    /// bisect forever), and bisection stops at the parameter's floating-point resolution, so
+    /// the number of points stays bounded for any `tol`.
     pub fn flatten(&self, t0: f64, t1: f64, tol: f64) -> Vec<(f64, P2)> {
-        let tol = if tol > 0.0 { tol } else { f64::MIN_POSITIVE };
+        let floor = match self {
+            Curve::Line(_) | Curve::Polyline(_) => f64::MIN_POSITIVE,
+            _ => {
+                let b = self.bbox();
+                let mag = [b.min.x, b.min.y, b.max.x, b.max.y]
+                    .iter()
+                    .fold(0.0f64, |m, v| m.max(v.abs()));
+                b.diagonal() * 1e-12 + mag * 8.0 * f64::EPSILON
+            }
+        };
+        let tol = if tol > floor {
+            tol
+        } else {
+            floor.max(f64::MIN_POSITIVE)
+        };
         match self {
             Curve::Line(_) => vec![(t0, self.eval(t0)), (t1, self.eval(t1))],
             Curve::Polyline(p) => {
@@ -503,7 +523,8 @@ impl Curve {
         let dev = dist_to_segment(pm, pa, pb)
             .max(dist_to_segment(q1, pa, pb))
             .max(dist_to_segment(q3, pa, pb));
-        if dev > tol && depth < 40 {
+        let resolution = 1e-13 * (1.0 + a.abs().max(b.abs()));
+        if dev > tol && depth < 40 && b - a > resolution {
             self.flatten_rec(a, pa, m, pm, tol, depth + 1, out);
             self.flatten_rec(m, pm, b, pb, tol, depth + 1, out);
         } else {
@@ -645,6 +666,23 @@ fn angle_solutions(sols: &[f64], start: f64, sweep: f64, lo: f64, hi: f64) -> Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flatten_is_bounded_for_a_curve_shrunk_to_a_point() {
+        // a cubic 1e-14 long at x = 150: coordinates carry rounding noise 1e4 times the
+        // requested tolerance, which once made the bisection run 2^40 deep
+        let p = P2::new(150.0, 100.0);
+        let d = P2::new(3e-15, 4e-15);
+        let c = Curve::Nurbs(crate::Nurbs {
+            degree: 3,
+            knots: vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0],
+            ctrl: vec![p, p + d, p - d, p + d * 2.0],
+            weights: None,
+        });
+        let pts = c.flatten(0.0, 1.0, 1e-30);
+        assert!(pts.len() < 10_000, "{} points", pts.len());
+        assert!(c.length(0.0, 1.0) < 1e-12);
+    }
 
     fn check_crossings(c: &Curve, axis: Axis, v: f64, expect: usize) {
         let (t0, t1) = c.range();

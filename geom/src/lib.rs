@@ -29,3 +29,4 @@ pub use affine::Affine2;
 pub use curve::{Arc, Axis, Curve, EllipticArc, GeomError, Line};
 pub use nurbs::Nurbs;
 pub use point::{BBox, P2};
+pub use roots::bracketed_root;

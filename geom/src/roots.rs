@@ -97,18 +97,30 @@ fn isolate(c: &[f64], a: f64, b: f64, depth: u32, out: &mut Vec<f64>) {
 /// The single root in (0, 1) of a Bernstein polynomial whose end values have opposite
 /// signs, by the Illinois variant of regula falsi.
 fn illinois(c: &[f64]) -> f64 {
-    let (mut a, mut b) = (0.0f64, 1.0f64);
-    let (mut fa, mut fb) = (c[0], c[c.len() - 1]);
-    let mut side = 0i32;
+    let (fa, fb) = (c[0], c[c.len() - 1]);
+    bracketed_root(&|s| bernstein_eval(c, s), 0.0, 1.0, fa, fb)
+}
+
+/// The root of `g` in `[a, b]`, where `fa = g(a)` and `fb = g(b)` have opposite signs, by
+/// the Illinois variant of regula falsi (superlinear, never leaves the bracket): at most 200
+/// steps, stopping when `g` is zero or the bracket is at the floating-point resolution.
+pub fn bracketed_root(
+    g: &dyn Fn(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    mut fa: f64,
+    mut fb: f64,
+) -> f64 {
+    let mut side = 0i8;
     for _ in 0..200 {
         let s = (a * fb - b * fa) / (fb - fa);
-        let s = if s.is_finite() && s > a && s < b {
+        let s = if s.is_finite() && s > a.min(b) && s < a.max(b) {
             s
         } else {
             0.5 * (a + b)
         };
-        let fs = bernstein_eval(c, s);
-        if fs == 0.0 || b - a < 1e-16 {
+        let fs = g(s);
+        if fs == 0.0 || (b - a).abs() <= 1e-16 * a.abs().max(b.abs()).max(1.0) {
             return s;
         }
         if (fs > 0.0) == (fb > 0.0) {

@@ -312,8 +312,7 @@ pub(crate) fn build_model(
             }
         }
     }
-    for v in 0..w.verts.len() {
-        let x = &w.verts[v];
+    for (v, x) in w.verts.iter().enumerate() {
         if !x.alive || x.points.is_empty() || deg[v] > 0 {
             continue;
         }

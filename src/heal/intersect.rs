@@ -30,22 +30,31 @@ pub(crate) struct Piece<'a> {
 
 /// All meeting points of two pieces: `(s, t)` with `a.curve(s) ≈ b.curve(t)`, including
 /// touching end points. `exact` is the distance under which two points are one; `coincide`
-/// the distance under which two circles are taken as the same circle.
+/// the distance under which two circles are taken as the same circle, and the farthest a
+/// crossing of nearly parallel curves may lie from an end contact and still be that contact.
 pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64) -> Vec<(f64, f64)> {
-    let mut out: Vec<(f64, f64, P2)> = Vec::new();
+    let mut f = Found {
+        a,
+        b,
+        pts: Vec::new(),
+        contacts: 0,
+        exact,
+        cap: coincide,
+    };
     // end contacts first: they carry exact end parameters
     for (t, p) in [(a.t0, a.curve.eval(a.t0)), (a.t1, a.curve.eval(a.t1))] {
         let (u, d) = closest_in(b.curve, b.t0, b.t1, p);
         if d <= exact {
-            push(&mut out, t, u, p, exact);
+            f.add(t, u, p, exact);
         }
     }
     for (u, q) in [(b.t0, b.curve.eval(b.t0)), (b.t1, b.curve.eval(b.t1))] {
         let (t, d) = closest_in(a.curve, a.t0, a.t1, q);
         if d <= exact {
-            push(&mut out, t, u, q, exact);
+            f.add(t, u, q, exact);
         }
     }
+    f.contacts = f.pts.len();
     let sa = straight_ends(a.curve, a.t0, a.t1);
     let sb = straight_ends(b.curve, b.t0, b.t1);
     match (sa, sb, a.curve, b.curve) {
@@ -53,121 +62,337 @@ pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64) -> Vec<(f64, f
             if let Some((u, v)) = seg_cross(p0, p1, q0, q1, exact) {
                 let t = a.t0 + u * (a.t1 - a.t0);
                 let s = b.t0 + v * (b.t1 - b.t0);
-                let r = spread(a, b, t, s, exact, coincide);
-                push(&mut out, t, s, p0.lerp(p1, u), r);
+                f.add_crossing(t, s, p0.lerp(p1, u));
             }
         }
         (Some((p0, p1)), None, _, Curve::Arc(arc)) => {
             for (u, th) in seg_circle(p0, p1, arc.center, arc.radius, exact) {
-                for s in arc_params(
-                    arc.start,
-                    arc.sweep,
-                    th,
-                    b.t0,
-                    b.t1,
-                    slack_angle(exact, arc.radius),
-                ) {
-                    push_refined(&mut out, a, b, a.t0 + u * (a.t1 - a.t0), s, exact, coincide);
+                let slack = slack_angle(exact, arc.radius);
+                for s in arc_params(arc.start, arc.sweep, th, b.t0, b.t1, slack) {
+                    f.add_refined(a.t0 + u * (a.t1 - a.t0), s);
                 }
             }
         }
         (None, Some((q0, q1)), Curve::Arc(arc), _) => {
             for (v, th) in seg_circle(q0, q1, arc.center, arc.radius, exact) {
-                for s in arc_params(
-                    arc.start,
-                    arc.sweep,
-                    th,
-                    a.t0,
-                    a.t1,
-                    slack_angle(exact, arc.radius),
-                ) {
-                    push_refined(&mut out, a, b, s, b.t0 + v * (b.t1 - b.t0), exact, coincide);
+                let slack = slack_angle(exact, arc.radius);
+                for s in arc_params(arc.start, arc.sweep, th, a.t0, a.t1, slack) {
+                    f.add_refined(s, b.t0 + v * (b.t1 - b.t0));
                 }
             }
         }
         (None, None, Curve::Arc(x), Curve::Arc(y)) => {
             let d = x.center.dist(y.center);
             if !(d <= coincide && (x.radius - y.radius).abs() <= coincide) {
+                let (sx, sy) = (slack_angle(exact, x.radius), slack_angle(exact, y.radius));
                 for (tx, ty) in circle_circle(x.center, x.radius, y.center, y.radius, exact) {
-                    for s in arc_params(
-                        x.start,
-                        x.sweep,
-                        tx,
-                        a.t0,
-                        a.t1,
-                        slack_angle(exact, x.radius),
-                    ) {
-                        for u in arc_params(
-                            y.start,
-                            y.sweep,
-                            ty,
-                            b.t0,
-                            b.t1,
-                            slack_angle(exact, y.radius),
-                        ) {
-                            push_refined(&mut out, a, b, s, u, exact, coincide);
+                    for s in arc_params(x.start, x.sweep, tx, a.t0, a.t1, sx) {
+                        for u in arc_params(y.start, y.sweep, ty, b.t0, b.t1, sy) {
+                            f.add_refined(s, u);
                         }
                     }
                 }
             }
         }
         _ => {
-            for (s, u) in generic(a, b, exact) {
-                let r = spread(a, b, s, u, exact, coincide);
-                push(&mut out, s, u, a.curve.eval(s), r);
+            if let Some(ia) = Implicit::of(a) {
+                for (s, u) in ia.roots_along(b, exact) {
+                    f.add_crossing(s, u, b.curve.eval(u));
+                }
+            } else if let Some(ib) = Implicit::of(b) {
+                for (u, s) in ib.roots_along(a, exact) {
+                    f.add_crossing(s, u, a.curve.eval(s));
+                }
+            } else {
+                for (s, u) in generic(a, b, exact) {
+                    f.add_crossing(s, u, a.curve.eval(s));
+                }
             }
         }
     }
-    out.into_iter().map(|(s, t, _)| (s, t)).collect()
+    f.pts.into_iter().map(|(s, t, _)| (s, t)).collect()
 }
 
 fn slack_angle(exact: f64, r: f64) -> f64 {
     (exact / r.max(f64::MIN_POSITIVE)).min(1e-6)
 }
 
-/// How far a crossing found at `(s, t)` may lie from the true meeting point: the
-/// floating-point resolution over the sine of the crossing angle (two nearly parallel curves
-/// meet anywhere along a stretch), at most `cap`.
-fn spread(a: Piece, b: Piece, s: f64, t: f64, exact: f64, cap: f64) -> f64 {
-    let (da, db) = (a.curve.deriv(s), b.curve.deriv(t));
-    let (na, nb) = (da.norm(), db.norm());
-    if !(na > 0.0 && nb > 0.0) {
-        return cap.max(exact);
-    }
-    let sin = (da.cross(db) / (na * nb)).abs();
-    (exact / sin.max(1e-300)).min(cap).max(exact)
-}
-
-fn push(out: &mut Vec<(f64, f64, P2)>, s: f64, t: f64, p: P2, exact: f64) {
-    if !(s.is_finite() && t.is_finite() && p.is_finite()) {
-        return;
-    }
-    if out.iter().any(|q| q.2.dist(p) <= exact) {
-        return;
-    }
-    out.push((s, t, p));
-}
-
-/// Pushes a closed-form solution after two Newton steps on the exact curves (keeps the
-/// unrefined pair when Newton does not improve it).
-fn push_refined(
-    out: &mut Vec<(f64, f64, P2)>,
-    a: Piece,
-    b: Piece,
-    s: f64,
-    t: f64,
+/// Meeting points found so far for one pair of pieces.
+struct Found<'a> {
+    a: Piece<'a>,
+    b: Piece<'a>,
+    /// `(s, t, point)`, end contacts first.
+    pts: Vec<(f64, f64, P2)>,
+    /// How many of `pts` are end contacts.
+    contacts: usize,
     exact: f64,
     cap: f64,
-) {
-    let (s, t) = match newton(a, b, s, t, 3) {
-        Some((s2, t2, r2)) if r2 <= a.curve.eval(s).dist(b.curve.eval(t)) => (s2, t2),
-        _ => (s, t),
-    };
-    let (pa, pb) = (a.curve.eval(s), b.curve.eval(t));
-    if pa.dist(pb) <= exact.max(1e-300) * 4.0 {
-        let r = spread(a, b, s, t, exact, cap);
-        push(out, s, t, pa, r);
+}
+
+impl Found<'_> {
+    /// Adds a point unless one is already within `near` of it.
+    fn add(&mut self, s: f64, t: f64, p: P2, near: f64) {
+        if !(s.is_finite() && t.is_finite() && p.is_finite()) {
+            return;
+        }
+        if self.pts.iter().any(|q| q.2.dist(p) <= near) {
+            return;
+        }
+        self.pts.push((s, t, p));
     }
+
+    /// Adds an interior crossing unless an end contact lies within its spread (the
+    /// floating-point resolution over the sine of the crossing angle, at most `cap`): two
+    /// nearly parallel curves next to an end that lies on the other curve meet there, and
+    /// their computed crossing is that same meeting, misplaced along the stretch.
+    fn add_crossing(&mut self, s: f64, t: f64, p: P2) {
+        let (da, db) = (self.a.curve.deriv(s), self.b.curve.deriv(t));
+        let (na, nb) = (da.norm(), db.norm());
+        let spread = if na > 0.0 && nb > 0.0 {
+            let sin = (da.cross(db) / (na * nb)).abs();
+            (self.exact / sin.max(1e-300)).min(self.cap).max(self.exact)
+        } else {
+            self.cap.max(self.exact)
+        };
+        if self.pts[..self.contacts]
+            .iter()
+            .any(|q| q.2.dist(p) <= spread)
+        {
+            return;
+        }
+        self.add(s, t, p, self.exact);
+    }
+
+    /// Adds a closed-form solution after three Newton steps on the exact curves (keeps the
+    /// unrefined pair when Newton does not improve it), if both curves reach it.
+    fn add_refined(&mut self, s: f64, t: f64) {
+        let (a, b) = (self.a, self.b);
+        let (s, t) = match newton(a, b, s, t, 3) {
+            Some((s2, t2, r2)) if r2 <= a.curve.eval(s).dist(b.curve.eval(t)) => (s2, t2),
+            _ => (s, t),
+        };
+        let (pa, pb) = (a.curve.eval(s), b.curve.eval(t));
+        if pa.dist(pb) <= self.exact.max(1e-300) * 4.0 {
+            self.add_crossing(s, t, pa);
+        }
+    }
+}
+
+/// A piece with an implicit equation: a straight segment, a circular or an elliptic arc.
+/// Its meetings with any other curve are the zeros of the equation along that curve,
+/// bracketed on samples and refined by the Illinois method (regula falsi), plus tangent
+/// touches where the equation's magnitude has a minimum below the resolution.
+#[derive(Clone, Copy, Debug)]
+enum Implicit {
+    /// Signed distance to the line through `p` with unit direction `d`, and the segment.
+    Line {
+        p: P2,
+        d: P2,
+        len: f64,
+        t0: f64,
+        t1: f64,
+    },
+    /// Signed distance to a circle; the arc's angles.
+    Circle {
+        c: P2,
+        r: f64,
+        start: f64,
+        sweep: f64,
+        t0: f64,
+        t1: f64,
+    },
+    /// `|M⁻¹ (q − c)| − 1` for the ellipse `c + M (cos φ, sin φ)`, times the smaller
+    /// semi-axis (so about a distance); the arc's angles.
+    Ellipse {
+        c: P2,
+        inv: [f64; 4],
+        scale: f64,
+        start: f64,
+        sweep: f64,
+        t0: f64,
+        t1: f64,
+    },
+}
+
+impl Implicit {
+    fn of(p: Piece) -> Option<Implicit> {
+        if let Some((a, b)) = straight_ends(p.curve, p.t0, p.t1) {
+            let len = a.dist(b);
+            if !(len > 0.0) {
+                return None;
+            }
+            return Some(Implicit::Line {
+                p: a,
+                d: (b - a) * (1.0 / len),
+                len,
+                t0: p.t0,
+                t1: p.t1,
+            });
+        }
+        match p.curve {
+            Curve::Arc(x) => Some(Implicit::Circle {
+                c: x.center,
+                r: x.radius,
+                start: x.start,
+                sweep: x.sweep,
+                t0: p.t0,
+                t1: p.t1,
+            }),
+            Curve::Elliptic(e) => {
+                let det = e.u.cross(e.v);
+                if det == 0.0 {
+                    return None;
+                }
+                let inv = [e.v.y / det, -e.v.x / det, -e.u.y / det, e.u.x / det];
+                let scale = e.u.norm().min(e.v.norm());
+                Some(Implicit::Ellipse {
+                    c: e.center,
+                    inv,
+                    scale,
+                    start: e.start,
+                    sweep: e.sweep,
+                    t0: p.t0,
+                    t1: p.t1,
+                })
+            }
+            _ => None,
+        }
+    }
+
+    /// The equation at `q` (about a signed distance).
+    fn value(&self, q: P2) -> f64 {
+        match *self {
+            Implicit::Line { p, d, .. } => d.cross(q - p),
+            Implicit::Circle { c, r, .. } => q.dist(c) - r,
+            Implicit::Ellipse { c, inv, scale, .. } => {
+                let w = q - c;
+                let x = inv[0] * w.x + inv[1] * w.y;
+                let y = inv[2] * w.x + inv[3] * w.y;
+                (x.hypot(y) - 1.0) * scale
+            }
+        }
+    }
+
+    /// The parameters of this piece at (or nearest) point `q`, if `q` lies on the piece.
+    fn params_at(&self, q: P2, exact: f64) -> Vec<f64> {
+        match *self {
+            Implicit::Line { p, d, len, t0, t1 } => {
+                let u = d.dot(q - p) / len;
+                let slack = exact / len;
+                if u >= -slack && u <= 1.0 + slack {
+                    vec![t0 + u.clamp(0.0, 1.0) * (t1 - t0)]
+                } else {
+                    Vec::new()
+                }
+            }
+            Implicit::Circle {
+                c,
+                r,
+                start,
+                sweep,
+                t0,
+                t1,
+            } => {
+                let th = (q.y - c.y).atan2(q.x - c.x);
+                arc_params(start, sweep, th, t0, t1, slack_angle(exact, r))
+            }
+            Implicit::Ellipse {
+                c,
+                inv,
+                scale,
+                start,
+                sweep,
+                t0,
+                t1,
+            } => {
+                let w = q - c;
+                let x = inv[0] * w.x + inv[1] * w.y;
+                let y = inv[2] * w.x + inv[3] * w.y;
+                arc_params(start, sweep, y.atan2(x), t0, t1, slack_angle(exact, scale))
+            }
+        }
+    }
+
+    /// Meetings with piece `o`: `(parameter on this piece, parameter on o)`.
+    fn roots_along(&self, o: Piece, exact: f64) -> Vec<(f64, f64)> {
+        let g = |t: f64| self.value(o.curve.eval(t));
+        // samples: the flattening's parameters, at least 64 even steps
+        let bb = piece_bbox(o.curve, o.t0, o.t1);
+        let tol = (bb.diagonal() * 1e-3).max(exact);
+        let mut ts: Vec<f64> = o
+            .curve
+            .flatten(o.t0, o.t1, tol)
+            .into_iter()
+            .map(|(t, _)| t)
+            .collect();
+        for i in 0..=64 {
+            ts.push(o.t0 + (o.t1 - o.t0) * i as f64 / 64.0);
+        }
+        ts.sort_by(|a, b| a.total_cmp(b));
+        ts.dedup();
+        let vals: Vec<f64> = ts.iter().map(|&t| g(t)).collect();
+        let mut roots: Vec<f64> = Vec::new();
+        for i in 0..ts.len().saturating_sub(1) {
+            let (a, b) = (ts[i], ts[i + 1]);
+            let (fa, fb) = (vals[i], vals[i + 1]);
+            if fa == 0.0 {
+                roots.push(a);
+            } else if (fa > 0.0) != (fb > 0.0) && fb != 0.0 {
+                roots.push(qdconvert_geom::bracketed_root(&g, a, b, fa, fb));
+            } else if i + 2 < ts.len() && fb != 0.0 && (fb > 0.0) == (vals[i + 2] > 0.0) {
+                // a dip toward zero without a sign change at the samples: the curve may
+                // touch, or cross twice between them
+                let fc = vals[i + 2];
+                if fb.abs() < fa.abs() && fb.abs() <= fc.abs() {
+                    let sg = fb.signum();
+                    let c = ts[i + 2];
+                    let tm = golden_min(&|t: f64| sg * g(t), a, c);
+                    let fm = g(tm);
+                    if fm.abs() <= exact {
+                        roots.push(tm);
+                    } else if (fm > 0.0) != (sg > 0.0) {
+                        roots.push(qdconvert_geom::bracketed_root(&g, a, tm, fa, fm));
+                        roots.push(qdconvert_geom::bracketed_root(&g, tm, c, fm, fc));
+                    }
+                }
+            }
+        }
+        if vals.last() == Some(&0.0) {
+            roots.push(*ts.last().unwrap_or(&o.t1));
+        }
+        let mut out = Vec::new();
+        for t in roots {
+            let q = o.curve.eval(t);
+            for s in self.params_at(q, exact) {
+                out.push((s, t));
+            }
+        }
+        out
+    }
+}
+
+/// The minimum of a unimodal `h` on `[a, b]`, by golden-section search.
+fn golden_min(h: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    let r = 0.618_033_988_749_894_9;
+    let mut c = b - r * (b - a);
+    let mut d = a + r * (b - a);
+    let (mut fc, mut fd) = (h(c), h(d));
+    for _ in 0..80 {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            fc = h(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            fd = h(d);
+        }
+    }
+    0.5 * (a + b)
 }
 
 /// Proper crossing or collinear contact of segments `ab` and `cd` away from their end
@@ -328,14 +553,15 @@ fn generic(a: Piece, b: Piece, exact: f64) -> Vec<(f64, f64)> {
                 continue;
             }
             tried += 1;
-            if tried > 256 {
+            if tried > 4096 {
                 break 'outer;
             }
             let s0 = sa0 + u * (sa1 - sa0);
             let t0 = sb0 + v * (sb1 - sb0);
             if let Some((s, t, r)) = newton(a, b, s0, t0, 40) {
-                if r <= exact {
-                    push(&mut out, s, t, a.curve.eval(s), exact);
+                let p = a.curve.eval(s);
+                if r <= exact && !out.iter().any(|q| q.2.dist(p) <= exact) {
+                    out.push((s, t, p));
                 }
             }
         }

@@ -113,7 +113,7 @@ pub(crate) fn intake(
         let cb = curve.bbox();
         let (lo, hi) = curve.range();
         let len = curve.length(lo, hi);
-        if !(cb.min.is_finite() && cb.max.is_finite()) || !len.is_finite() {
+        if !(cb.min.is_finite() && cb.max.is_finite() && len.is_finite()) {
             report.warn(format!("{label}: geometry is not finite; dropped"));
             report.act(
                 ActionKind::Drop,
@@ -286,8 +286,8 @@ pub(crate) fn cluster(w: &mut Work, d: &Drawing, points: &[usize]) {
     for i in 0..w.curves.len() {
         dsu.union(2 * i, 2 * i + 1);
     }
-    for i in 0..n {
-        dsu.union(i, group[i]);
+    for (i, &g) in group.iter().enumerate().take(n) {
+        dsu.union(i, g);
     }
     let snap = w.tol.snap;
     let mut cl = vec![usize::MAX; n];
@@ -438,7 +438,6 @@ pub(crate) fn merge_duplicate_curves(w: &mut Work) {
                 .push(i);
         }
     }
-    let snap = w.tol.snap;
     for (_, mut g) in groups {
         if g.len() < 2 {
             continue;
@@ -456,7 +455,7 @@ pub(crate) fn merge_duplicate_curves(w: &mut Work) {
             for &k in &kept {
                 let (a, b) = (&w.curves[k], &w.curves[i]);
                 let d = deviation(&a.curve, a.curve.range(), &b.curve, b.curve.range());
-                if d <= snap {
+                if d <= w.tol.coincident(a.length.min(b.length)) {
                     let same = if a.v[0] != a.v[1] {
                         a.v[0] == b.v[0]
                     } else {

@@ -78,8 +78,7 @@ pub(crate) fn merge_coincident_vertices(w: &mut Work) {
     if !any {
         return;
     }
-    for u in 0..w.verts.len() {
-        let v = into[u];
+    for (u, &v) in into.iter().enumerate().take(w.verts.len()) {
         if v != u {
             let pts = std::mem::take(&mut w.verts[u].points);
             w.verts[v].points.extend(pts);
@@ -350,7 +349,6 @@ pub(crate) fn split(w: &mut Work) -> Edges {
 /// Merges pieces that run between the same vertices within the snap tolerance; builds the
 /// edge list and each curve's edge sequence, then trims overshoots.
 fn dedupe(w: &mut Work, raw: Vec<(usize, f64, f64, usize, usize)>) -> Edges {
-    let snap = w.tol.snap;
     let mut groups: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
     for (i, r) in raw.iter().enumerate() {
         groups
@@ -384,7 +382,11 @@ fn dedupe(w: &mut Work, raw: Vec<(usize, f64, f64, usize, usize)>) -> Edges {
                 for &k in &kept {
                     let (ck, k0, k1, kv0, _) = raw[k];
                     let d = deviation(&w.curves[ck].curve, (k0, k1), &w.curves[ci].curve, (t0, t1));
-                    if d <= snap {
+                    let len = w.curves[ck]
+                        .curve
+                        .length(k0, k1)
+                        .min(w.curves[ci].curve.length(t0, t1));
+                    if d <= w.tol.coincident(len) {
                         let same = if v0 != v1 {
                             v0 == kv0
                         } else {

@@ -5,9 +5,11 @@
 //! * **snap** — points closer than this are one point: curve ends merge into one vertex, a
 //!   vertex this close to a curve moves onto it, coincident curves merge. Unless the caller
 //!   gives it, it is the largest of
-//!   - `1e-6 ×` the drawing's extent (bounding-box diagonal): what CAD exporters lose in
-//!     round trips (the world map's 2e-6 gaps on a 27-unit extent heal; a 65 mm board
-//!     snaps at 69 nm);
+//!   - `1e-5 ×` the drawing's extent (bounding-box diagonal): ten times the resolution at
+//!     which the model is validated (curves flattened at `1e-6` of its size), so that two
+//!     curves the engine could not tell apart are always one for the healer, and still far
+//!     below what CAD tools mean as a feature (the world map's 1e-6 gaps on a 27-unit
+//!     extent heal; a 65 mm board snaps at 0.7 µm);
 //!   - the file's stated tolerance (STEP uncertainty, IGES resolution), when it states one;
 //!   - for millimetre drawings, 1 nm (`1e-6` mm): no manufacturing process resolves less;
 //!   - the floating-point floor, `2^-40 ×` the largest coordinate magnitude, so that
@@ -21,19 +23,27 @@
 //!   smallest feature is the shortest curve longer than the snap tolerance (a closed curve
 //!   counts its diameter). Half the smallest feature keeps every join from swallowing a whole
 //!   curve; closed outlines have no free ends, so nothing that is already closed moves.
+//! * **coincident** — two curves between the same two vertices are one curve drawn twice
+//!   when they never stray farther apart than the snap tolerance, or than the gap tolerance
+//!   if that is at most [`COINCIDENT_SLOPE`] (1e-3) of their length: a circle and its
+//!   Bézier approximation, a hatch boundary on the lines it was made from.
 //! * **exact** — the floating-point resolution of the drawing, `2^-44 ×` (largest coordinate
 //!   magnitude + extent): intersection points and vertices closer than this are one point.
 
 use super::HealError;
 
 /// Relative snap tolerance (of the extent).
-pub const REL_SNAP: f64 = 1e-6;
+pub const REL_SNAP: f64 = 1e-5;
 /// Relative gap tolerance (of the extent), before the smallest-feature cap.
 pub const REL_GAP: f64 = 1e-3;
 /// Fraction of the smallest feature the gap tolerance may reach.
 pub const FEATURE_GAP: f64 = 0.5;
 /// Smallest snap tolerance of a millimetre drawing, mm.
 pub const MM_FLOOR: f64 = 1e-6;
+
+/// Largest sideways distance, as a fraction of their length, at which two curves between
+/// the same two vertices are one curve drawn twice (a circle and its Bézier approximation).
+pub const COINCIDENT_SLOPE: f64 = 1e-3;
 
 /// The tolerances of one healing run.
 #[derive(Clone, Debug, PartialEq)]
@@ -50,6 +60,16 @@ pub(crate) struct Tolerances {
     pub smallest_feature: Option<f64>,
     /// The rule in words, for the report.
     pub rule: String,
+}
+
+impl Tolerances {
+    /// How far apart two curves of length `len` running between the same two vertices may
+    /// stray and still be one: the snap tolerance, or up to the gap tolerance when that is
+    /// no more than [`COINCIDENT_SLOPE`] of their length (a lens that thin is no feature; its
+    /// sides cannot be told apart at the ends where they meet tangentially).
+    pub fn coincident(&self, len: f64) -> f64 {
+        self.snap.max(self.gap.min(COINCIDENT_SLOPE * len))
+    }
 }
 
 /// What the tolerance rule needs to know about the drawing.
@@ -182,7 +202,7 @@ mod tests {
     #[test]
     fn relative_to_extent_and_features() {
         let t = derive(&stats(100.0, &[10.0, 20.0]), None, None).unwrap();
-        assert!((t.snap - 1e-4).abs() < 1e-18);
+        assert!((t.snap - 1e-3).abs() < 1e-15);
         assert!((t.gap - 0.1).abs() < 1e-15); // 1e-3 x extent, below half the smallest feature
         assert_eq!(t.smallest_feature, Some(10.0));
         let t = derive(&stats(200.0, &[0.216, 5.0, 1e-7]), None, None).unwrap();
@@ -196,13 +216,13 @@ mod tests {
         let mut s = stats(1.0, &[0.5]);
         s.stated = Some(1e-3);
         assert_eq!(derive(&s, None, None).unwrap().snap, 1e-3);
-        let mut s = stats(0.01, &[0.005]);
+        let mut s = stats(0.001, &[0.0005]);
         s.millimetre = true;
         assert_eq!(derive(&s, None, None).unwrap().snap, MM_FLOOR);
         // far from the origin the floating-point floor wins
         let mut s = stats(1.0, &[0.5]);
         s.max_coord = 1e9;
-        assert!(derive(&s, None, None).unwrap().snap > 1e-4);
+        assert!(derive(&s, None, None).unwrap().snap > 1e-4); // 2^-40 x 1e9, above 1e-5 x extent
         let t = derive(&stats(1.0, &[0.5]), Some(0.01), Some(0.001)).unwrap();
         assert_eq!((t.snap, t.gap), (0.01, 0.01));
         assert!(matches!(
