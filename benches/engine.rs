@@ -17,7 +17,12 @@ use std::time::Instant;
 
 fn disk_in_box() -> Model {
     let mut b = ModelBuilder::new();
-    let (outer, _) = b.polygon(&[P2::new(0., 0.), P2::new(1., 0.), P2::new(1., 1.), P2::new(0., 1.)]);
+    let (outer, _) = b.polygon(&[
+        P2::new(0., 0.),
+        P2::new(1., 0.),
+        P2::new(1., 1.),
+        P2::new(0., 1.),
+    ]);
     let disk = b.circle(P2::new(0.5, 0.5), 0.3);
     b.face(outer, vec![disk.clone()]);
     b.face(disk, vec![]);
@@ -26,7 +31,12 @@ fn disk_in_box() -> Model {
 
 fn holes_plate() -> Model {
     let mut b = ModelBuilder::new();
-    let (outer, _) = b.polygon(&[P2::new(0., 0.), P2::new(21., 0.), P2::new(21., 21.), P2::new(0., 21.)]);
+    let (outer, _) = b.polygon(&[
+        P2::new(0., 0.),
+        P2::new(21., 0.),
+        P2::new(21., 21.),
+        P2::new(0., 21.),
+    ]);
     let mut holes = Vec::new();
     for i in 0..20 {
         for j in 0..20 {
@@ -53,7 +63,11 @@ fn case(name: &str) -> Option<(Model, MeshOptions)> {
 fn peak_rss_kib() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l.split_whitespace().nth(1).unwrap_or("0").to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .map(|l| l.split_whitespace().nth(1).unwrap_or("0").to_string())
+        })
         .and_then(|v| v.parse().ok())
         .unwrap_or(0)
 }
@@ -81,7 +95,12 @@ fn write_poly(dir: &str, name: &str, mesh: &qdconvert_exporters::Mesh) -> std::i
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let get = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let get = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
     if let Some(name) = get("--memory") {
         let (m, o) = case(&name).expect("unknown case");
         let before = peak_rss_kib();
@@ -94,17 +113,36 @@ fn main() {
         );
         return;
     }
-    let cases = get("--cases").unwrap_or_else(|| "disk5,disk6,disk7,disk8,disk9,disk10,disk11,holes5,holes6,holes7,holes8,holes9".into());
-    let threads: Vec<usize> = get("--threads").map(|t| t.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![1, 2]);
+    let cases = get("--cases").unwrap_or_else(|| {
+        "disk5,disk6,disk7,disk8,disk9,disk10,disk11,holes5,holes6,holes7,holes8,holes9".into()
+    });
+    let threads: Vec<usize> = get("--threads")
+        .map(|t| t.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or(vec![1, 2]);
     let poly = get("--poly");
-    println!("{:<8} {:>7} {:>10} {:>8} {:>8} {:>8} {:>8} {:>12} {:>7} {:>7}", "case", "threads", "triangles", "part s", "tri s", "class s", "total s", "tri/s", "Q min", "Q mean");
+    println!(
+        "{:<8} {:>7} {:>10} {:>8} {:>8} {:>8} {:>8} {:>12} {:>7} {:>7}",
+        "case",
+        "threads",
+        "triangles",
+        "part s",
+        "tri s",
+        "class s",
+        "total s",
+        "tri/s",
+        "Q min",
+        "Q mean"
+    );
     for name in cases.split(',') {
         let Some((m, o)) = case(name) else {
             eprintln!("unknown case {name}");
             continue;
         };
         for &t in &threads {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap();
             let t0 = Instant::now();
             let r = pool.install(|| mesh_model(&m, &o)).unwrap();
             let total = t0.elapsed().as_secs_f64();
@@ -134,7 +172,11 @@ fn main() {
                             0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
                         })
                         .sum();
-                    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(format!("{dir}/ours.jsonl")).unwrap();
+                    let mut f = std::fs::OpenOptions::new()
+                        .create(true)
+                        .append(true)
+                        .open(format!("{dir}/ours.jsonl"))
+                        .unwrap();
                     writeln!(
                         f,
                         "{{\"case\":\"{name}\",\"threads\":{t},\"triangles\":{},\"seconds\":{total},\"q_min\":{},\"q_mean\":{},\"area\":{area}}}",

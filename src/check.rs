@@ -63,7 +63,7 @@ pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
             let (pa, pb) = (mesh.nodes[a as usize], mesh.nodes[b as usize]);
             let along_box = (pa[0] == pb[0] && (pa[0] == bb[0][0] || pa[0] == bb[1][0]))
                 || (pa[1] == pb[1] && (pa[1] == bb[0][1] || pa[1] == bb[1][1]));
-            if !line_set.contains(&key) && !(along_box && on_box(pa) && on_box(pb)) {
+            if !(line_set.contains(&key) || along_box && on_box(pa) && on_box(pb)) {
                 return Err(format!(
                     "side {a}->{b} ({pa:?} -> {pb:?}) borders one triangle but is neither a model curve nor the box: hanging node or gap"
                 ));

@@ -6,6 +6,10 @@
 //! CAD file through the importers and the healing builder), then [`engine::mesh_model`],
 //! then write the [`qdconvert_exporters::Mesh`] with the exporters crate.
 
+// `!(x > 0.0)` is used on purpose throughout: it rejects NaN together with the values
+// the comparison excludes, which `x <= 0.0` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod attrs;
 pub mod check;
 mod classify;

@@ -87,11 +87,10 @@ proptest! {
         let f = b.face(outer, holes);
         b.face_attrs(f).mcp = Some(Mcp::Depth(c.face_mcp));
         let model = b.build().unwrap();
-        let mut o = MeshOptions::default();
-        o.exterior = c.exterior;
+        let mut o = MeshOptions { exterior: c.exterior, ..MeshOptions::default() };
         o.partition.margin = if c.exterior { 0.1 } else { 0.0 };
         let r = mesh_model(&model, &o).unwrap();
-        let rep = sanity_check(&model, &r.mesh).map_err(|e| TestCaseError::fail(format!("{e}")))?;
+        let rep = sanity_check(&model, &r.mesh).map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(rep.holes[&1], c.holes.len());
     }
 }

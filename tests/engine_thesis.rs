@@ -124,8 +124,10 @@ fn square_vmcp_emcp_fmcp_ordering() {
         }
         b.build().unwrap()
     };
-    let mut o = MeshOptions::default();
-    o.exterior = true;
+    let mut o = MeshOptions {
+        exterior: true,
+        ..MeshOptions::default()
+    };
     o.partition.margin = 0.25;
     let counts: Vec<usize> = (0..3)
         .map(|w| run(&build(w), &o).mesh.triangles.len())

@@ -37,7 +37,11 @@ pub struct Meta {
 impl Meta {
     /// Metadata with only a kind and a source id.
     pub fn new(kind: impl Into<String>, source_id: Option<String>) -> Meta {
-        Meta { kind: kind.into(), source_id, ..Meta::default() }
+        Meta {
+            kind: kind.into(),
+            source_id,
+            ..Meta::default()
+        }
     }
     /// `KIND #id` or `KIND`, for messages.
     pub fn label(&self) -> String {
@@ -104,7 +108,11 @@ pub struct Plane3 {
 
 impl Plane3 {
     /// The plane z = 0 with the usual axes.
-    pub const XY: Plane3 = Plane3 { origin: [0.0; 3], u: [1.0, 0.0, 0.0], v: [0.0, 1.0, 0.0] };
+    pub const XY: Plane3 = Plane3 {
+        origin: [0.0; 3],
+        u: [1.0, 0.0, 0.0],
+        v: [0.0, 1.0, 0.0],
+    };
     /// The 3D point of 2D coordinates `(x, y)`.
     pub fn to_3d(&self, x: f64, y: f64) -> [f64; 3] {
         [

@@ -56,7 +56,15 @@ pub enum ImportError {
 
 impl ImportError {
     /// Malformed content, with an optional entity.
-    pub fn invalid(path: impl Into<PathBuf>, entity: Option<String>, message: impl Into<String>) -> ImportError {
-        ImportError::Invalid { path: path.into(), entity, message: message.into() }
+    pub fn invalid(
+        path: impl Into<PathBuf>,
+        entity: Option<String>,
+        message: impl Into<String>,
+    ) -> ImportError {
+        ImportError::Invalid {
+            path: path.into(),
+            entity,
+            message: message.into(),
+        }
     }
 }

@@ -4,14 +4,16 @@
 //! and one error type that names the file, the entity and what is wrong. Importers know
 //! file formats and nothing of meshing.
 
-pub mod dxf;
 mod drawing;
+pub mod dxf;
 mod error;
 #[cfg(feature = "occt")]
 pub mod occt;
 pub mod svg;
 
-pub use drawing::{Drawing, Entity, FillRule, ImportReport, LengthUnit, Meta, Plane3, PointEntity, Region};
+pub use drawing::{
+    Drawing, Entity, FillRule, ImportReport, LengthUnit, Meta, Plane3, PointEntity, Region,
+};
 pub use error::ImportError;
 
 use std::path::Path;
@@ -107,12 +109,19 @@ impl Default for ImportOptions {
 /// Reads the file at `path` with the reader its extension names.
 pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
     let format = Format::from_path(path)?;
-    let meta = std::fs::metadata(path).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })?;
+    let meta = std::fs::metadata(path).map_err(|source| ImportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     if meta.len() > opts.max_file_size {
         return Err(ImportError::invalid(
             path,
             None,
-            format!("file is {} bytes, more than the limit of {} bytes", meta.len(), opts.max_file_size),
+            format!(
+                "file is {} bytes, more than the limit of {} bytes",
+                meta.len(),
+                opts.max_file_size
+            ),
         ));
     }
     match format {
@@ -160,12 +169,22 @@ impl Format {
     /// The format of a path from its extension (case-insensitive); the error lists the
     /// known extensions.
     pub fn from_path(path: &Path) -> Result<Format, ImportError> {
-        let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
-        match ext.as_deref().and_then(|e| FORMATS.iter().find(|(x, _)| *x == e)) {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        match ext
+            .as_deref()
+            .and_then(|e| FORMATS.iter().find(|(x, _)| *x == e))
+        {
             Some((_, f)) => Ok(*f),
             None => Err(ImportError::UnknownFormat {
                 path: path.to_path_buf(),
-                known: FORMATS.iter().map(|(e, _)| format!(".{e}")).collect::<Vec<_>>().join(", "),
+                known: FORMATS
+                    .iter()
+                    .map(|(e, _)| format!(".{e}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
             }),
         }
     }

@@ -44,7 +44,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Show what a file holds, what healing would do, and the predicted mesh size.
-    Inspect(InspectArgs),
+    Inspect(Box<InspectArgs>),
     /// Print a shell completion script.
     Completions {
         /// The shell.

@@ -38,6 +38,7 @@ struct Inspection {
     edges: usize,
     faces: Vec<FaceInfo>,
     attr_warnings: Vec<String>,
+    prediction: qdconvert::engine::Prediction,
 }
 
 pub fn run(a: &InspectArgs) -> Result<()> {
@@ -67,6 +68,7 @@ pub fn run(a: &InspectArgs) -> Result<()> {
             removed: f.attrs.remove,
         })
         .collect();
+    let prediction = qdconvert::engine::predict(m, &opts.mesh)?;
     let ins = Inspection {
         file: a.input.display().to_string(),
         unit: match p.drawing.unit {
@@ -86,6 +88,7 @@ pub fn run(a: &InspectArgs) -> Result<()> {
         edges: m.edges.len(),
         faces,
         attr_warnings: p.attr_warnings.clone(),
+        prediction,
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&ins)?);
@@ -138,6 +141,18 @@ pub fn run(a: &InspectArgs) -> Result<()> {
     for w in &ins.attr_warnings {
         println!("warning   {w}");
     }
+    let pr = &ins.prediction;
+    println!(
+        "predicted {} triangles, {} nodes, {} line elements, about {:.1} MB of mesh \
+         ({} leaves, depth {}, partition in {:.1} ms)",
+        pr.triangles,
+        pr.nodes,
+        pr.lines,
+        pr.output_bytes as f64 / 1e6,
+        pr.leaves,
+        pr.max_depth,
+        pr.seconds * 1e3
+    );
     Ok(())
 }
 

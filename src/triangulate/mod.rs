@@ -242,6 +242,9 @@ fn convex_regions(
     }))
 }
 
+/// Convex regions of a leaf: perimeter indices counter-clockwise, and the region's label.
+pub(crate) type ChordRegions = Vec<(Vec<u32>, Label)>;
+
 /// The convex regions the chords cut a leaf into (each as perimeter indices,
 /// counter-clockwise) with the label of each, read from the chords bounding it. `None`
 /// when a chord does not join two perimeter nodes of one region across it.
@@ -251,7 +254,7 @@ pub(crate) fn chord_regions(
     perim: &[(Key, P2)],
     chords: &[Piece],
     label: Label,
-) -> Result<Option<Vec<(Vec<u32>, Label)>>, TriangulateError> {
+) -> Result<Option<ChordRegions>, TriangulateError> {
     let m = perim.len();
     let index = |n: u32| {
         let k = special_key(n);

@@ -1,0 +1,434 @@
+//! End-to-end tests of the `qdconvert` command: each option's effect, attribute files,
+//! batch runs with a broken file, report files that open, exit codes.
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn board() -> PathBuf {
+    repo().join("testdata/examples/board.dxf")
+}
+
+fn corpus(p: &str) -> PathBuf {
+    repo().join("../shared/corpus").join(p)
+}
+
+fn qd() -> Command {
+    Command::cargo_bin("qdconvert").unwrap()
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn stats(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn triangles(args: &[&str]) -> u64 {
+    let d = tmp();
+    let s = d.path().join("s.json");
+    let mut c = qd();
+    c.arg(board()).args(args).arg("--stats").arg(&s).arg("-q");
+    c.assert().success();
+    stats(&s)["triangles"].as_u64().unwrap()
+}
+
+#[test]
+fn converts_to_every_format() {
+    let d = tmp();
+    for ext in ["msh", "vtu", "pvtu", "obj", "gltf", "glb"] {
+        let out = d.path().join(format!("board.{ext}"));
+        qd().arg(board())
+            .arg("--mcp")
+            .arg("4")
+            .arg("-o")
+            .arg(&out)
+            .assert()
+            .success();
+        assert!(out.metadata().unwrap().len() > 100, "{ext}");
+    }
+    let msh = std::fs::read_to_string(d.path().join("board.msh")).unwrap();
+    assert!(msh.starts_with("$MeshFormat\n4.1 0 8"));
+    let bin = d.path().join("b.msh");
+    qd().arg(board())
+        .args(["--mcp", "4", "--binary", "-o"])
+        .arg(&bin)
+        .assert()
+        .success();
+    assert!(std::fs::read(&bin)
+        .unwrap()
+        .starts_with(b"$MeshFormat\n4.1 1 8"));
+    let v2 = d.path().join("v2.msh");
+    qd().arg(board())
+        .args(["--mcp", "4", "--msh-version", "2.2", "-o"])
+        .arg(&v2)
+        .assert()
+        .success();
+    assert!(std::fs::read_to_string(&v2)
+        .unwrap()
+        .starts_with("$MeshFormat\n2.2 0 8"));
+}
+
+#[test]
+fn size_options_have_their_effect() {
+    let coarse = triangles(&["--mcp", "3"]);
+    let fine = triangles(&["--mcp", "6"]);
+    assert!(fine > 8 * coarse, "{coarse} -> {fine}");
+    let by_size = triangles(&["--mcp-size", "1.0"]);
+    // 65 mm board: cells of at most 1 mm need depth 7
+    assert_eq!(by_size, triangles(&["--mcp", "7"]));
+    let edges = triangles(&["--emcp", "7"]);
+    assert!(
+        edges > coarse && edges < by_size,
+        "edge refinement sits between: {coarse} < {edges} < {by_size}"
+    );
+    let auto = triangles(&[]);
+    assert!(auto > 0);
+    let with_air = triangles(&["--mcp", "4", "--exterior"]);
+    assert!(with_air > triangles(&["--mcp", "4"]));
+}
+
+#[test]
+fn stats_json_has_the_documented_keys() {
+    let d = tmp();
+    let s = d.path().join("s.json");
+    qd().arg(board())
+        .args(["--mcp", "5", "--stats"])
+        .arg(&s)
+        .arg("-o")
+        .arg(d.path().join("b.vtu"))
+        .assert()
+        .success();
+    let v = stats(&s);
+    for k in [
+        "input",
+        "outputs",
+        "unit",
+        "sizing",
+        "nodes",
+        "triangles",
+        "lines",
+        "leaves",
+        "max_depth",
+        "surfaces",
+        "quality",
+        "heal",
+        "import",
+        "attr_warnings",
+        "times",
+        "peak_memory",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    assert_eq!(v["unit"], "mm");
+    assert_eq!(v["surfaces"].as_array().unwrap().len(), 1);
+    let q = &v["quality"];
+    assert!(q["q_min"].as_f64().unwrap() > 0.0 && q["q_mean"].as_f64().unwrap() <= 1.0);
+    assert_eq!(q["histogram"].as_array().unwrap().len(), 20);
+    for k in [
+        "import",
+        "heal",
+        "partition",
+        "triangulate",
+        "merge",
+        "classify",
+        "write",
+        "total",
+    ] {
+        assert!(v["times"][k].as_f64().is_some(), "times.{k}");
+    }
+    let area = v["surfaces"][0]["area"].as_f64().unwrap();
+    // board 65 x 23 with rounded corners and two holes of r = 1.375
+    assert!((area - 1481.19).abs() < 5.0, "{area}");
+}
+
+#[test]
+fn attribute_file_applies_and_rejects_unknown_keys() {
+    let sizes = repo().join("testdata/examples/sizes.toml");
+    let d = tmp();
+    let s = d.path().join("s.json");
+    let out = d.path().join("b.msh");
+    qd().arg(board())
+        .arg("--attrs")
+        .arg(&sizes)
+        .arg("--stats")
+        .arg(&s)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .success();
+    let v = stats(&s);
+    assert_eq!(v["surfaces"][0]["physical"][0], "board");
+    assert!(
+        v["attr_warnings"].as_array().unwrap().is_empty(),
+        "{}",
+        v["attr_warnings"]
+    );
+    let msh = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        msh.contains("\"hole_left\"")
+            && msh.contains("\"hole_right\"")
+            && msh.contains("\"board\"")
+    );
+    assert!(v["triangles"].as_u64().unwrap() > triangles(&["--mcp", "5"]));
+
+    let bad = d.path().join("bad.toml");
+    std::fs::write(&bad, "[[entity]]\nkind = \"face\"\nmcpp = 3\n").unwrap();
+    let o = qd()
+        .arg(board())
+        .arg("--attrs")
+        .arg(&bad)
+        .arg("-o")
+        .arg(d.path().join("x.msh"))
+        .assert()
+        .code(2);
+    let err = String::from_utf8_lossy(&o.get_output().stderr).to_string();
+    assert!(
+        err.contains("bad.toml") && err.contains("line 3") && err.contains("mcpp"),
+        "{err}"
+    );
+}
+
+#[test]
+fn batch_reports_failures_and_goes_on() {
+    let d = tmp();
+    let inputs = d.path().join("in");
+    std::fs::create_dir(&inputs).unwrap();
+    std::fs::copy(board(), inputs.join("a.dxf")).unwrap();
+    std::fs::copy(corpus("dxf/cq_1001.dxf"), inputs.join("b.dxf")).unwrap();
+    std::fs::write(
+        inputs.join("broken.dxf"),
+        b"0\nSECTION\n2\nENTITIES\n0\nLINE\n10\nnot-a-number\n",
+    )
+    .unwrap();
+    let sub = inputs.join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    std::fs::copy(corpus("svg/ezdxf_gear.svg"), sub.join("gear.svg")).unwrap();
+    let out = d.path().join("out");
+    let o = qd()
+        .arg(&inputs)
+        .arg("--recursive")
+        .arg("--out-dir")
+        .arg(&out)
+        .args(["--format", "vtu", "--mcp", "4"])
+        .assert()
+        .code(1);
+    let err = String::from_utf8_lossy(&o.get_output().stderr).to_string();
+    assert!(err.contains("broken.dxf"), "{err}");
+    assert!(err.contains("3 converted, 1 failed"), "{err}");
+    for f in ["a.vtu", "b.vtu", "gear.vtu"] {
+        assert!(out.join(f).exists(), "{f} written");
+    }
+    assert!(!out.join("broken.vtu").exists());
+    // without --recursive the sub directory is not entered
+    let out2 = d.path().join("out2");
+    qd().arg(&inputs)
+        .arg("--out-dir")
+        .arg(&out2)
+        .args(["--mcp", "3"])
+        .assert()
+        .code(1);
+    assert!(!out2.join("gear.msh").exists() && out2.join("a.msh").exists());
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let d = tmp();
+    qd().arg("--no-such-flag").assert().code(2);
+    qd().arg(board())
+        .arg(board())
+        .arg("-o")
+        .arg(d.path().join("x.msh"))
+        .assert()
+        .code(2);
+    qd().arg(board())
+        .arg("-o")
+        .arg(d.path().join("x.xyz"))
+        .assert()
+        .code(2);
+    qd().arg(board()).assert().code(2);
+    qd().arg(board())
+        .args(["--plane", "sideways", "-o"])
+        .arg(d.path().join("x.msh"))
+        .assert()
+        .code(2);
+    qd().arg(board())
+        .args(["--partitions", "0", "-o"])
+        .arg(d.path().join("x.msh"))
+        .assert()
+        .code(2);
+    qd().arg(d.path().join("missing.dxf"))
+        .arg("-o")
+        .arg(d.path().join("x.msh"))
+        .assert()
+        .code(1);
+}
+
+#[test]
+fn never_overwrites_an_input() {
+    let d = tmp();
+    let input = d.path().join("board.dxf");
+    std::fs::copy(board(), &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    // an input named as the output, even with another spelling of its path
+    let sneaky = d.path().join(".").join("board.dxf");
+    qd().arg(&input).arg("-o").arg(&sneaky).assert().code(2);
+    qd().arg(&input).arg("--stats").arg(&input).assert().code(2);
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+}
+
+#[test]
+fn reports_open() {
+    let d = tmp();
+    let png = d.path().join("r.png");
+    let svg = d.path().join("r.svg");
+    let html = d.path().join("r.html");
+    for r in [&png, &svg, &html] {
+        qd().arg(board())
+            .args(["--mcp", "4", "--report"])
+            .arg(r)
+            .assert()
+            .success();
+    }
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let reader = dec.read_info().unwrap();
+    assert!(reader.info().width >= 600);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    roxmltree::Document::parse(&text).unwrap();
+    assert!(std::fs::read_to_string(&html).unwrap().contains("<svg"));
+}
+
+#[test]
+fn identical_output_for_any_thread_count() {
+    let d = tmp();
+    let a = d.path().join("a.msh");
+    let b = d.path().join("b.msh");
+    qd().arg(board())
+        .args(["--mcp", "6", "-j", "1", "-o"])
+        .arg(&a)
+        .assert()
+        .success();
+    qd().arg(board())
+        .args(["--mcp", "6", "-j", "2", "-o"])
+        .arg(&b)
+        .assert()
+        .success();
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
+
+#[test]
+fn regions_exterior_and_partitions() {
+    let d = tmp();
+    let all = d.path().join("all.json");
+    qd().arg(board())
+        .args(["--mcp", "4", "--regions", "all", "--stats"])
+        .arg(&all)
+        .assert()
+        .success();
+    // the two mounting holes become faces of their own
+    assert_eq!(stats(&all)["surfaces"].as_array().unwrap().len(), 3);
+    let air = d.path().join("air.msh");
+    qd().arg(board())
+        .args(["--mcp", "4", "--exterior", "0.3", "-o"])
+        .arg(&air)
+        .assert()
+        .success();
+    let msh = std::fs::read_to_string(&air).unwrap();
+    assert!(msh.contains("\"exterior\"") && msh.contains("\"exterior_boundary\""));
+    let parts = d.path().join("p.msh");
+    qd().arg(board())
+        .args(["--mcp", "5", "--partitions", "3", "-o"])
+        .arg(&parts)
+        .assert()
+        .success();
+    assert!(std::fs::read_to_string(&parts)
+        .unwrap()
+        .contains("$PartitionedEntities"));
+}
+
+#[test]
+fn inspect_describes_the_model() {
+    let o = qd().arg("inspect").arg(board()).assert().success();
+    let out = String::from_utf8_lossy(&o.get_output().stdout).to_string();
+    assert!(out.contains("2 holes"), "{out}");
+    assert!(out.contains("unit      mm"), "{out}");
+    let j = qd()
+        .arg("inspect")
+        .arg(board())
+        .arg("--json")
+        .assert()
+        .success();
+    let v: serde_json::Value = serde_json::from_slice(&j.get_output().stdout).unwrap();
+    assert_eq!(v["faces"][0]["holes"], 2);
+}
+
+#[test]
+fn completions_and_man_page() {
+    let o = qd().args(["completions", "bash"]).assert().success();
+    assert!(String::from_utf8_lossy(&o.get_output().stdout).contains("qdconvert"));
+    let d = tmp();
+    qd().arg("man").arg(d.path()).assert().success();
+    let man = std::fs::read_to_string(d.path().join("qdconvert.1")).unwrap();
+    assert!(man.contains(".TH") && man.contains("mcp"));
+    let h = qd().arg("--help").assert().success();
+    assert!(String::from_utf8_lossy(&h.get_output().stdout).contains("Examples:"));
+}
+
+/// `inspect`'s predicted triangle count against the count of the real mesh, on the bundled
+/// board and corpus drawings, with several size options: within ±30 %.
+#[test]
+fn inspect_predicts_the_triangle_count() {
+    let cases: Vec<(PathBuf, Vec<&str>)> = vec![
+        (board(), vec!["--mcp", "6"]),
+        (board(), vec![]),
+        (board(), vec!["--mcp", "8", "--exterior"]),
+        (corpus("dxf/qcad_flange.dxf"), vec!["--mcp", "7"]),
+        (corpus("dxf/cq_vslot-2020_1.dxf"), vec![]),
+        (corpus("dxf/qcad_test_ellipses.dxf"), vec!["--mcp", "6"]),
+        (corpus("svg/ezdxf_gear.svg"), vec!["--mcp", "7"]),
+        (
+            corpus("svg/resvg_fill-rule_evenodd.svg"),
+            vec!["--mcp", "5"],
+        ),
+    ];
+    let mut checked = 0;
+    for (input, args) in cases {
+        if !input.exists() {
+            eprintln!("{} not found; skipped", input.display());
+            continue;
+        }
+        let d = tmp();
+        let s = d.path().join("s.json");
+        qd().arg(&input)
+            .args(&args)
+            .arg("-o")
+            .arg(d.path().join("out.msh"))
+            .arg("--stats")
+            .arg(&s)
+            .arg("-q")
+            .assert()
+            .success();
+        let actual = stats(&s)["triangles"].as_f64().unwrap();
+        let j = qd()
+            .arg("inspect")
+            .arg(&input)
+            .args(&args)
+            .arg("--json")
+            .assert()
+            .success();
+        let v: serde_json::Value = serde_json::from_slice(&j.get_output().stdout).unwrap();
+        let predicted = v["prediction"]["triangles"].as_f64().unwrap();
+        let ratio = predicted / actual;
+        assert!(
+            (0.7..=1.3).contains(&ratio),
+            "{} {args:?}: predicted {predicted}, actual {actual}",
+            input.display()
+        );
+        checked += 1;
+    }
+    assert!(checked >= 3, "too few prediction cases ran");
+}
