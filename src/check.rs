@@ -16,7 +16,7 @@
 
 use crate::model::Model;
 use qdconvert_exporters::Mesh;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 /// Figures gathered while checking.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -104,24 +104,39 @@ pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
         }
     }
     // areas
+    // Both sums carry rounding of about one unit per term of their magnitude; the sums of
+    // magnitudes bound it (a sliver far from the origin has terms far larger than its area).
     let mut report = CheckReport::default();
+    let mut magnitude: BTreeMap<u32, f64> = BTreeMap::new();
     for (t, &s) in mesh.triangles.iter().zip(&mesh.triangle_surface) {
         let [a, b, c] = t.map(|v| mesh.nodes[v as usize]);
-        let area = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
-        *report.surface_area.entry(s).or_default() += area;
+        let (x, y) = ((b[0] - a[0]) * (c[1] - a[1]), (b[1] - a[1]) * (c[0] - a[0]));
+        *report.surface_area.entry(s).or_default() += 0.5 * (x - y);
+        *magnitude.entry(s).or_default() += 0.5 * (x.abs() + y.abs());
     }
     for s in &mesh.surfaces {
         let mut poly_area = 0.0;
-        let o = mesh.nodes[0];
+        let mut poly_magnitude = 0.0;
+        // a node of the surface's own boundary as the origin keeps the terms small
+        let o = s
+            .boundary
+            .first()
+            .and_then(|b| by_curve.get(&(b.unsigned_abs() as u32)))
+            .and_then(|ls| ls.first())
+            .map_or(mesh.nodes[0], |l| mesh.nodes[l[0] as usize]);
         for &b in &s.boundary {
             let ls = &by_curve[&(b.unsigned_abs() as u32)];
             for l in ls {
                 let (p, q) = if b > 0 { (l[0], l[1]) } else { (l[1], l[0]) };
                 let (p, q) = (mesh.nodes[p as usize], mesh.nodes[q as usize]);
-                poly_area += 0.5 * ((p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]));
+                let (x, y) = ((p[0] - o[0]) * (q[1] - o[1]), (p[1] - o[1]) * (q[0] - o[0]));
+                poly_area += 0.5 * (x - y);
+                poly_magnitude += 0.5 * (x.abs() + y.abs());
             }
         }
         let area = report.surface_area.get(&s.tag).copied().unwrap_or(0.0);
+        let rounding =
+            8.0 * f64::EPSILON * (poly_magnitude + magnitude.get(&s.tag).copied().unwrap_or(0.0));
         let kept_faces = model.faces.iter().filter(|f| !f.attrs.remove).count() as u32;
         let has_box = mesh
             .physical_groups
@@ -129,7 +144,7 @@ pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
             .any(|g| g.dim == 1 && g.name == "exterior_boundary");
         let is_exterior_without_box = s.tag > kept_faces && !has_box;
         if !is_exterior_without_box
-            && (area - poly_area).abs() > 1e-9 * area.abs().max(poly_area.abs())
+            && (area - poly_area).abs() > 1e-9 * area.abs().max(poly_area.abs()) + rounding
         {
             return Err(format!(
                 "surface {}: triangle area {area} differs from its chord polygon area {poly_area}",
@@ -198,7 +213,20 @@ pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
         }
         let chi = verts.len() as i64 - sides.len() as i64 + ts.len() as i64;
         let holes = 1 - chi;
-        let want = model.faces[fi].holes.len() as i64;
+        // A loop that passes a vertex twice (a pinched outline, a hole touching the outer
+        // loop) joins two boundary stretches in one mesh node: each extra visit lowers the
+        // Euler characteristic by one, as a hole does.
+        let face = &model.faces[fi];
+        let mut visits: HashMap<u32, i64> = HashMap::new();
+        for lp in std::iter::once(&face.outer).chain(&face.holes) {
+            for u in &lp.uses {
+                let e = &model.edges[u.edge.0 as usize];
+                let v = if u.forward { e.start } else { e.end };
+                *visits.entry(v.0).or_default() += 1;
+            }
+        }
+        let pinches: i64 = visits.values().map(|&n| n - 1).sum();
+        let want = face.holes.len() as i64 + pinches;
         if holes != want {
             return Err(format!(
                 "face {fi} (surface {tag}) has {holes} holes in the mesh, {want} in the model"

@@ -38,7 +38,9 @@ struct Inspection {
     edges: usize,
     faces: Vec<FaceInfo>,
     attr_warnings: Vec<String>,
-    prediction: qdconvert::engine::Prediction,
+    /// `None` when the partition fails (`prediction_error` says why).
+    prediction: Option<qdconvert::engine::Prediction>,
+    prediction_error: Option<String>,
 }
 
 pub fn run(a: &InspectArgs) -> Result<()> {
@@ -68,7 +70,11 @@ pub fn run(a: &InspectArgs) -> Result<()> {
             removed: f.attrs.remove,
         })
         .collect();
-    let prediction = qdconvert::engine::predict(m, &opts.mesh)?;
+    // a model that heals but cannot be partitioned is still worth describing
+    let (prediction, prediction_error) = match qdconvert::engine::predict(m, &opts.mesh) {
+        Ok(p) => (Some(p), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
     let ins = Inspection {
         file: a.input.display().to_string(),
         unit: match p.drawing.unit {
@@ -89,6 +95,7 @@ pub fn run(a: &InspectArgs) -> Result<()> {
         faces,
         attr_warnings: p.attr_warnings.clone(),
         prediction,
+        prediction_error,
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&ins)?);
@@ -141,7 +148,13 @@ pub fn run(a: &InspectArgs) -> Result<()> {
     for w in &ins.attr_warnings {
         println!("warning   {w}");
     }
-    let pr = &ins.prediction;
+    let Some(pr) = &ins.prediction else {
+        println!(
+            "predicted nothing: {}",
+            ins.prediction_error.as_deref().unwrap_or("")
+        );
+        return Ok(());
+    };
     println!(
         "predicted {} triangles, {} nodes, {} line elements, about {:.1} MB of mesh \
          ({} leaves, depth {}, partition in {:.1} ms)",

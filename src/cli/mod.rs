@@ -512,12 +512,15 @@ fn convert_one(
     let (drawing, t_import) = read_input(&job.input, opts)?;
     pb.set_message(format!("{name}: healing"));
     let prepared = pipeline::prepare(drawing, opts, t_import)?;
+    // written before meshing, so that it is there to read when meshing fails
+    if let Some(p) = &a.heal_report {
+        let json = serde_json::to_vec_pretty(&prepared.heal_report)?;
+        write_atomic(p, &json)?;
+    }
     pb.set_message(format!("{name}: meshing"));
     let converted = pipeline::mesh_and_write(&prepared, job.output.as_deref(), opts)?;
     let mut stats = converted.stats;
     if let Some(p) = &a.heal_report {
-        let json = serde_json::to_vec_pretty(&converted.heal_report)?;
-        write_atomic(p, &json)?;
         stats.outputs.push(p.display().to_string());
     }
     if let Some(p) = &a.report {

@@ -25,7 +25,7 @@
 //!   curve; closed outlines have no free ends, so nothing that is already closed moves.
 //! * **coincident** — two curves between the same two vertices are one curve drawn twice
 //!   when they never stray farther apart than the snap tolerance, or than the gap tolerance
-//!   if that is at most [`COINCIDENT_SLOPE`] (1e-3) of their length: a circle and its
+//!   if that is at most [`COINCIDENT_SLOPE`] (5e-3) of their length: a circle and its
 //!   Bézier approximation, a hatch boundary on the lines it was made from.
 //! * **exact** — the floating-point resolution of the drawing, `2^-44 ×` (largest coordinate
 //!   magnitude + extent): intersection points and vertices closer than this are one point.
@@ -42,8 +42,11 @@ pub const FEATURE_GAP: f64 = 0.5;
 pub const MM_FLOOR: f64 = 1e-6;
 
 /// Largest sideways distance, as a fraction of their length, at which two curves between
-/// the same two vertices are one curve drawn twice (a circle and its Bézier approximation).
-pub const COINCIDENT_SLOPE: f64 = 1e-3;
+/// the same two vertices are one curve drawn twice (a circle and its Bézier approximation;
+/// a rounded corner drawn once as an arc and once as a cruder Bézier, 1:250 apart in
+/// `svg/resvg_rect_rounded-rect.svg`). A lens thinner than that is no feature, and its two
+/// sides, tangent where they meet, cannot be told apart by any partition depth.
+pub const COINCIDENT_SLOPE: f64 = 5e-3;
 
 /// The tolerances of one healing run.
 #[derive(Clone, Debug, PartialEq)]

@@ -495,7 +495,7 @@ impl Tree {
             leaf_order: Vec::new(),
         };
         for (i, v) in model.vertices.iter().enumerate() {
-            let p = clamp_unit(to_unit.apply(v.pos));
+            let p = snap_to_lattice(clamp_unit(to_unit.apply(v.pos)), md);
             let n = t.node(p, NodeKind::Vertex(i as u32));
             t.vertex_node.push(n);
         }
@@ -1318,6 +1318,25 @@ pub(crate) fn cell_side(depth: u8) -> f64 {
 
 fn clamp_unit(p: P2) -> P2 {
     P2::new(p.x.clamp(0.0, 1.0), p.y.clamp(0.0, 1.0))
+}
+
+/// A unit-frame position with each coordinate that lies within four rounding units of a
+/// grid line of the `2^max_depth` lattice put exactly on it. The mapping into the unit
+/// frame rounds: a vertex at the model's centre can land one ulp beside the root's
+/// bisector, and a curve ending there then crosses the bisector an ulp before its end, a
+/// crossing node an ulp from the vertex that no depth separates. On the line, the vertex
+/// is the crossing (ends on a cell side are compared exactly).
+fn snap_to_lattice(p: P2, max_depth: u8) -> P2 {
+    let n = (1u64 << max_depth) as f64;
+    let snap = |x: f64| {
+        let g = (x * n).round() / n;
+        if (x - g).abs() <= 4.0 * f64::EPSILON {
+            g
+        } else {
+            x
+        }
+    };
+    P2::new(snap(p.x), snap(p.y))
 }
 
 /// True when `p` lies on the closed segment `ab` (exactly).

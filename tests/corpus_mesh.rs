@@ -1,0 +1,75 @@
+//! Every DXF, DWG and SVG of `../shared/corpus` through the whole pipeline (import, heal,
+//! automatic sizes, mesh): each either meshes — and the mesh passes the invariant checker —
+//! or fails with an error; none panics. Files that once failed inside the engine (a
+//! vertex an ulp beside the root's bisector; a rounded corner drawn twice; a stroke outline
+//! piece shrunk to a point) must mesh.
+
+use qdconvert::check::sanity_check;
+use qdconvert::pipeline::{self, ConvertError, ConvertOptions};
+use std::path::{Path, PathBuf};
+
+fn corpus() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus")
+}
+
+fn mesh_file(path: &Path) -> Result<usize, ConvertError> {
+    let opts = ConvertOptions::default();
+    let (d, t) = pipeline::import(path, &opts)?;
+    let p = pipeline::prepare(d, &opts, t)?;
+    let c = pipeline::mesh_and_write(&p, None, &opts)?;
+    if let Err(e) = sanity_check(&p.model, &c.mesh) {
+        panic!("{}: mesh fails the invariant checker: {e}", path.display());
+    }
+    Ok(c.mesh.triangles.len())
+}
+
+#[test]
+fn once_failing_drawings_mesh() {
+    for rel in [
+        "svg/resvg_circle_simple-case.svg",
+        "svg/resvg_rect_rounded-rect.svg",
+        "svg/resvg_path_M-A-s.svg",
+        "dxf/spotistation_edge-cuts.dxf",
+    ] {
+        let path = corpus().join(rel);
+        match mesh_file(&path) {
+            Ok(n) => assert!(n > 0, "{rel}: no triangles"),
+            Err(e) => panic!("{rel}: {e}"),
+        }
+    }
+}
+
+#[test]
+fn corpus_sweep_meshes_or_fails_cleanly() {
+    let mut files = Vec::new();
+    for sub in ["dxf", "dwg", "svg"] {
+        let dir = corpus().join(sub);
+        let rd = std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+        files.extend(rd.flatten().map(|e| e.path()));
+    }
+    files.sort();
+    let (mut ok, mut failed) = (0, Vec::new());
+    for f in &files {
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        let r = std::panic::catch_unwind(|| mesh_file(f));
+        match r {
+            Ok(Ok(_)) => ok += 1,
+            Ok(Err(e)) => {
+                let msg = e.to_string();
+                assert!(!msg.trim().is_empty(), "{name}: empty error");
+                assert!(!msg.contains("internal"), "{name}: internal error: {msg}");
+                failed.push(format!("{name}: {msg}"));
+            }
+            Err(_) => panic!("{name}: panicked"),
+        }
+    }
+    eprintln!(
+        "{ok} of {} meshed; failures:\n{}",
+        files.len(),
+        failed.join("\n")
+    );
+    // 56 of the 69 files mesh; the others are drawings of open curves only (no closed
+    // region to mesh), empty, 3D-only or annotation-only files, and one SVG with bad path
+    // data. Fewer is a regression.
+    assert!(ok >= 56, "only {ok} of {} files meshed", files.len());
+}
