@@ -68,8 +68,7 @@ fn corpus_sweep_meshes_or_fails_cleanly() {
         files.len(),
         failed.join("\n")
     );
-    // 56 of the 69 files mesh; the others are drawings of open curves only (no closed
-    // region to mesh), empty, 3D-only or annotation-only files, and one SVG with bad path
-    // data. Fewer is a regression.
-    assert!(ok >= 56, "only {ok} of {} files meshed", files.len());
+    // 57 of the 69 files mesh; the others are drawings of open curves only (no closed
+    // region to mesh) and empty, 3D-only or annotation-only files. Fewer is a regression.
+    assert!(ok >= 57, "only {ok} of {} files meshed", files.len());
 }

@@ -9,7 +9,7 @@ use qdconvert_importers::{Drawing, FillRule, LengthUnit, StrokeMode};
 use std::path::PathBuf;
 use svg_support::*;
 
-/// The one corpus file whose path data is malformed (sweep flag `7`).
+/// The corpus file with malformed path data (sweep flag `7` in `path#path2`).
 const BAD_FILE: &str = "resvg_path_out-of-range-sweep-flag-value.svg";
 
 fn file(name: &str) -> PathBuf {
@@ -97,13 +97,36 @@ fn every_corpus_svg_reads_or_fails_cleanly() {
             }
         }
     }
-    assert_eq!(failed.len(), 1, "{failed:?}");
-    assert_eq!(failed[0].0, BAD_FILE);
+    assert!(failed.is_empty(), "{failed:?}");
+}
+
+/// Malformed path data is drawn up to the last correct command, as SVG renderers do
+/// (SVG 2 §9.5.4), with a warning naming the element and the byte: `path#path2` keeps only
+/// its `M 100 100 h 25`, a fill without area that draws nothing (the file's "should not be
+/// rendered"); `path#path1` is the whole shape.
+#[test]
+fn bad_path_data_is_drawn_up_to_the_error() {
+    let d = read(BAD_FILE, StrokeMode::Outline);
     assert!(
-        failed[0].1.contains("path#path2: bad path data at byte 27"),
-        "{}",
-        failed[0].1
+        d.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("path#path2: bad path data at byte 27")),
+        "{:?}",
+        d.report.warnings
     );
+    let from = |id: &str| {
+        d.curves
+            .iter()
+            .filter(|e| e.meta.source_id.as_deref() == Some(id))
+            .count()
+    };
+    assert_eq!(
+        from("path2"),
+        0,
+        "the prefix before the error fills no area"
+    );
+    assert!(from("path1") >= 3, "path1 drawn whole");
 }
 
 #[test]

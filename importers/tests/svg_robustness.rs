@@ -227,9 +227,21 @@ fn use_bombs_cycles_and_chains() {
 
 #[test]
 fn huge_and_bad_numbers() {
-    expect_err(
+    // drawn up to the error, as SVG renderers do: here nothing but the move-to
+    let d = parse_svg(
         &svg(r#"<path id="p" d="M 0 0 L 1e999 0" stroke="black"/>"#),
-        "path#p: bad path data at byte 8: invalid or non-finite number",
+        Path::new(SOURCE),
+        &opts(StrokeMode::Outline),
+    )
+    .unwrap();
+    assert!(d.curves.is_empty());
+    assert!(
+        d.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("path#p: bad path data at byte 8: invalid or non-finite number")),
+        "{:?}",
+        d.report.warnings
     );
     expect_err(
         &svg(r#"<path id="p" d="M 1e308 0 L -1e308 5" transform="scale(10)" fill="black"/>"#),

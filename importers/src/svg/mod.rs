@@ -68,10 +68,11 @@
 //! counted in [`ImportReport::skipped`] by element name; every element drawn (and every
 //! container walked) is counted in [`ImportReport::read`], once per `<use>` instance.
 //! Clipping, masking and filtering are not applied to what they modify: the geometry is
-//! drawn whole and a warning says so; markers are not drawn. Malformed XML, bad path data
-//! (`path#outline: bad path data at byte 17: unexpected character 'x'`), bad lengths,
-//! transforms or `viewBox`es, non-finite coordinates and cyclic `<use>` are errors naming
-//! the file and the element. Caps refuse hostile files with an error: 4 000 000 XML
+//! drawn whole and a warning says so; markers are not drawn. Bad path data is drawn up to
+//! the last correct command, as SVG renderers do (SVG 2 §9.5.4), with a warning
+//! (`path#outline: bad path data at byte 17: unexpected character 'x'; drawn up to the
+//! error`). Malformed XML, bad lengths, transforms or `viewBox`es, non-finite coordinates
+//! and cyclic `<use>` are errors naming the file and the element. Caps refuse hostile files with an error: 4 000 000 XML
 //! nodes, 1 000 000 element renderings after `<use>` expansion, 4 000 000 path
 //! segments, elements nested 128 deep, `<use>` chained 32 deep.
 //! Compressed `.svgz` files are not read.

@@ -195,7 +195,19 @@ pub(crate) struct PathDataError {
 
 /// Parses SVG path data into subpaths. Subpaths that are a lone `M` are dropped; an arc
 /// whose end points coincide is omitted and one with a zero radius is a line (F.6.2).
+#[cfg(test)]
 pub(crate) fn parse_path_data(d: &str) -> Result<Vec<Subpath>, PathDataError> {
+    match parse_path_prefix(d) {
+        (out, None) => Ok(out),
+        (_, Some(e)) => Err(e),
+    }
+}
+
+/// Parses SVG path data as SVG renderers do (SVG 1.1 F.2, SVG 2 §9.5.4 "Error handling in
+/// path data"): the subpaths up to the last correct command, and the first error when
+/// there is one. Data that does not start with a move-to gives no subpaths.
+pub(crate) fn parse_path_prefix(d: &str) -> (Vec<Subpath>, Option<PathDataError>) {
+    let mut error = None;
     let mut out: Vec<Subpath> = Vec::new();
     let mut cur_sp: Option<Subpath> = None;
     let mut cur = P2::new(0.0, 0.0);
@@ -204,7 +216,13 @@ pub(crate) fn parse_path_data(d: &str) -> Result<Vec<Subpath>, PathDataError> {
     let mut last_cubic: Option<P2> = None;
     let mut last_quad: Option<P2> = None;
     for seg in PathParser::from(d) {
-        let seg = seg.map_err(|e| path_error(d, &e))?;
+        let seg = match seg {
+            Ok(seg) => seg,
+            Err(e) => {
+                error = Some(path_error(d, &e));
+                break;
+            }
+        };
         let abs = seg.is_abs();
         let rel = |x: f64, y: f64, cur: P2| {
             if abs {
@@ -314,7 +332,7 @@ pub(crate) fn parse_path_data(d: &str) -> Result<Vec<Subpath>, PathDataError> {
     if let Some(sp) = cur_sp.take() {
         push_subpath(&mut out, sp);
     }
-    Ok(out)
+    (out, error)
 }
 
 /// Keeps a subpath unless it is a lone move-to (nothing to fill or stroke). A lone

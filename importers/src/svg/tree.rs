@@ -684,22 +684,25 @@ impl<'a, 'input> Walk<'a, 'input> {
     /// The geometry of a basic shape or path, in user space; `None` when the element
     /// draws nothing by definition (a zero size), with the reason.
     fn geometry(
-        &self,
+        &mut self,
         node: Node<'_, '_>,
         vp: Viewport,
     ) -> Result<Result<Vec<Subpath>, String>, ImportError> {
         let name = node.tag_name().name();
+        if name == "path" {
+            let (sps, error) = path::parse_path_prefix(node.attribute("d").unwrap_or(""));
+            if let Some(e) = error {
+                self.warn(format!(
+                    "{}: bad path data at byte {}: {}; drawn up to the error, as SVG renderers do",
+                    label(node),
+                    e.byte,
+                    e.what
+                ));
+            }
+            return Ok(Ok(sps));
+        }
         let l = |a: &str, d: Dir| self.len(node, a, d, vp, 0.0);
         Ok(Ok(match name {
-            "path" => {
-                let d = node.attribute("d").unwrap_or("");
-                path::parse_path_data(d).map_err(|e| {
-                    self.err(
-                        node,
-                        format!("bad path data at byte {}: {}", e.byte, e.what),
-                    )
-                })?
-            }
             "rect" => {
                 let (x, y, w, h) = (
                     l("x", Dir::X)?,
