@@ -22,6 +22,7 @@ pub mod predicates;
 pub mod quadtree;
 pub mod quality;
 pub mod report;
+pub mod sizing;
 pub mod triangulate;
 
 pub use engine::{mesh_model, EngineError, MeshOptions, MeshStats, Meshed};

@@ -23,8 +23,10 @@ pub enum Sizing {
     #[default]
     Explicit,
     /// No size was given: faces get depth [`AUTO_FACE_DEPTH`] and every edge a depth from
-    /// its length (cells about half the edge's length, at most [`AUTO_MAX_DEPTH`]), so the
-    /// smallest features are resolved and large faces stay coarse inside.
+    /// its length and its gap to the nearest edge it does not meet ([`crate::sizing`]):
+    /// cells about half the smaller of the two, at most [`AUTO_MAX_DEPTH`], so the smallest
+    /// features (short edges, thin strips, narrow necks) are resolved and large faces stay
+    /// coarse inside.
     Auto,
 }
 
@@ -289,16 +291,19 @@ pub fn apply_auto_sizes(model: &mut Model) {
         }
     }
     let root = root_side(model);
-    for i in 0..model.edges.len() {
-        if model.edges[i].attrs.mcp.is_some() {
+    // gaps wider than this ask for no finer cells than the faces get anyway
+    let limit = root / f64::from(1u32 << (AUTO_FACE_DEPTH - 1));
+    let gaps = crate::sizing::edge_gaps(model, limit);
+    for (e, gap) in model.edges.iter_mut().zip(gaps) {
+        if e.attrs.mcp.is_some() {
             continue;
         }
-        let e = &model.edges[i];
         let len = model.curves[e.curve.0 as usize].length(e.t0, e.t1);
-        let d = Mcp::Length(0.5 * len)
+        let feature = gap.map_or(len, |g| g.min(len));
+        let d = Mcp::Length(0.5 * feature)
             .depth(root, AUTO_MAX_DEPTH)
             .max(AUTO_FACE_DEPTH);
-        model.edges[i].attrs.mcp = Some(Mcp::Depth(d));
+        e.attrs.mcp = Some(Mcp::Depth(d));
     }
 }
 
@@ -322,7 +327,7 @@ fn sizing_words(opts: &ConvertOptions, model: &Model) -> String {
             if hi == 0 {
                 format!("automatic: faces depth {AUTO_FACE_DEPTH}")
             } else {
-                format!("automatic: faces depth {AUTO_FACE_DEPTH}, edges depth {lo}-{hi} from their lengths")
+                format!("automatic: faces depth {AUTO_FACE_DEPTH}, edges depth {lo}-{hi} from their lengths and gaps")
             }
         }
     }

@@ -9,7 +9,7 @@ Examples:
   qdconvert board.step --mcp 7 -o board.vtu
       mesh the board face of a STEP file at quadtree depth 7, write VTK
   qdconvert part.dxf -o part.msh
-      automatic size: every edge resolved from its length, Gmsh 4.1 output
+      automatic size: every edge resolved from its length and its gap to its neighbours, Gmsh 4.1 output
   qdconvert antenna.dxf --regions all --exterior 0.5 --fmcp 6 -o antenna.msh
       every closed region its own face, plus the air box around it
   qdconvert drawings/ --recursive --out-dir meshes --format vtu -j 2
