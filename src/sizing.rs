@@ -14,7 +14,7 @@
 //! so the cost is about linear in the number of chord pieces.
 
 use crate::model::Model;
-use qdconvert_geom::P2;
+use qdconvert_geom::{dist_to_segment as point_seg, P2};
 use std::collections::HashMap;
 
 /// Distance between segments `ab` and `cd`.
@@ -35,18 +35,6 @@ fn seg_seg(a: P2, b: P2, c: P2, d: P2) -> f64 {
         .min(point_seg(b, c, d))
         .min(point_seg(c, a, b))
         .min(point_seg(d, a, b))
-}
-
-/// Distance from `p` to segment `ab`.
-fn point_seg(p: P2, a: P2, b: P2) -> f64 {
-    let ab = b - a;
-    let l2 = ab.dot(ab);
-    let s = if l2 > 0.0 {
-        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + ab * s).dist(p)
 }
 
 /// Finest grid cell, as a fraction of the model's size.
@@ -156,25 +144,24 @@ mod tests {
     use super::*;
     use crate::model::ModelBuilder;
 
+    /// A 10 × 0.2 strip, and a 4 × 4 square well away from it.
+    fn strip_and_square() -> Model {
+        let mut b = ModelBuilder::new();
+        for (x0, y0, w, h) in [(0.0, 0.0, 10.0, 0.2), (0.0, 6.0, 4.0, 4.0)] {
+            let (outer, _) = b.polygon(&[
+                P2::new(x0, y0),
+                P2::new(x0 + w, y0),
+                P2::new(x0 + w, y0 + h),
+                P2::new(x0, y0 + h),
+            ]);
+            b.face(outer, vec![]);
+        }
+        b.build().unwrap()
+    }
+
     #[test]
     fn a_thin_strip_has_its_width_as_gap_and_a_square_none() {
-        // a 10 x 0.2 strip, and a 4 x 4 square well away from it
-        let mut b = ModelBuilder::new();
-        let (strip, _) = b.polygon(&[
-            P2::new(0.0, 0.0),
-            P2::new(10.0, 0.0),
-            P2::new(10.0, 0.2),
-            P2::new(0.0, 0.2),
-        ]);
-        b.face(strip, vec![]);
-        let (sq, _) = b.polygon(&[
-            P2::new(0.0, 6.0),
-            P2::new(4.0, 6.0),
-            P2::new(4.0, 10.0),
-            P2::new(0.0, 10.0),
-        ]);
-        b.face(sq, vec![]);
-        let m = b.build().unwrap();
+        let m = strip_and_square();
         let gaps = edge_gaps(&m, 1.0);
         let long: Vec<Option<f64>> = m
             .edges
@@ -197,22 +184,7 @@ mod tests {
 
     #[test]
     fn automatic_sizes_resolve_the_strip_and_leave_the_square_coarse() {
-        let mut b = ModelBuilder::new();
-        let (strip, _) = b.polygon(&[
-            P2::new(0.0, 0.0),
-            P2::new(10.0, 0.0),
-            P2::new(10.0, 0.2),
-            P2::new(0.0, 0.2),
-        ]);
-        b.face(strip, vec![]);
-        let (sq, _) = b.polygon(&[
-            P2::new(0.0, 6.0),
-            P2::new(4.0, 6.0),
-            P2::new(4.0, 10.0),
-            P2::new(0.0, 10.0),
-        ]);
-        b.face(sq, vec![]);
-        let mut m = b.build().unwrap();
+        let mut m = strip_and_square();
         crate::pipeline::apply_auto_sizes(&mut m);
         for e in &m.edges {
             let len = m.curves[e.curve.0 as usize].length(e.t0, e.t1);

@@ -598,7 +598,8 @@ impl Curve {
 }
 
 /// Distance from `p` to the segment `ab`.
-pub(crate) fn dist_to_segment(p: P2, a: P2, b: P2) -> f64 {
+/// Distance from `p` to the closed segment `ab` (a point when `a == b`).
+pub fn dist_to_segment(p: P2, a: P2, b: P2) -> f64 {
     let ab = b - a;
     let l2 = ab.dot(ab);
     if l2 == 0.0 {
