@@ -220,7 +220,7 @@ fn batch_reports_failures_and_goes_on() {
     let err = String::from_utf8_lossy(&o.get_output().stderr).to_string();
     assert!(err.contains("broken.dxf"), "{err}");
     assert!(err.contains("3 converted, 1 failed"), "{err}");
-    for f in ["a.vtu", "b.vtu", "gear.vtu"] {
+    for f in ["a.vtu", "b.vtu", "sub/gear.vtu"] {
         assert!(out.join(f).exists(), "{f} written");
     }
     assert!(!out.join("broken.vtu").exists());
@@ -232,7 +232,31 @@ fn batch_reports_failures_and_goes_on() {
         .args(["--mcp", "3"])
         .assert()
         .code(1);
-    assert!(!out2.join("gear.msh").exists() && out2.join("a.msh").exists());
+    assert!(!out2.join("sub/gear.msh").exists() && out2.join("a.msh").exists());
+}
+
+/// A batch over a tree keeps the tree below `--out-dir`, and inputs that differ only in
+/// their extension (a DWG and its DXF twin) keep it in their output names.
+#[test]
+fn batch_keeps_the_tree_and_twins_apart() {
+    let d = tmp();
+    let inputs = d.path().join("in");
+    std::fs::create_dir_all(inputs.join("sub")).unwrap();
+    std::fs::copy(board(), inputs.join("p.dxf")).unwrap();
+    std::fs::copy(corpus("svg/ezdxf_gear.svg"), inputs.join("p.svg")).unwrap();
+    std::fs::copy(board(), inputs.join("sub/p.dxf")).unwrap();
+    let out = d.path().join("out");
+    qd().arg(&inputs)
+        .arg("--recursive")
+        .arg("--out-dir")
+        .arg(&out)
+        .args(["--mcp", "4", "-q"])
+        .assert()
+        .success();
+    for f in ["p.dxf.msh", "p.svg.msh", "sub/p.msh"] {
+        assert!(out.join(f).exists(), "{f} written");
+    }
+    assert!(!out.join("p.msh").exists());
 }
 
 #[test]

@@ -283,7 +283,10 @@ fn is_input(p: &Path) -> bool {
     qdconvert_importers::Format::from_path(p).is_ok()
 }
 
-fn collect_inputs(a: &ConvertArgs) -> Result<Vec<PathBuf>> {
+/// The inputs, each with the path its output takes under `--out-dir`: a file found in a
+/// directory argument keeps its place below that directory (`in/a/b.dxf` → `a/b`), a file
+/// argument its name.
+fn collect_inputs(a: &ConvertArgs) -> Result<Vec<(PathBuf, PathBuf)>> {
     let mut out = Vec::new();
     for i in &a.inputs {
         if i.is_dir() {
@@ -300,17 +303,20 @@ fn collect_inputs(a: &ConvertArgs) -> Result<Vec<PathBuf>> {
                             stack.push(p);
                         }
                     } else if is_input(&p) {
-                        out.push(p);
+                        let rel = p.strip_prefix(i).unwrap_or(&p).with_extension("");
+                        out.push((p, rel));
                     }
                 }
             }
         } else {
-            out.push(i.clone());
+            let rel = PathBuf::from(i.file_stem().unwrap_or_else(|| "out".as_ref()));
+            out.push((i.clone(), rel));
         }
     }
     if out.is_empty() {
         return Err(usage("no input files found"));
     }
+    out.sort();
     Ok(out)
 }
 
@@ -319,7 +325,7 @@ struct Job {
     output: Option<PathBuf>,
 }
 
-fn plan(a: &ConvertArgs, inputs: Vec<PathBuf>) -> Result<Vec<Job>> {
+fn plan(a: &ConvertArgs, inputs: Vec<(PathBuf, PathBuf)>) -> Result<Vec<Job>> {
     let several = inputs.len() > 1 || a.inputs.iter().any(|i| i.is_dir());
     if several && a.output.is_some() {
         return Err(usage(
@@ -347,18 +353,33 @@ fn plan(a: &ConvertArgs, inputs: Vec<PathBuf>) -> Result<Vec<Job>> {
     if let Some(o) = &a.output {
         qdconvert_exporters::Format::from_path(o).map_err(|e| usage(e.to_string()))?;
     }
+    // inputs that differ only in their extension (a DWG and its DXF twin) keep it in the
+    // output name: `part.dwg.msh`, `part.dxf.msh`
+    let mut per_base: std::collections::HashMap<&Path, usize> = std::collections::HashMap::new();
+    for (_, rel) in &inputs {
+        *per_base.entry(rel.as_path()).or_default() += 1;
+    }
+    let names: Vec<PathBuf> = inputs
+        .iter()
+        .map(|(input, rel)| {
+            let mut name = rel.as_os_str().to_owned();
+            if per_base[rel.as_path()] > 1 {
+                if let Some(e) = input.extension() {
+                    name.push(".");
+                    name.push(e);
+                }
+            }
+            name.push(".");
+            name.push(&ext);
+            PathBuf::from(name)
+        })
+        .collect();
     let mut jobs = Vec::new();
     let mut seen_outputs = std::collections::HashSet::new();
-    for input in inputs {
+    for ((input, _), name) in inputs.into_iter().zip(names) {
         let output = match (&a.output, &a.out_dir) {
             (Some(o), _) => Some(o.clone()),
-            (None, Some(d)) => {
-                let stem = input
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| "out".into());
-                Some(d.join(format!("{stem}.{ext}")))
-            }
+            (None, Some(d)) => Some(d.join(name)),
             (None, None) => None,
         };
         if let Some(o) = &output {
@@ -518,6 +539,11 @@ fn convert_one(
         write_atomic(p, &json)?;
     }
     pb.set_message(format!("{name}: meshing"));
+    if let Some(dir) = job.output.as_deref().and_then(Path::parent) {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+    }
     let converted = pipeline::mesh_and_write(&prepared, job.output.as_deref(), opts)?;
     let mut stats = converted.stats;
     if let Some(p) = &a.heal_report {

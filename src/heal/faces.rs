@@ -380,10 +380,25 @@ pub(crate) fn build_model(
         used_verts.extend(fo.points.iter().copied());
     }
     if used_edges.is_empty() && used_verts.is_empty() {
-        return Err(HealError::Empty {
-            file,
-            reason: "no edge bounds or lies in a material face".into(),
-        });
+        // say what is left: open chains are the usual cause (an outline with a gap)
+        let mut degree: BTreeMap<usize, usize> = BTreeMap::new();
+        let mut alive = 0;
+        for e in ed.edges.iter().filter(|e| e.alive) {
+            alive += 1;
+            *degree.entry(e.v[0]).or_default() += 1;
+            *degree.entry(e.v[1]).or_default() += 1;
+        }
+        let free = degree.values().filter(|&&n| n == 1).count();
+        let reason = if free > 0 {
+            format!(
+                "no edge bounds or lies in a material face: the {alive} edges leave {free} free \
+                 ends, so they close no region; close the outline in the drawing or raise the \
+                 healing tolerance (--heal-tol) above the gaps"
+            )
+        } else {
+            "no edge bounds or lies in a material face".to_string()
+        };
+        return Err(HealError::Empty { file, reason });
     }
 
     // the model
