@@ -29,6 +29,9 @@ pub struct MeshOptions {
     pub exterior: bool,
     /// Number of subdomains to group the triangles into (quadtree order) [1].
     pub partitions: u32,
+    /// Vertex merging (thesis §2.1.3, [`crate::merge`]) with this quality cut-off q_t in
+    /// (0, 1) [off].
+    pub merge: Option<f64>,
 }
 
 /// Wall time of each phase, seconds.
@@ -39,7 +42,7 @@ pub struct Timings {
     /// Successive triangulation of the boundary leaves (the uniform blocks' templates are
     /// emitted during classification).
     pub triangulate: f64,
-    /// Quality improvement (vertex merging); 0 until merging is enabled.
+    /// Quality improvement (vertex merging, [`MeshOptions::merge`]); 0 when off.
     pub merge: f64,
     /// Numbering, emission of every triangle, classification and assembly of the output
     /// mesh.
@@ -96,8 +99,12 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     };
     let prepared = prepare(model, &tree, &copts)?;
     let t2 = Instant::now();
-    let mesh = assemble(model, &tree, prepared, &copts);
+    let mut mesh = assemble(model, &tree, prepared, &copts);
     let t3 = Instant::now();
+    if let Some(q_t) = opts.merge {
+        crate::merge::merge_vertices(&mut mesh, q_t);
+    }
+    let t4 = Instant::now();
     let quality = QualityStats::of_mesh(&mesh);
     let stats = MeshStats {
         leaves: tree.num_leaves(),
@@ -109,7 +116,7 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
         timings: Timings {
             partition: (t1 - t0).as_secs_f64(),
             triangulate: (t2 - t1).as_secs_f64(),
-            merge: 0.0,
+            merge: (t4 - t3).as_secs_f64(),
             classify: (t3 - t2).as_secs_f64(),
         },
     };

@@ -16,6 +16,7 @@ mod classify;
 pub mod engine;
 pub mod geometry;
 pub mod heal;
+pub mod merge;
 pub mod model;
 pub mod pipeline;
 pub mod predicates;

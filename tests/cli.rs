@@ -456,3 +456,32 @@ fn inspect_predicts_the_triangle_count() {
     }
     assert!(checked >= 3, "too few prediction cases ran");
 }
+
+/// `--merge [Q_T]` runs vertex merging: fewer triangles, a minimum quality that does not
+/// drop, and a cut-off outside (0, 1) is a usage error.
+#[test]
+fn merge_option_merges_and_checks_its_cut_off() {
+    let world = corpus("dxf/ezdxf_4_world.dxf");
+    let d = tmp();
+    let run = |extra: &[&str], name: &str| {
+        let s = d.path().join(name);
+        qd().arg(&world)
+            .args(["--mcp", "7", "-q", "-o"])
+            .arg(d.path().join(format!("{name}.msh")))
+            .arg("--stats")
+            .arg(&s)
+            .args(extra)
+            .assert()
+            .success();
+        stats(&s)
+    };
+    let (plain, merged) = (run(&[], "plain"), run(&["--merge"], "merged"));
+    assert!(merged["triangles"].as_u64() < plain["triangles"].as_u64());
+    assert!(merged["quality"]["q_min"].as_f64() >= plain["quality"]["q_min"].as_f64());
+    assert!(merged["times"]["merge"].as_f64().unwrap() > 0.0);
+    qd().arg(&world)
+        .args(["--merge", "1.5", "-o"])
+        .arg(d.path().join("x.msh"))
+        .assert()
+        .code(2);
+}

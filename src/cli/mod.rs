@@ -154,6 +154,14 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         return Err(usage("--partitions 0: at least 1"));
     }
     mesh.partitions = m.partitions;
+    if let Some(q) = m.merge {
+        if !(q > 0.0 && q < 1.0) {
+            return Err(usage(format!(
+                "--merge {q}: the quality cut-off must lie in (0, 1)"
+            )));
+        }
+        mesh.merge = Some(q);
+    }
     let attrs = match &m.attrs {
         Some(path) => {
             let text = std::fs::read_to_string(path)
