@@ -1320,17 +1320,24 @@ fn clamp_unit(p: P2) -> P2 {
     P2::new(p.x.clamp(0.0, 1.0), p.y.clamp(0.0, 1.0))
 }
 
-/// A unit-frame position with each coordinate that lies within four rounding units of a
-/// grid line of the `2^max_depth` lattice put exactly on it. The mapping into the unit
-/// frame rounds: a vertex at the model's centre can land one ulp beside the root's
-/// bisector, and a curve ending there then crosses the bisector an ulp before its end, a
-/// crossing node an ulp from the vertex that no depth separates. On the line, the vertex
-/// is the crossing (ends on a cell side are compared exactly).
+/// How far (unit frame) a model vertex may lie from a lattice line and be put on it:
+/// 2^-40, 9.1e-13 of the root side — rounding in the source file and in the mapping (in
+/// `step/gmsh_t20_data.step` a vertex at x = -5.9e-14 meant as 0 sits 8e-14 of the root
+/// side beside the root's bisector, whose centre is 2.4e-12 off 0 because Open CASCADE's
+/// box is not quite symmetric), far below any tolerance a drawing means.
+pub(crate) const LATTICE_SNAP: f64 = 1.0 / (1u64 << 40) as f64;
+
+/// A unit-frame position with each coordinate that lies within [`LATTICE_SNAP`] of a grid
+/// line of the `2^max_depth` lattice put exactly on it. Otherwise a vertex a hair beside a
+/// bisector makes a curve ending there cross the bisector just before its end: a crossing
+/// node a hair from the vertex, and a sliver (or, an ulp away, a pair no depth separates).
+/// On the line, the vertex is the crossing (ends on a cell side are compared exactly, and
+/// roots within [`LATTICE_SNAP`] of such an end are that end).
 fn snap_to_lattice(p: P2, max_depth: u8) -> P2 {
     let n = (1u64 << max_depth) as f64;
     let snap = |x: f64| {
         let g = (x * n).round() / n;
-        if (x - g).abs() <= 4.0 * f64::EPSILON {
+        if (x - g).abs() <= LATTICE_SNAP {
             g
         } else {
             x

@@ -64,7 +64,13 @@ impl Tree {
             if (sa == 0 && t - p.ta <= eps) || (sb == 0 && p.tb - t <= eps) {
                 continue;
             }
-            let q = clamp_to(self.curves[curve_idx].eval(t).with_coord(k, c), cell);
+            let at = self.curves[curve_idx].eval(t);
+            // a vertex put on the line by the lattice snap: a root that close is its end
+            let snap = super::LATTICE_SNAP;
+            if (sa == 0 && at.dist(pa) <= snap) || (sb == 0 && at.dist(pb) <= snap) {
+                continue;
+            }
+            let q = clamp_to(at.with_coord(k, c), cell);
             let n = self.node(q, NodeKind::OnEdge(p.edge, t));
             if n == p.a || n == p.b || stops.last().is_some_and(|s| s.1 == n) {
                 continue;
