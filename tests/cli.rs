@@ -485,3 +485,20 @@ fn merge_option_merges_and_checks_its_cut_off() {
         .assert()
         .code(2);
 }
+
+/// A STEP vertex meant at x = 0 but stored at -5.9e-14 sat a hair beside the root's
+/// bisector and left a sliver (minimum angle 0.0°); the lattice snap puts it on the line.
+#[test]
+fn step_vertex_beside_a_bisector_leaves_no_sliver() {
+    let d = tmp();
+    let s = d.path().join("s.json");
+    qd().arg(corpus("step/occt_bug30149_comb_bug.step"))
+        .args(["--mcp", "7", "-q", "-o"])
+        .arg(d.path().join("c.vtu"))
+        .arg("--stats")
+        .arg(&s)
+        .assert()
+        .success();
+    let angle = stats(&s)["quality"]["min_angle_deg"].as_f64().unwrap();
+    assert!(angle > 5.0, "minimum angle {angle}°");
+}
