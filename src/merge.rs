@@ -5,9 +5,17 @@
 //! land arbitrarily close to a cell corner and leave a sliver. The thesis merges such a
 //! node pair when a triangle's quality Q (eq. 3.1) is below the cut-off `q_t`. Here, for
 //! every triangle with `Q < q_t` in output order, its shortest side `(u, v)` is collapsed
-//! onto `v` when `u` is *free* — a node classified on a surface, not on a model vertex or
-//! curve, so the boundary and every chord stay exactly where the partition put them — and
-//! the collapse
+//! onto `v` when `u` may move:
+//!
+//! * a *free* node (classified on a surface, not on a model vertex or curve) may move to
+//!   any neighbour; the boundary stays where the partition put it;
+//! * a node *on a curve* (a crossing) may move along its line element to the next node of
+//!   the same curve (another crossing, or the curve's end vertex) when that is at most a
+//!   quarter of the triangle's longest side away: the chain of line elements loses one
+//!   element and stays a chain from vertex to vertex, so a crossing a hair from a model
+//!   vertex stops making a sliver. Model vertices never move.
+//!
+//! In both cases the collapse
 //!
 //! * keeps every remaining triangle around `u` counter-clockwise with positive area,
 //! * satisfies the link condition (the nodes adjacent to both `u` and `v` are exactly the
@@ -15,13 +23,14 @@
 //!   triangulation, and
 //! * raises the minimum Q of the triangles it changes.
 //!
-//! The triangles on `uv` disappear and their neighbours take their place, so each face's
-//! area and its chord polygon are unchanged (the moved node stays inside its face: `v` is
-//! on the face's closure). Collapses run one after another in a fixed order, so the result
-//! is deterministic; unused nodes are removed at the end, keeping the order of the rest.
-//! What this does not do yet: the thesis's *decision on shared cell sides before
-//! triangulation* (moving crossings onto corners on the side, §2.1.3–2.1.4), and repair
-//! of topology the merge would change; crossings never move here.
+//! The triangles on `uv` disappear and their neighbours take their place; each face's
+//! triangles still tile exactly its chord polygon (for a free node the polygon is
+//! unchanged, for a crossing it loses the vertex `u`). Collapses run one after another in
+//! a fixed order, so the result is deterministic; unused nodes are removed at the end,
+//! keeping the order of the rest. What this does not do yet: the thesis's *decision on
+//! shared cell sides before triangulation* (moving crossings onto cell corners, which
+//! would put a corner on the curve, §2.1.3–2.1.4), and repair of topology the merge would
+//! change.
 
 use crate::quality::quality;
 use qdconvert_exporters::Mesh;
@@ -50,6 +59,12 @@ fn area2(m: &Mesh, t: [u32; 3]) -> f64 {
     (b - a).cross(c - a)
 }
 
+/// Per node, the line elements using it; line liveness.
+struct Lines {
+    of: Vec<Vec<u32>>,
+    alive: Vec<bool>,
+}
+
 /// Merges vertices of triangles with quality below `q_t` (in `(0, 1)`), in place.
 pub fn merge_vertices(mesh: &mut Mesh, q_t: f64) -> MergeStats {
     let mut stats = MergeStats::default();
@@ -59,6 +74,14 @@ pub fn merge_vertices(mesh: &mut Mesh, q_t: f64) -> MergeStats {
         for &v in t {
             incident[v as usize].push(i as u32);
         }
+    }
+    let mut lines = Lines {
+        of: vec![Vec::new(); n],
+        alive: vec![true; mesh.lines.len()],
+    };
+    for (i, l) in mesh.lines.iter().enumerate() {
+        lines.of[l[0] as usize].push(i as u32);
+        lines.of[l[1] as usize].push(i as u32);
     }
     let mut alive = vec![true; mesh.triangles.len()];
     for i in 0..mesh.triangles.len() {
@@ -73,9 +96,13 @@ pub fn merge_vertices(mesh: &mut Mesh, q_t: f64) -> MergeStats {
             let lb = pos(mesh, b.0).dist(pos(mesh, b.1));
             la.total_cmp(&lb)
         });
+        let longest = {
+            let (a, b) = sides[2];
+            pos(mesh, a).dist(pos(mesh, b))
+        };
         'sides: for &(a, b) in &sides {
             for (u, v) in [(a, b), (b, a)] {
-                if try_collapse(mesh, &mut incident, &mut alive, u, v) {
+                if try_collapse(mesh, &mut incident, &mut alive, &mut lines, u, v, longest) {
                     stats.merged += 1;
                     break 'sides;
                 }
@@ -88,6 +115,9 @@ pub fn merge_vertices(mesh: &mut Mesh, q_t: f64) -> MergeStats {
     if stats.merged == 0 {
         return stats;
     }
+    let keep_lines: Vec<usize> = (0..mesh.lines.len()).filter(|&i| lines.alive[i]).collect();
+    mesh.lines = keep_lines.iter().map(|&i| mesh.lines[i]).collect();
+    mesh.line_curve = keep_lines.iter().map(|&i| mesh.line_curve[i]).collect();
     mesh.triangles = keep.iter().map(|&i| mesh.triangles[i]).collect();
     mesh.triangle_surface = keep.iter().map(|&i| mesh.triangle_surface[i]).collect();
     mesh.triangle_depth = keep.iter().map(|&i| mesh.triangle_depth[i]).collect();
@@ -133,16 +163,46 @@ pub fn merge_vertices(mesh: &mut Mesh, q_t: f64) -> MergeStats {
 }
 
 /// Collapses the side `(u, v)` onto `v` when the rules of the module allow it.
+#[allow(clippy::too_many_arguments)] // the mesh, its two adjacency maps, the side
 fn try_collapse(
     mesh: &mut Mesh,
     incident: &mut [Vec<u32>],
     alive: &mut [bool],
+    lines: &mut Lines,
     u: u32,
     v: u32,
+    longest: f64,
 ) -> bool {
-    if mesh.node_entity[u as usize].dim != 2 || u == v {
+    if u == v {
         return false;
     }
+    // which nodes may move (module doc): free ones, and crossings along their own curve
+    let along = match mesh.node_entity[u as usize].dim {
+        2 => None,
+        1 => {
+            let curve = mesh.node_entity[u as usize].tag;
+            let own: Vec<u32> = lines.of[u as usize]
+                .iter()
+                .copied()
+                .filter(|&l| lines.alive[l as usize])
+                .collect();
+            if own.len() != 2
+                || own.iter().any(|&l| mesh.line_curve[l as usize] != curve)
+                || pos(mesh, u).dist(pos(mesh, v)) > 0.25 * longest
+            {
+                return false;
+            }
+            let Some(&gone) = own.iter().find(|&&l| mesh.lines[l as usize].contains(&v)) else {
+                return false;
+            };
+            let kept = if own[0] == gone { own[1] } else { own[0] };
+            if mesh.lines[kept as usize].contains(&v) {
+                return false; // a closed chain of two elements: nothing would be left
+            }
+            Some((gone, kept))
+        }
+        _ => return false,
+    };
     let around_u: Vec<u32> = incident[u as usize]
         .iter()
         .copied()
@@ -154,14 +214,15 @@ fn try_collapse(
     if on_side.is_empty() || on_side.len() > 2 {
         return false;
     }
-    // all of u's triangles in one surface (u is free: it is inside one face) and one
-    // partition (a node on an interface stays, so interfaces stay flat cell sides)
+    // a free node's triangles are in one surface (it is inside one face); all of u's
+    // triangles in one partition (a node on an interface stays: interfaces stay flat)
     let (s, part) = (
         mesh.triangle_surface[around_u[0] as usize],
         mesh.triangle_partition[around_u[0] as usize],
     );
     if around_u.iter().any(|&t| {
-        mesh.triangle_surface[t as usize] != s || mesh.triangle_partition[t as usize] != part
+        (along.is_none() && mesh.triangle_surface[t as usize] != s)
+            || mesh.triangle_partition[t as usize] != part
     }) {
         return false;
     }
@@ -222,5 +283,12 @@ fn try_collapse(
         incident[v as usize].push(t);
     }
     incident[u as usize].clear();
+    if let Some((gone, kept)) = along {
+        lines.alive[gone as usize] = false;
+        let l = &mut mesh.lines[kept as usize];
+        *l = l.map(|x| if x == u { v } else { x });
+        lines.of[v as usize].push(kept);
+        lines.of[u as usize].clear();
+    }
     true
 }

@@ -1,8 +1,9 @@
 //! Vertex merging (`MeshOptions::merge`, thesis §2.1.3): on corpus drawings and the
 //! thesis's disk, the merged mesh still passes the invariant checker (conforming, areas
 //! equal to the chord polygons, every curve a chain, faces connected with their holes),
-//! its minimum and mean quality do not drop, the boundary is untouched, and the result is
-//! the same for any thread count.
+//! its minimum and mean quality do not drop, the boundary only loses nodes (crossings
+//! merged into their neighbours on the same curve) and model vertices stay, and the result
+//! is the same for any thread count.
 
 use qdconvert::check::sanity_check;
 use qdconvert::model::ModelBuilder;
@@ -41,13 +42,28 @@ fn merged_corpus_meshes_stay_valid_and_get_better() {
         );
         assert!(b.0 >= a.0, "{rel}: min Q {} -> {}", a.0, b.0);
         assert!(b.1 >= a.1, "{rel}: mean Q {} -> {}", a.1, b.1);
-        let coords = |m: &qdconvert_exporters::Mesh| -> Vec<[[f64; 2]; 2]> {
+        // the boundary only loses nodes: every line element node of the merged mesh is a
+        // boundary node of the plain one, and the model vertices stay
+        let boundary = |m: &qdconvert_exporters::Mesh| -> std::collections::BTreeSet<[u64; 2]> {
             m.lines
                 .iter()
-                .map(|l| [m.nodes[l[0] as usize], m.nodes[l[1] as usize]])
+                .flatten()
+                .map(|&n| m.nodes[n as usize].map(f64::to_bits))
                 .collect()
         };
-        assert_eq!(coords(&plain), coords(&merged), "{rel}: the boundary moved");
+        let (bp, bm) = (boundary(&plain), boundary(&merged));
+        assert!(
+            bm.is_subset(&bp),
+            "{rel}: a boundary node moved off the plain boundary"
+        );
+        let points = |m: &qdconvert_exporters::Mesh| -> Vec<[f64; 2]> {
+            m.points.iter().map(|p| m.nodes[p.node as usize]).collect()
+        };
+        assert_eq!(
+            points(&plain),
+            points(&merged),
+            "{rel}: a model vertex moved"
+        );
         merged_any |= merged.triangles.len() < plain.triangles.len();
     }
     assert!(merged_any, "no merge happened anywhere");

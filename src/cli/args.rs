@@ -143,8 +143,9 @@ pub struct ModelArgs {
     #[arg(long, value_name = "MARGIN", num_args = 0..=1, default_missing_value = "0.25", help_heading = "Regions")]
     pub exterior: Option<f64>,
     /// Merge vertices of triangles whose quality Q is below Q_T (thesis §2.1.3): a free
-    /// node next to a sliver is collapsed onto its neighbour when that raises the minimum
-    /// quality; curves and the boundary do not move [default when given: 0.3].
+    /// node, or a crossing next to another node of its curve, is collapsed onto that
+    /// neighbour when that raises the minimum quality; model vertices never move [default
+    /// when given: 0.3].
     #[arg(long, value_name = "Q_T", num_args = 0..=1, default_missing_value = "0.3", help_heading = "Mesh size")]
     pub merge: Option<f64>,
     /// MCP of the exterior region (depth) with --exterior.
