@@ -1,5 +1,6 @@
 //! Every DXF, DWG and SVG of `../shared/corpus` through the whole pipeline (import, heal,
-//! automatic sizes, mesh): each either meshes — and the mesh passes the invariant checker —
+//! automatic sizes, mesh, and mesh with vertex merging): each either meshes — and both
+//! meshes pass the invariant checker —
 //! or fails with an error; none panics. Files that once failed inside the engine (a
 //! vertex an ulp beside the root's bisector; a rounded corner drawn twice; a stroke outline
 //! piece shrunk to a point) must mesh.
@@ -12,13 +13,23 @@ fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus")
 }
 
+/// Meshes `path` with automatic sizes, plain and with vertex merging; both meshes must
+/// pass the invariant checker.
 fn mesh_file(path: &Path) -> Result<usize, ConvertError> {
-    let opts = ConvertOptions::default();
+    let mut opts = ConvertOptions::default();
     let (d, t) = pipeline::import(path, &opts)?;
     let p = pipeline::prepare(d, &opts, t)?;
     let c = pipeline::mesh_and_write(&p, None, &opts)?;
     if let Err(e) = sanity_check(&p.model, &c.mesh) {
         panic!("{}: mesh fails the invariant checker: {e}", path.display());
+    }
+    opts.mesh.merge = Some(0.3);
+    let merged = pipeline::mesh_and_write(&p, None, &opts)?;
+    if let Err(e) = sanity_check(&p.model, &merged.mesh) {
+        panic!(
+            "{}: merged mesh fails the invariant checker: {e}",
+            path.display()
+        );
     }
     Ok(c.mesh.triangles.len())
 }
