@@ -346,7 +346,9 @@ fn choose(
         };
         let frame = frame.ok_or_else(|| {
             invalid(format!(
-                "the model is {} curve(s) and no faces, and the curves do not lie in one plane                  (within {tol:.3e} mm); choose a plane (PlaneChoice::Z or PlaneChoice::Plane)",
+                "the model is {} curve(s) and no faces, and the curves do not lie in one plane \
+                 (within {tol:.3e} mm); choose one with `--plane z=VALUE` or \
+                 `--plane X,Y,Z,NX,NY,NZ` (library: PlaneChoice::Z, PlaneChoice::Plane)",
                 edges.len()
             ))
         })?;
@@ -369,8 +371,9 @@ fn choose(
         .collect::<Vec<_>>()
         .join(", ");
     Err(invalid(format!(
-        "no planar face among the model's {} face(s) ({kinds}); choose a cutting plane \
-         (PlaneChoice::Z or PlaneChoice::Plane, `--plane` on the command line)",
+        "no planar face among the model's {} face(s) ({kinds}); choose a cutting plane with \
+         `--plane z=VALUE` or `--plane X,Y,Z,NX,NY,NZ` (library: PlaneChoice::Z, \
+         PlaneChoice::Plane)",
         info.faces.len()
     )))
 }
