@@ -213,8 +213,9 @@ fn colour(i: usize) -> [f32; 4] {
     [(r + mm) as f32, (g + mm) as f32, (b + mm) as f32, 1.0]
 }
 
-/// Placeholder for the embedded buffer's URI, replaced while writing.
-const URI_MARK: &str = "qdconvert-buffer-placeholder";
+/// Where, in the serialised JSON, the embedded buffer's base64 data is streamed in: the
+/// buffer can be hundreds of megabytes, so it is never built as one string.
+const URI_SLOT: &str = "qdconvert-buffer-slot";
 
 fn root(index: &MeshIndex, plan: &Plan, uri: Option<String>) -> json::Root {
     let m = index.mesh;
@@ -351,12 +352,12 @@ fn write_gltf(
 ) -> Result<(), ExportError> {
     let uri = match sidecar {
         Some(name) => Some(name.to_string()),
-        None => Some(URI_MARK.to_string()),
+        None => Some(URI_SLOT.to_string()),
     };
     let text = root(index, plan, uri).to_string().map_err(json_err)?;
     let mut out = Out::new(w);
     let io = ExportError::stream;
-    let mark = format!("\"uri\":\"{URI_MARK}\"");
+    let mark = format!("\"uri\":\"{URI_SLOT}\"");
     match (sidecar, text.find(&mark)) {
         (None, Some(at)) => {
             out.s(&text[..at]).map_err(io)?;
@@ -373,7 +374,7 @@ fn write_gltf(
         }
         (None, None) if plan.buffer_len > 0 => {
             return Err(ExportError::Internal(
-                "glTF buffer URI placeholder not found".into(),
+                "glTF: the slot for the buffer URI is missing from the JSON".into(),
             ));
         }
         _ => out.s(&text).map_err(io)?,

@@ -106,13 +106,16 @@ impl Default for ImportOptions {
     }
 }
 
-/// Reads the file at `path` with the reader its extension names.
-pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
-    let format = Format::from_path(path)?;
+/// Refuses what no reader should open: a path that is not a regular file, or one larger
+/// than [`ImportOptions::max_file_size`].
+pub(crate) fn check_file(path: &Path, opts: &ImportOptions) -> Result<(), ImportError> {
     let meta = std::fs::metadata(path).map_err(|source| ImportError::Io {
         path: path.to_path_buf(),
         source,
     })?;
+    if !meta.is_file() {
+        return Err(ImportError::invalid(path, None, "not a regular file"));
+    }
     if meta.len() > opts.max_file_size {
         return Err(ImportError::invalid(
             path,
@@ -124,6 +127,13 @@ pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
             ),
         ));
     }
+    Ok(())
+}
+
+/// Reads the file at `path` with the reader its extension names.
+pub fn read(path: &Path, opts: &ImportOptions) -> Result<Drawing, ImportError> {
+    let format = Format::from_path(path)?;
+    check_file(path, opts)?;
     match format {
         Format::Dxf => dxf::read_dxf(path, opts),
         Format::Dwg => dxf::read_dwg(path, opts),

@@ -16,9 +16,9 @@
 //!   not its holes, an island in a hole), `All` takes every bounded face.
 
 use super::arrange::{split_walk, AEdge, Arrangement};
-use super::report::{ActionKind, Cause};
-use super::split::Edges;
-use super::work::{Role, Work};
+use super::report::{ActionKind, Cause, HealReport};
+use super::split::{Edges, WEdge};
+use super::work::{Role, WCurve, Work};
 use super::{HealError, HealOptions, RegionMode};
 use crate::model::{EdgeId, FaceId, Loop, Model, ModelBuilder, Origin, Use, VertexId};
 use qdconvert_importers::{Drawing, FillRule};
@@ -296,20 +296,7 @@ pub(crate) fn build_model(
             .filter(|&x| x != usize::MAX)
         {
             Some(fo) => extra_embedded.push((fo, i)),
-            None => {
-                let src = e
-                    .members
-                    .iter()
-                    .map(|&(m, _)| w.curves[m].label.clone())
-                    .collect();
-                w.report.act(
-                    ActionKind::Drop,
-                    Cause::OutsideFaces,
-                    mid,
-                    c.length(e.t0, e.t1),
-                    src,
-                );
-            }
+            None => drop_outside(&mut w.report, &w.curves, e),
         }
     }
     for (v, x) in w.verts.iter().enumerate() {
@@ -344,20 +331,7 @@ pub(crate) fn build_model(
     }
     for (k, &i) in bidx.iter().enumerate() {
         if !used_arr[k] {
-            let e = &ed.edges[i];
-            let c = &w.curves[e.curve].curve;
-            let src = e
-                .members
-                .iter()
-                .map(|&(m, _)| w.curves[m].label.clone())
-                .collect();
-            w.report.act(
-                ActionKind::Drop,
-                Cause::OutsideFaces,
-                c.eval(0.5 * (e.t0 + e.t1)),
-                c.length(e.t0, e.t1),
-                src,
-            );
+            drop_outside(&mut w.report, &w.curves, &ed.edges[i]);
         }
     }
     let mut used_edges: BTreeSet<usize> = BTreeSet::new();
@@ -381,14 +355,8 @@ pub(crate) fn build_model(
     }
     if used_edges.is_empty() && used_verts.is_empty() {
         // say what is left: open chains are the usual cause (an outline with a gap)
-        let mut degree: BTreeMap<usize, usize> = BTreeMap::new();
-        let mut alive = 0;
-        for e in ed.edges.iter().filter(|e| e.alive) {
-            alive += 1;
-            *degree.entry(e.v[0]).or_default() += 1;
-            *degree.entry(e.v[1]).or_default() += 1;
-        }
-        let free = degree.values().filter(|&&n| n == 1).count();
+        let alive = ed.edges.iter().filter(|e| e.alive).count();
+        let free = deg.iter().filter(|&&n| n == 1).count();
         let reason = if free > 0 {
             format!(
                 "no edge bounds or lies in a material face: the {alive} edges leave {free} free \
@@ -659,4 +627,16 @@ fn face_origin(
         name,
         sources: sources.into_iter().collect(),
     }
+}
+
+/// Reports edge `e` dropped because it bounds and lies in no material face.
+fn drop_outside(report: &mut HealReport, curves: &[WCurve], e: &WEdge) {
+    let c = &curves[e.curve].curve;
+    let (at, len) = (c.eval(0.5 * (e.t0 + e.t1)), c.length(e.t0, e.t1));
+    let src = e
+        .members
+        .iter()
+        .map(|&(m, _)| curves[m].label.clone())
+        .collect();
+    report.act(ActionKind::Drop, Cause::OutsideFaces, at, len, src);
 }

@@ -708,22 +708,7 @@ pub(crate) fn join_gaps(w: &mut Work, idx: &PieceIndex) {
     if !(gap > snap) || free.is_empty() {
         return;
     }
-    let vtree = BoxTree::new(
-        w.verts
-            .iter()
-            .enumerate()
-            .filter(|(_, x)| x.alive)
-            .map(|(i, x)| {
-                (
-                    BBox {
-                        min: x.pos,
-                        max: x.pos,
-                    },
-                    i as u32,
-                )
-            })
-            .collect(),
-    );
+    let vtree = w.vertex_tree();
     let mut hits = Vec::new();
     let mut cands: Vec<(f64, usize, u8, usize, f64)> = Vec::new();
     for &v in &free {

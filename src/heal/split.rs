@@ -205,22 +205,7 @@ pub(crate) fn split(w: &mut Work) -> Edges {
         }
     }
     // vertices for interior crossings: an existing vertex within `exact`, or a new one
-    let vtree = BoxTree::new(
-        w.verts
-            .iter()
-            .enumerate()
-            .filter(|(_, x)| x.alive)
-            .map(|(i, x)| {
-                (
-                    BBox {
-                        min: x.pos,
-                        max: x.pos,
-                    },
-                    i as u32,
-                )
-            })
-            .collect(),
-    );
+    let vtree = w.vertex_tree();
     let cell = 4.0 * exact;
     let key = |p: P2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
     let mut grid: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();

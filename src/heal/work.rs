@@ -2,9 +2,10 @@
 //! with the curves they are held on, and the report being written.
 
 use super::curves::{move_ends, EndMove};
+use super::index::BoxTree;
 use super::report::{ActionKind, Cause, HealReport};
 use super::tolerance::Tolerances;
-use qdconvert_geom::{Curve, P2};
+use qdconvert_geom::{BBox, Curve, P2};
 
 /// What a curve contributes to the face structure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -99,6 +100,26 @@ pub(crate) struct Work {
 }
 
 impl Work {
+    /// A box tree over the live vertices, each a point box tagged with its index.
+    pub fn vertex_tree(&self) -> BoxTree {
+        BoxTree::new(
+            self.verts
+                .iter()
+                .enumerate()
+                .filter(|(_, x)| x.alive)
+                .map(|(i, x)| {
+                    (
+                        BBox {
+                            min: x.pos,
+                            max: x.pos,
+                        },
+                        i as u32,
+                    )
+                })
+                .collect(),
+        )
+    }
+
     /// Moves the ends of curve `ci` onto its vertices' current positions, exactly.
     pub fn fit_ends(&mut self, ci: usize) {
         let c = &self.curves[ci];

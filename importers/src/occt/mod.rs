@@ -124,24 +124,7 @@ pub fn read_in_process(path: &Path, opts: &ImportOptions) -> Result<Drawing, Imp
             })
         }
     };
-    let meta = std::fs::metadata(path).map_err(|source| ImportError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    if !meta.is_file() {
-        return Err(ImportError::invalid(path, None, "not a regular file"));
-    }
-    if meta.len() > opts.max_file_size {
-        return Err(ImportError::invalid(
-            path,
-            None,
-            format!(
-                "file is {} bytes, more than the limit of {} bytes",
-                meta.len(),
-                opts.max_file_size
-            ),
-        ));
-    }
+    crate::check_file(path, opts)?;
     validate(path, opts)?;
     if iges {
         check_iges_header(path)?;
