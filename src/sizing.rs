@@ -65,8 +65,10 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<Option<f64>> {
     let mut want = Vec::with_capacity(model.edges.len());
     for (i, e) in model.edges.iter().enumerate() {
         let c = &model.curves[e.curve.0 as usize];
-        want.push(limit.min(c.length(e.t0, e.t1)));
         let pts = c.flatten(e.t0, e.t1, size * 1e-3);
+        // the chords' length stands for the edge's: it only caps the search
+        let len: f64 = pts.windows(2).map(|w| w[0].1.dist(w[1].1)).sum();
+        want.push(limit.min(len));
         chords.extend(pts.windows(2).map(|w| (i as u32, w[0].1, w[1].1)));
     }
     let meets = |x: u32, y: u32| {
