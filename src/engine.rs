@@ -17,6 +17,7 @@ use crate::quadtree::{PartitionError, PartitionOptions, Tree};
 use crate::quality::QualityStats;
 use crate::triangulate::TriangulateError;
 use qdconvert_exporters::Mesh;
+use qdconvert_geom::P2;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -29,9 +30,16 @@ pub struct MeshOptions {
     pub exterior: bool,
     /// Number of subdomains to group the triangles into (quadtree order) [1].
     pub partitions: u32,
-    /// Vertex merging (thesis §2.1.3, [`crate::merge`]) with this quality cut-off q_t in
-    /// (0, 1) [off].
-    pub merge: Option<f64>,
+    /// Clean-up by edge collapse on the finished mesh ([`crate::cleanup`]) of triangles
+    /// with quality below this cut-off in (0, 1) [off]. Node merging itself is decided on
+    /// the partition ([`PartitionOptions::merge`](crate::quadtree::PartitionOptions)).
+    pub cleanup: Option<f64>,
+    /// Quality refinement of the leaves after merging ([`crate::triangulate::refine`])
+    /// [triangles below 20° refined].
+    pub refine: crate::triangulate::RefineOptions,
+    /// Run the invariant checker ([`crate::check::sanity_check`]) on the result and fail
+    /// with its finding [off; always on in debug builds].
+    pub check: bool,
 }
 
 /// Wall time of each phase, seconds.
@@ -39,11 +47,11 @@ pub struct MeshOptions {
 pub struct Timings {
     /// Spatial partition.
     pub partition: f64,
-    /// Successive triangulation of the boundary leaves (the uniform blocks' templates are
-    /// emitted during classification).
+    /// Successive triangulation of the boundary leaves with their quality refinement (the
+    /// uniform blocks' templates are emitted during classification).
     pub triangulate: f64,
-    /// Quality improvement (vertex merging, [`MeshOptions::merge`]); 0 when off.
-    pub merge: f64,
+    /// Clean-up by edge collapse ([`MeshOptions::cleanup`]); 0 when off.
+    pub cleanup: f64,
     /// Numbering, emission of every triangle, classification and assembly of the output
     /// mesh.
     pub classify: f64,
@@ -64,6 +72,14 @@ pub struct MeshStats {
     pub lines: usize,
     /// Quality of all triangles.
     pub quality: QualityStats,
+    /// What node merging on the partition did.
+    pub merge: crate::quadtree::MergeReport,
+    /// What the quality refinement of the leaves did.
+    pub refine: crate::triangulate::RefineReport,
+    /// The quality certificate of the leaves (Condition 2.1.1, q_t of eq. 2.4).
+    pub certificate: crate::certify::Certificate,
+    /// Area and distance between the mesh boundary and the exact curves (eq. 3.2).
+    pub geometric_error: crate::certify::GeometricError,
     /// Phase times.
     pub timings: Timings,
 }
@@ -86,26 +102,54 @@ pub enum EngineError {
     /// A cell could not be triangulated (a bug).
     #[error(transparent)]
     Triangulate(#[from] TriangulateError),
+    /// Invalid options.
+    #[error("invalid mesh option: {0}")]
+    Options(String),
+    /// The mesh fails the invariant checker (a bug; please report it with the input).
+    #[error("internal error: the mesh fails the invariant checker: {0}; please report this with the input")]
+    Check(String),
 }
 
 /// Meshes a model.
 pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineError> {
     let t0 = Instant::now();
-    let tree = Tree::build(model, &opts.partition, opts.exterior)?;
+    opts.refine.validate().map_err(EngineError::Options)?;
+    let mut tree = Tree::build(model, &opts.partition, opts.exterior)?;
     let t1 = Instant::now();
     let copts = ClassifyOptions {
         exterior: opts.exterior,
         partitions: opts.partitions.max(1),
     };
-    let prepared = prepare(model, &tree, &copts)?;
+    let tags = crate::classify::Tags::new(model, opts.exterior);
+    let kept = |l: crate::quadtree::Label| tags.surface(l) != 0;
+    let (meshes, refine) = crate::triangulate::triangulate_tree(&mut tree, &opts.refine, &kept)?;
+    let m_t = match opts.partition.merge.mode {
+        crate::quadtree::MergeMode::Off => 0.0,
+        _ => opts.partition.merge.tolerance,
+    };
+    let certificate = crate::certify::certificate(&tree, &meshes, m_t, &kept);
+    let prepared = prepare(model, &tree, meshes, &copts);
     let t2 = Instant::now();
     let mut mesh = assemble(model, &tree, prepared, &copts);
     let t3 = Instant::now();
-    if let Some(q_t) = opts.merge {
-        crate::merge::merge_vertices(&mut mesh, q_t);
+    if let Some(q_t) = opts.cleanup {
+        crate::cleanup::collapse_slivers(&mut mesh, q_t);
+    }
+    if opts.check || cfg!(debug_assertions) {
+        crate::check::sanity_check(model, &mesh).map_err(EngineError::Check)?;
     }
     let t4 = Instant::now();
     let quality = QualityStats::of_mesh(&mesh);
+    let meshed_area: f64 = mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] =
+                t.map(|v| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]));
+            crate::geometry::tri_area(a, b, c)
+        })
+        .sum();
+    let geometric_error = crate::certify::geometric_error(&tree, meshed_area);
     let stats = MeshStats {
         leaves: tree.num_leaves(),
         max_depth: tree.depth(),
@@ -113,10 +157,14 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
         triangles: mesh.triangles.len(),
         lines: mesh.lines.len(),
         quality,
+        merge: tree.merge_report.clone(),
+        refine,
+        certificate,
+        geometric_error,
         timings: Timings {
             partition: (t1 - t0).as_secs_f64(),
             triangulate: (t2 - t1).as_secs_f64(),
-            merge: (t4 - t3).as_secs_f64(),
+            cleanup: (t4 - t3).as_secs_f64(),
             classify: (t3 - t2).as_secs_f64(),
         },
     };

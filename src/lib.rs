@@ -11,12 +11,13 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod attrs;
+pub mod certify;
 pub mod check;
 mod classify;
+pub mod cleanup;
 pub mod engine;
 pub mod geometry;
 pub mod heal;
-pub mod merge;
 pub mod model;
 pub mod pipeline;
 pub mod predicates;

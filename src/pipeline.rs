@@ -63,8 +63,8 @@ pub struct PhaseTimes {
     pub partition: f64,
     /// Successive triangulation.
     pub triangulate: f64,
-    /// Vertex merging (0 until merging is enabled).
-    pub merge: f64,
+    /// Clean-up by edge collapse (`--cleanup`; 0 when off).
+    pub cleanup: f64,
     /// Classification into the output mesh.
     pub classify: f64,
     /// Writing the output.
@@ -115,6 +115,14 @@ pub struct Stats {
     pub surfaces: Vec<SurfaceStats>,
     /// Quality of all triangles.
     pub quality: QualityStats,
+    /// What node merging on the partition did.
+    pub merge: crate::quadtree::MergeReport,
+    /// What the quality refinement of the leaves did.
+    pub refine: crate::triangulate::RefineReport,
+    /// The quality certificate of the leaves.
+    pub certificate: crate::certify::Certificate,
+    /// Area and distance between the mesh boundary and the exact curves.
+    pub geometric_error: crate::certify::GeometricError,
     /// Healing counts.
     pub heal: serde_json::Value,
     /// Entities read and skipped by the importer, and its warnings.
@@ -242,7 +250,7 @@ pub fn mesh_and_write(
         heal: p.times.1,
         partition: ms.timings.partition,
         triangulate: ms.timings.triangulate,
-        merge: ms.timings.merge,
+        cleanup: ms.timings.cleanup,
         classify: ms.timings.classify,
         write,
         total: p.times.0 + p.times.1 + t_start.elapsed().as_secs_f64(),
@@ -259,6 +267,10 @@ pub fn mesh_and_write(
         max_depth: ms.max_depth,
         surfaces: surface_stats(&mesh),
         quality: ms.quality.clone(),
+        merge: ms.merge.clone(),
+        refine: ms.refine.clone(),
+        certificate: ms.certificate.clone(),
+        geometric_error: ms.geometric_error.clone(),
         heal: serde_json::to_value(&p.heal_report.counts).unwrap_or_default(),
         import: serde_json::to_value(&p.drawing.report).unwrap_or_default(),
         attr_warnings: p.attr_warnings.clone(),

@@ -134,7 +134,7 @@ fn stats_json_has_the_documented_keys() {
         "heal",
         "partition",
         "triangulate",
-        "merge",
+        "cleanup",
         "classify",
         "write",
         "total",
@@ -403,7 +403,9 @@ fn completions_and_man_page() {
 }
 
 /// `inspect`'s predicted triangle count against the count of the real mesh, on the bundled
-/// board and corpus drawings, with several size options: within ±30 %.
+/// board and corpus drawings, with several size options: within ±30 %. The prediction is
+/// of the mesh before quality refinement (which adds Steiner points where it is needed,
+/// along thin strips most), so both runs turn the refinement off.
 #[test]
 fn inspect_predicts_the_triangle_count() {
     let cases: Vec<(PathBuf, Vec<&str>)> = vec![
@@ -420,11 +422,9 @@ fn inspect_predicts_the_triangle_count() {
         ),
     ];
     let mut checked = 0;
-    for (input, args) in cases {
-        if !input.exists() {
-            eprintln!("{} not found; skipped", input.display());
-            continue;
-        }
+    for (input, mut args) in cases {
+        assert!(input.exists(), "{} not found", input.display());
+        args.extend(["--min-angle", "0"]);
         let d = tmp();
         let s = d.path().join("s.json");
         qd().arg(&input)
@@ -457,10 +457,11 @@ fn inspect_predicts_the_triangle_count() {
     assert!(checked >= 3, "too few prediction cases ran");
 }
 
-/// `--merge [Q_T]` runs vertex merging: fewer triangles, a minimum quality that does not
-/// drop, and a cut-off outside (0, 1) is a usage error.
+/// Merging is on by default; `--no-merge` gives the plain method, whose minimum quality
+/// is lower; `--merge M_T` outside [0, 0.5) and `--cleanup Q_T` outside (0, 1) are usage
+/// errors; `--cleanup` collapses edges after meshing and never lowers the minimum.
 #[test]
-fn merge_option_merges_and_checks_its_cut_off() {
+fn merge_options_merge_and_check_their_values() {
     let world = corpus("dxf/ezdxf_4_world.dxf");
     let d = tmp();
     let run = |extra: &[&str], name: &str| {
@@ -475,15 +476,29 @@ fn merge_option_merges_and_checks_its_cut_off() {
             .success();
         stats(&s)
     };
-    let (plain, merged) = (run(&[], "plain"), run(&["--merge"], "merged"));
-    assert!(merged["triangles"].as_u64() < plain["triangles"].as_u64());
-    assert!(merged["quality"]["q_min"].as_f64() >= plain["quality"]["q_min"].as_f64());
-    assert!(merged["times"]["merge"].as_f64().unwrap() > 0.0);
-    qd().arg(&world)
-        .args(["--merge", "1.5", "-o"])
-        .arg(d.path().join("x.msh"))
-        .assert()
-        .code(2);
+    let (plain, merged) = (
+        run(&["--no-merge", "--min-angle", "0"], "plain"),
+        run(&["--min-angle", "0"], "merged"),
+    );
+    assert!(merged["merge"]["merged"].as_u64().unwrap() > 0);
+    assert_eq!(plain["merge"]["merged"].as_u64().unwrap(), 0);
+    assert!(merged["quality"]["q_min"].as_f64() > plain["quality"]["q_min"].as_f64());
+    let cleaned = run(&["--no-merge", "--min-angle", "0", "--cleanup"], "cleaned");
+    assert!(cleaned["triangles"].as_u64() < plain["triangles"].as_u64());
+    assert!(cleaned["quality"]["q_min"].as_f64() >= plain["quality"]["q_min"].as_f64());
+    assert!(cleaned["times"]["cleanup"].as_f64().unwrap() > 0.0);
+    for bad in [
+        ["--merge", "0.5"],
+        ["--cleanup", "1.5"],
+        ["--min-angle", "50"],
+    ] {
+        qd().arg(&world)
+            .args(bad)
+            .arg("-o")
+            .arg(d.path().join("x.msh"))
+            .assert()
+            .code(2);
+    }
 }
 
 /// A STEP vertex meant at x = 0 but stored at -5.9e-14 sat a hair beside the root's

@@ -1,20 +1,21 @@
 //! Every DXF, DWG and SVG of `../shared/corpus` through the whole pipeline (import, heal,
-//! automatic sizes, mesh, and mesh with vertex merging): each either meshes — and both
-//! meshes pass the invariant checker —
+//! automatic sizes, mesh with the default warp merging, with the thesis's snap merging and
+//! without merging): each either meshes — and every mesh passes the invariant checker —
 //! or fails with an error; none panics. Files that once failed inside the engine (a
 //! vertex an ulp beside the root's bisector; a rounded corner drawn twice; a stroke outline
 //! piece shrunk to a point) must mesh.
 
 use qdconvert::check::sanity_check;
 use qdconvert::pipeline::{self, ConvertError, ConvertOptions};
+use qdconvert::quadtree::{MergeMode, MergeOptions};
 use std::path::{Path, PathBuf};
 
 fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus")
 }
 
-/// Meshes `path` with automatic sizes, plain and with vertex merging; both meshes must
-/// pass the invariant checker.
+/// Meshes `path` with automatic sizes, with warp merging (the default), snap merging and
+/// none; every mesh must pass the invariant checker.
 fn mesh_file(path: &Path) -> Result<usize, ConvertError> {
     let mut opts = ConvertOptions::default();
     let (d, t) = pipeline::import(path, &opts)?;
@@ -23,13 +24,24 @@ fn mesh_file(path: &Path) -> Result<usize, ConvertError> {
     if let Err(e) = sanity_check(&p.model, &c.mesh) {
         panic!("{}: mesh fails the invariant checker: {e}", path.display());
     }
-    opts.mesh.merge = Some(0.3);
-    let merged = pipeline::mesh_and_write(&p, None, &opts)?;
-    if let Err(e) = sanity_check(&p.model, &merged.mesh) {
-        panic!(
-            "{}: merged mesh fails the invariant checker: {e}",
-            path.display()
-        );
+    for (what, merge) in [
+        (
+            "snap-merged",
+            MergeOptions {
+                mode: MergeMode::Snap,
+                tolerance: 0.3,
+            },
+        ),
+        ("plain", MergeOptions::off()),
+    ] {
+        opts.mesh.partition.merge = merge;
+        let m = pipeline::mesh_and_write(&p, None, &opts)?;
+        if let Err(e) = sanity_check(&p.model, &m.mesh) {
+            panic!(
+                "{}: {what} mesh fails the invariant checker: {e}",
+                path.display()
+            );
+        }
     }
     Ok(c.mesh.triangles.len())
 }

@@ -4,6 +4,8 @@
 use qdconvert::check::sanity_check;
 use qdconvert::model::{Loop, Use};
 use qdconvert::model::{Mcp, Model, ModelBuilder};
+use qdconvert::quadtree::MergeOptions;
+use qdconvert::triangulate::RefineOptions;
 use qdconvert::{mesh_model, MeshOptions, Meshed};
 use qdconvert_geom::{Affine2, Curve, P2};
 
@@ -27,9 +29,13 @@ fn disk_in_box() -> Model {
     b.build().unwrap()
 }
 
+/// Every face at `depth`, with the plain method of the thesis's figures: no merging, no
+/// quality refinement.
 fn uniform(depth: u8) -> MeshOptions {
     let mut o = MeshOptions::default();
     o.partition.default_face_mcp = Some(Mcp::Depth(depth));
+    o.partition.merge = MergeOptions::off();
+    o.refine = RefineOptions::off();
     o
 }
 

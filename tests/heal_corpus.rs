@@ -13,15 +13,12 @@ fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus")
 }
 
-/// Reads a corpus file; `None` (with a note) when the corpus is not there.
-fn drawing(rel: &str) -> Option<Drawing> {
+/// Reads a corpus file; a missing file fails the test.
+fn drawing(rel: &str) -> Drawing {
     let path = corpus().join(rel);
-    if !path.exists() {
-        eprintln!("corpus file {} not found; skipped", path.display());
-        return None;
-    }
+    assert!(path.exists(), "corpus file {} not found", path.display());
     match read(&path, &ImportOptions::default()) {
-        Ok(d) => Some(d),
+        Ok(d) => d,
         Err(e) => panic!("{rel}: import failed: {e}"),
     }
 }
@@ -35,9 +32,7 @@ fn healed(d: &Drawing) -> Healed {
 
 #[test]
 fn spotistation_board_has_two_mounting_holes() {
-    let Some(d) = drawing("dxf/spotistation_edge-cuts.dxf") else {
-        return;
-    };
+    let d = drawing("dxf/spotistation_edge-cuts.dxf");
     let h = healed(&d);
     assert_eq!(h.model.faces.len(), 1, "{}", h.report.summary());
     assert_eq!(h.model.faces[0].holes.len(), 2);
@@ -51,9 +46,7 @@ fn spotistation_board_has_two_mounting_holes() {
 
 #[test]
 fn world_map_gaps_heal_into_closed_regions() {
-    let Some(d) = drawing("dxf/ezdxf_4_world.dxf") else {
-        return;
-    };
+    let d = drawing("dxf/ezdxf_4_world.dxf");
     let h = healed(&d);
     let r = &h.report;
     // 1881 of its 5744 line ends miss their neighbour by about 1e-6 (extent 27)
@@ -127,9 +120,7 @@ fn near_misses(d: &Drawing, lo: f64, hi: f64) -> Vec<(qdconvert_geom::P2, f64)> 
 
 #[test]
 fn flange_near_miss_joins_are_healed_and_reported() {
-    let Some(d) = drawing("dxf/qcad_flange.dxf") else {
-        return;
-    };
+    let d = drawing("dxf/qcad_flange.dxf");
     let h = healed(&d);
     let r = &h.report;
     // the gap tolerance is half the shortest curve, 0.108 mm
@@ -163,9 +154,7 @@ fn flange_near_miss_joins_are_healed_and_reported() {
 
 #[test]
 fn mc_12x31_profile_keeps_its_four_exact_arcs() {
-    let Some(d) = drawing("dxf/cq_MC_12x31.dxf") else {
-        return;
-    };
+    let d = drawing("dxf/cq_MC_12x31.dxf");
     let h = healed(&d);
     let m = &h.model;
     assert_eq!(m.faces.len(), 1, "{}", h.report.summary());
@@ -182,9 +171,7 @@ fn mc_12x31_profile_keeps_its_four_exact_arcs() {
 
 #[test]
 fn kicad_copper_plot_gives_copper_regions() {
-    let Some(d) = drawing("dxf/fabconvert_test2-F_Cu.dxf") else {
-        return;
-    };
+    let d = drawing("dxf/fabconvert_test2-F_Cu.dxf");
     let h = healed(&d);
     let m = &h.model;
     // two copper areas (two connected trace outlines), each with its two pad drills
@@ -211,9 +198,7 @@ fn kicad_copper_plot_gives_copper_regions() {
 
 #[test]
 fn evenodd_star_gives_its_five_points() {
-    let Some(d) = drawing("svg/resvg_fill-rule_evenodd.svg") else {
-        return;
-    };
+    let d = drawing("svg/resvg_fill-rule_evenodd.svg");
     let h = healed(&d);
     let m = &h.model;
     let star: Vec<_> = m
@@ -247,10 +232,7 @@ fn evenodd_star_gives_its_five_points() {
 #[test]
 fn corpus_sweep() {
     let root = corpus();
-    if !root.exists() {
-        eprintln!("corpus not found; skipped");
-        return;
-    }
+    assert!(root.exists(), "corpus {} not found", root.display());
     let mut files = Vec::new();
     for sub in ["dxf", "dwg", "svg"] {
         if let Ok(rd) = std::fs::read_dir(root.join(sub)) {

@@ -199,7 +199,7 @@ impl Mesh {
             #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(area2 > 0.0) {
                 return e(format!(
-                    "triangle {i} {t:?} is not counter-clockwise (2A = {area2})"
+                    "triangle {i} {t:?} at {a:?}, {b:?}, {c:?} is not counter-clockwise (2A = {area2})"
                 ));
             }
         }

@@ -142,12 +142,35 @@ pub struct ModelArgs {
     /// each side as a fraction of the model's size [default when given: 0.25].
     #[arg(long, value_name = "MARGIN", num_args = 0..=1, default_missing_value = "0.25", help_heading = "Regions")]
     pub exterior: Option<f64>,
-    /// Merge vertices of triangles whose quality Q is below Q_T (thesis §2.1.3): a free
-    /// node, or a crossing next to another node of its curve, is collapsed onto that
-    /// neighbour when that raises the minimum quality; model vertices never move [default
-    /// when given: 0.3].
-    #[arg(long, value_name = "Q_T", num_args = 0..=1, default_missing_value = "0.3", help_heading = "Mesh size")]
+    /// Merge tolerance m_t in [0, 0.5) (thesis §2.1.3, eq. 2.3): nodes closer than m_t
+    /// cell sides merge on the partition, before triangulation. With the default
+    /// --merge-mode warp a cell corner moves onto a nearby curve crossing or model vertex
+    /// and the boundary stays on the curves [default: 0.3; per entity: merge_tol in
+    /// --attrs].
+    #[arg(long, value_name = "M_T", help_heading = "Quality")]
     pub merge: Option<f64>,
+    /// The plain method: no merging (the thesis's figures without merges).
+    #[arg(long, conflicts_with = "merge", help_heading = "Quality")]
+    pub no_merge: bool,
+    /// How nodes merge: warp (cell corners move onto the boundary nodes; the boundary stays
+    /// exact) or snap (the thesis's Fig. 2.18: crossings and model vertices move onto cell
+    /// corners; the boundary moves by up to m_t cell sides).
+    #[arg(long, value_enum, default_value_t = MergeModeArg::Warp, help_heading = "Quality")]
+    pub merge_mode: MergeModeArg,
+    /// Refine the leaves whose triangles have an angle below DEG degrees, by Delaunay
+    /// refinement inside the cell (Steiner points; cell sides and chords split for both
+    /// neighbours); angles at sharp corners of the drawing stay; 0 turns it off [default:
+    /// 20].
+    #[arg(long, value_name = "DEG", help_heading = "Quality")]
+    pub min_angle: Option<f64>,
+    /// After meshing, collapse edges of triangles whose quality Q is below Q_T (a clean-up
+    /// on the finished mesh; model vertices never move) [default when given: 0.3].
+    #[arg(long, value_name = "Q_T", num_args = 0..=1, default_missing_value = "0.3", help_heading = "Quality")]
+    pub cleanup: Option<f64>,
+    /// Check the mesh with the invariant checker before writing it (conformity, curve
+    /// chains, areas, face topology); a failure is an internal error.
+    #[arg(long, help_heading = "Quality")]
+    pub check: bool,
     /// MCP of the exterior region (depth) with --exterior.
     #[arg(
         long,
@@ -244,6 +267,14 @@ pub struct WriteArgs {
     /// .gltf: binary buffer in a .bin file beside it instead of embedded.
     #[arg(long, help_heading = "Output")]
     pub gltf_sidecar: bool,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MergeModeArg {
+    /// Cell corners move onto nearby boundary nodes; the boundary stays exact.
+    Warp,
+    /// Boundary nodes move onto nearby cell corners (thesis Fig. 2.18).
+    Snap,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

@@ -5,8 +5,8 @@ mod inspect;
 
 use anyhow::{Context, Result};
 use args::{
-    Cli, Command, ConvertArgs, CoordsArg, ModelArgs, MshVersionArg, RegionsArg, StrokesArg,
-    WriteArgs,
+    Cli, Command, ConvertArgs, CoordsArg, MergeModeArg, ModelArgs, MshVersionArg, RegionsArg,
+    StrokesArg, WriteArgs,
 };
 use clap::{CommandFactory, Parser};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -14,6 +14,7 @@ use qdconvert::engine::MeshOptions;
 use qdconvert::heal::{HealOptions, RegionMode};
 use qdconvert::model::Mcp;
 use qdconvert::pipeline::{self, ConvertOptions, Sizing};
+use qdconvert::quadtree::{MergeMode, MergeOptions};
 use qdconvert_exporters::{Coordinates, Encoding, GltfBuffer, MshVersion, WriteOptions};
 use qdconvert_importers::{ImportOptions, PlaneChoice, StrokeMode};
 use rayon::prelude::*;
@@ -154,13 +155,38 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         return Err(usage("--partitions 0: at least 1"));
     }
     mesh.partitions = m.partitions;
-    if let Some(q) = m.merge {
-        if !(q > 0.0 && q < 1.0) {
+    if let Some(t) = m.merge {
+        if !(0.0..0.5).contains(&t) {
             return Err(usage(format!(
-                "--merge {q}: the quality cut-off must lie in (0, 1)"
+                "--merge {t}: the merge tolerance must lie in [0, 0.5)"
             )));
         }
-        mesh.merge = Some(q);
+        p.merge.tolerance = t;
+    }
+    p.merge.mode = match m.merge_mode {
+        MergeModeArg::Warp => MergeMode::Warp,
+        MergeModeArg::Snap => MergeMode::Snap,
+    };
+    if m.no_merge {
+        p.merge = MergeOptions::off();
+    }
+    if let Some(q) = m.cleanup {
+        if !(q > 0.0 && q < 1.0) {
+            return Err(usage(format!(
+                "--cleanup {q}: the quality cut-off must lie in (0, 1)"
+            )));
+        }
+        mesh.cleanup = Some(q);
+    }
+    mesh.check = m.check;
+    if let Some(a) = m.min_angle {
+        mesh.refine.min_angle = a;
+        if a == 0.0 {
+            mesh.refine = qdconvert::triangulate::RefineOptions::off();
+        }
+        mesh.refine
+            .validate()
+            .map_err(|e| usage(format!("--min-angle {a}: {e}")))?;
     }
     let attrs = match &m.attrs {
         Some(path) => {
@@ -679,8 +705,8 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
     t.push((
         "times (s)".to_string(),
         format!(
-            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, merge {:.3}, classify {:.3}, write {:.3}",
-            tm.import, tm.heal, tm.partition, tm.triangulate, tm.merge, tm.classify, tm.write
+            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, clean-up {:.3}, classify {:.3}, write {:.3}",
+            tm.import, tm.heal, tm.partition, tm.triangulate, tm.cleanup, tm.classify, tm.write
         ),
     ));
     t

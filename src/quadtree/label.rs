@@ -1,7 +1,8 @@
 //! Classification of chord-free leaves (thesis §2.1.1.5): each gets the label of the face
 //! (or the exterior) its interior lies in, by propagation across shared sides from the
 //! leaves whose label is known, locating a point of the shared side among a boundary
-//! cell's chords.
+//! cell's chords. A leaf that no located neighbour reaches is an error
+//! ([`PartitionError::Unlabelled`]), never a guess.
 
 use super::{on_segment, Dir, Label, Piece, Tree, DIRS};
 use crate::quadtree::PartitionError;
@@ -64,9 +65,16 @@ impl Tree {
                 }
             }
         }
-        // components touching nothing (a model without edges)
+        // a component of chord-free leaves touching no chord is the exterior only when the
+        // model has no chords at all; otherwise a leaf left unlabelled is one whose location
+        // failed, and guessing would drop or add material without a word
+        let any_chords = chordy.iter().any(|&b| b);
         for (k, &c) in leaves.iter().enumerate() {
             if !chordy[k] && self.cells[c as usize].label == Label::Unknown {
+                if any_chords {
+                    let m = self.frame.to_model(self.cell_box(c).center());
+                    return Err(PartitionError::Unlabelled { x: m.x, y: m.y });
+                }
                 self.cells[c as usize].label = Label::Exterior;
             }
         }

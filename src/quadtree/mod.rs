@@ -79,17 +79,28 @@
 //! pieces of model faces inside the cell, each labelled with its model face. Uniform blocks
 //! hold no geometry at all: every implicit leaf is empty and lies in the block's face.
 
+mod cell;
+mod frame;
+mod inherit;
+mod key;
 mod label;
+pub mod merge;
+mod partition;
+mod registry;
 mod simple;
 mod split;
+mod splits;
 
-use crate::model::{Mcp, Model, Side};
-use qdconvert_geom::{Affine2, BBox, Curve, P2};
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+pub(crate) use cell::*;
+pub use frame::Frame;
+pub(crate) use frame::*;
+use inherit::Effective;
+pub(crate) use key::*;
+pub use merge::{MergeMode, MergeOptions, MergeReport};
+pub(crate) use registry::Slot;
 
-/// Sentinel for "no cell".
-pub(crate) const NONE: u32 = u32::MAX;
+use crate::model::{Mcp, Model};
+use qdconvert_geom::{BBox, Curve, P2};
 
 /// Options of the partition. Defaults in brackets.
 #[derive(Clone, Debug, PartialEq)]
@@ -110,6 +121,8 @@ pub struct PartitionOptions {
     pub default_vertex_mcp: Option<Mcp>,
     /// MCP of the exterior region, when it is meshed [depth 0].
     pub exterior_mcp: Option<Mcp>,
+    /// Node merging on the finished partition (thesis §2.1.3, [`merge`]) [warp, m_t 0.3].
+    pub merge: MergeOptions,
 }
 
 impl Default for PartitionOptions {
@@ -122,6 +135,7 @@ impl Default for PartitionOptions {
             default_edge_mcp: None,
             default_vertex_mcp: None,
             exterior_mcp: None,
+            merge: MergeOptions::default(),
         }
     }
 }
@@ -154,203 +168,25 @@ pub enum PartitionError {
         /// Location.
         y: f64,
     },
+    /// A chord-free leaf could not be located in any face or the exterior (a bug; please
+    /// report it).
+    #[error(
+        "internal error: the cell at ({x}, {y}) could not be located among the model's \
+         curves, so it is neither inside nor outside a face; please report this with the input"
+    )]
+    Unlabelled {
+        /// Location, model units.
+        x: f64,
+        /// Location, model units.
+        y: f64,
+    },
     /// Invalid options.
     #[error("invalid partition option: {0}")]
     Options(String),
 }
 
-/// What a special node is, in order of priority (a node that is several things is the
-/// first). Grid points that are no special node are quadtree corners.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum NodeKind {
-    /// A model vertex.
-    Vertex(u32),
-    /// A point on a model edge at parameter `t` (a crossing or an extra curve node).
-    OnEdge(u32, f64),
-}
-
-/// A node name (see the module doc): a grid point `(i, j)` of the `2^max_depth` lattice, a
-/// special node (index into [`Tree::nodes`]), or a node local to one leaf.
-pub(crate) type Key = u64;
-
-const TAG_SHIFT: u32 = 62;
-const TAG_SPECIAL: u64 = 1 << TAG_SHIFT;
-const TAG_LOCAL: u64 = 2 << TAG_SHIFT;
-const PAYLOAD: u64 = (1 << TAG_SHIFT) - 1;
-
-/// Key of the lattice point `(i, j)` (both at most `2^29`).
-#[inline]
-pub(crate) fn corner_key(i: u32, j: u32) -> Key {
-    ((i as u64) << 31) | j as u64
-}
-
-/// Key of special node `n`.
-#[inline]
-pub(crate) fn special_key(n: u32) -> Key {
-    TAG_SPECIAL | n as u64
-}
-
-/// Key of the `k`-th local node (`k < 16`) of the leaf at position `leaf` in the leaf order.
-#[inline]
-pub(crate) fn local_key(leaf: u32, k: u32) -> Key {
-    TAG_LOCAL | ((leaf as u64) << 4) | k as u64
-}
-
-/// What a key names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum KeyKind {
-    /// Lattice point `(i, j)`.
-    Corner(u32, u32),
-    /// Special node index.
-    Special(u32),
-    /// Local node `k` of the leaf at position `leaf`.
-    Local(u32, u32),
-}
-
-/// Decodes a key.
-#[inline]
-pub(crate) fn key_kind(k: Key) -> KeyKind {
-    match k >> TAG_SHIFT {
-        0 => KeyKind::Corner((k >> 31) as u32, (k & ((1 << 31) - 1)) as u32),
-        1 => KeyKind::Special((k & PAYLOAD) as u32),
-        _ => KeyKind::Local(((k & PAYLOAD) >> 4) as u32, (k & 15) as u32),
-    }
-}
-
-/// A piece of a model edge inside one cell: the parameter interval `[ta, tb]` of edge
-/// `edge`, from node `a` to node `b` (special node indices).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Piece {
-    pub edge: u32,
-    pub ta: f64,
-    pub tb: f64,
-    pub a: u32,
-    pub b: u32,
-    /// Bit 0: the piece lies on the vertical line through its ends (both ends and its
-    /// middle share x); bit 1: on the horizontal line (they share y).
-    pub line: u8,
-}
-
-/// What a leaf holds.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct Content {
-    pub pieces: Vec<Piece>,
-    /// Model vertices in the closed cell.
-    pub vertices: Vec<u32>,
-    /// Refinement points in the closed cell.
-    pub refine: Vec<u32>,
-}
-
-impl Content {
-    fn is_empty(&self) -> bool {
-        self.pieces.is_empty() && self.vertices.is_empty() && self.refine.is_empty()
-    }
-}
-
-/// The label of a leaf's interior (for leaves without chords).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Label {
-    Unknown,
-    Exterior,
-    Face(u32),
-}
-
-impl From<Side> for Label {
-    fn from(s: Side) -> Label {
-        match s {
-            Side::Exterior => Label::Exterior,
-            Side::Face(f) => Label::Face(f.0),
-        }
-    }
-}
-
-/// A materialised cell of the tree.
-#[derive(Clone, Debug)]
-pub(crate) struct Cell {
-    pub ix: u32,
-    pub iy: u32,
-    pub parent: u32,
-    /// First of four consecutive children, or NONE for a leaf.
-    pub children: u32,
-    pub depth: u8,
-    /// For a leaf: the depth of its leaves — its own depth for an ordinary leaf, deeper for
-    /// a uniform block standing for its complete subtree.
-    pub target: u8,
-    /// After the partition: the leaf is empty (no content, touches no special node), so it
-    /// and every implicit leaf of its block are meshed from templates.
-    pub empty: bool,
-    pub label: Label,
-    pub content: Option<Box<Content>>,
-}
-
-impl Cell {
-    pub fn is_leaf(&self) -> bool {
-        self.children == NONE
-    }
-}
-
-/// The unit frame: model point `p` maps to `(p - origin) / side`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Frame {
-    /// Lower-left corner of the root cell, model units.
-    pub origin: P2,
-    /// Side of the root cell, model units.
-    pub side: f64,
-}
-
-impl Frame {
-    /// Model → unit frame.
-    pub fn to_unit(&self) -> Affine2 {
-        let s = 1.0 / self.side;
-        Affine2::scale(s, s).then_after(&Affine2::translate(-self.origin.x, -self.origin.y))
-    }
-    /// Unit frame → model coordinates.
-    #[inline]
-    pub fn to_model(&self, p: P2) -> P2 {
-        P2::new(
-            self.origin.x + p.x * self.side,
-            self.origin.y + p.y * self.side,
-        )
-    }
-}
-
-/// Side directions: west, east, south, north.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Dir {
-    W = 0,
-    E = 1,
-    S = 2,
-    N = 3,
-}
-
-pub(crate) const DIRS: [Dir; 4] = [Dir::W, Dir::E, Dir::S, Dir::N];
-
-/// A small multiplicative hasher for the node and line tables (keys are exact float bits).
-#[derive(Default, Clone, Copy)]
-pub(crate) struct FastHasher(u64);
-
-impl Hasher for FastHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
-        }
-    }
-    #[inline]
-    fn write_u8(&mut self, x: u8) {
-        self.write_u64(x as u64);
-    }
-    #[inline]
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(26) ^ x).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    }
-}
-
-pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
-
 /// The partitioned model: the tree, its special nodes and the per-leaf geometry.
+#[derive(Clone)]
 pub struct Tree {
     pub(crate) frame: Frame,
     pub(crate) cells: Vec<Cell>,
@@ -380,6 +216,22 @@ pub struct Tree {
     dirty: Vec<u32>,
     /// Leaves in Z order (after the partition).
     pub(crate) leaf_order: Vec<u32>,
+    /// Per edge and per vertex: effective merge tolerance m_t (0: never merged).
+    edge_mt: Vec<f64>,
+    /// Per edge: the fewest pieces it may keep when short pieces collapse (3 for a closed
+    /// edge, 2 for a curved one, 1 for a straight segment), so no loop degenerates.
+    edge_min_pieces: Vec<u32>,
+    vertex_mt: Vec<f64>,
+    /// Lattice nodes merged with a special node on the finished partition (see [`merge`]):
+    /// lattice key → special node; and the reverse.
+    pub(crate) merged: FastMap<Key, u32>,
+    pub(crate) merge_target: FastMap<u32, Key>,
+    /// Crossings collapsed into the next node of their edge (warp mode), and the nodes
+    /// that took their place on a grid line (with how many places).
+    pub(crate) collapsed: FastMap<u32, u32>,
+    pub(crate) slot_nodes: FastMap<u32, u32>,
+    /// What merging did.
+    pub(crate) merge_report: MergeReport,
 }
 
 impl Tree {
@@ -408,10 +260,12 @@ impl Tree {
                 opts.margin
             )));
         }
+        opts.merge.validate().map_err(PartitionError::Options)?;
         let mut t = Tree::new(model, opts, exterior);
         t.partition()?;
         t.finish_lines();
         t.finish_blocks();
+        t.merge_nodes();
         t.leaf_order = t.leaves();
         Ok(t)
     }
@@ -422,45 +276,13 @@ impl Tree {
         let to_unit = frame.to_unit();
         let curves: Vec<Curve> = model.curves.iter().map(|c| c.transform(&to_unit)).collect();
         let md = opts.max_depth;
-        let d = |m: Option<Mcp>| m.map_or(0, |m| m.depth(frame.side, md));
-        // Effective MCPs with inheritance (§2.1.1.2).
-        let face_mcp: Vec<u8> = model
-            .faces
-            .iter()
-            .map(|f| d(f.attrs.mcp.or(opts.default_face_mcp)))
-            .collect();
-        let side_mcp = |s: Side| match s {
-            Side::Face(f) => face_mcp[f.0 as usize],
-            Side::Exterior => 0,
-        };
-        let edge_mcp: Vec<u8> = model
-            .edges
-            .iter()
-            .zip(&model.sides)
-            .map(|(e, s)| {
-                d(e.attrs.mcp.or(opts.default_edge_mcp))
-                    .max(side_mcp(s[0]))
-                    .max(side_mcp(s[1]))
-            })
-            .collect();
-        let mut vertex_mcp: Vec<u8> = model
-            .vertices
-            .iter()
-            .map(|v| d(v.attrs.mcp.or(opts.default_vertex_mcp)))
-            .collect();
-        for (i, e) in model.edges.iter().enumerate() {
-            for v in [e.start, e.end] {
-                let m = &mut vertex_mcp[v.0 as usize];
-                *m = (*m).max(edge_mcp[i]);
-            }
-        }
-        for (fi, f) in model.faces.iter().enumerate() {
-            for v in &f.embedded_vertices {
-                let m = &mut vertex_mcp[v.0 as usize];
-                *m = (*m).max(face_mcp[fi]);
-            }
-        }
-        let exterior_mcp = if exterior { d(opts.exterior_mcp) } else { 0 };
+        let Effective {
+            face: face_mcp,
+            edge: edge_mcp,
+            vertex: vertex_mcp,
+            exterior: exterior_mcp,
+        } = Effective::of(model, opts, frame.side, exterior);
+        let (edge_mt, vertex_mt) = inherit::merge_tolerances(model, &opts.merge);
         let mut t = Tree {
             frame,
             cells: Vec::new(),
@@ -493,6 +315,26 @@ impl Tree {
             lines: FastMap::default(),
             dirty: Vec::new(),
             leaf_order: Vec::new(),
+            edge_mt,
+            edge_min_pieces: model
+                .edges
+                .iter()
+                .map(|e| {
+                    if e.start == e.end {
+                        3
+                    } else if matches!(model.curves[e.curve.0 as usize], Curve::Line(_)) {
+                        1
+                    } else {
+                        2
+                    }
+                })
+                .collect(),
+            vertex_mt,
+            merged: FastMap::default(),
+            merge_target: FastMap::default(),
+            collapsed: FastMap::default(),
+            slot_nodes: FastMap::default(),
+            merge_report: MergeReport::default(),
         };
         for (i, v) in model.vertices.iter().enumerate() {
             let p = snap_to_lattice(clamp_unit(to_unit.apply(v.pos)), md);
@@ -701,287 +543,6 @@ impl Tree {
         !nc.is_leaf() || nc.target > self.cells[c as usize].target
     }
 
-    /// Splits leaf `c` into four, splitting coarser neighbouring leaves first (Algorithm
-    /// 3; a uniform block whose implicit leaves are too coarse is expanded towards `c`) and
-    /// distributing its content (Algorithm 2). Returns the first child.
-    pub(crate) fn split(&mut self, c: u32) -> Result<u32, PartitionError> {
-        debug_assert!(self.cells[c as usize].is_leaf());
-        let depth = self.cells[c as usize].depth;
-        for dir in DIRS {
-            while let Some(n) = self.neighbor_ge(c, dir) {
-                let nc = &self.cells[n as usize];
-                if !nc.is_leaf() || nc.target >= depth {
-                    break;
-                }
-                if nc.target > nc.depth {
-                    self.expand(n);
-                } else {
-                    self.split(n)?;
-                    break;
-                }
-            }
-        }
-        let bb = self.cell_box(c);
-        let (cx, cy) = (0.5 * (bb.min.x + bb.max.x), 0.5 * (bb.min.y + bb.max.y));
-        let inherit = !self.has_chords(c);
-        let content = self.cells[c as usize].content.take();
-        let label = if inherit {
-            self.cells[c as usize].label
-        } else {
-            Label::Unknown
-        };
-        let first = self.cells.len() as u32;
-        let (pix, piy) = (self.cells[c as usize].ix, self.cells[c as usize].iy);
-        for k in 0..4u32 {
-            let (dx, dy) = (k & 1, k >> 1);
-            self.cells.push(Cell {
-                ix: pix * 2 + dx,
-                iy: piy * 2 + dy,
-                parent: c,
-                children: NONE,
-                depth: depth + 1,
-                target: depth + 1,
-                empty: false,
-                label,
-                content: None,
-            });
-        }
-        self.cells[c as usize].children = first;
-        self.dirty.extend(first..first + 4);
-        if let Some(content) = content {
-            let mut kids: [Content; 4] = Default::default();
-            let inside = |p: P2, k: usize| {
-                let (dx, dy) = (k & 1, k >> 1);
-                let okx = if dx == 0 { p.x <= cx } else { p.x >= cx };
-                let oky = if dy == 0 { p.y <= cy } else { p.y >= cy };
-                okx && oky && bb.contains(p)
-            };
-            for &v in &content.vertices {
-                let p = self.nodes[self.vertex_node[v as usize] as usize];
-                for (k, kid) in kids.iter_mut().enumerate() {
-                    if inside(p, k) {
-                        kid.vertices.push(v);
-                    }
-                }
-            }
-            for &r in &content.refine {
-                let p = self.refine_at[r as usize];
-                for (k, kid) in kids.iter_mut().enumerate() {
-                    if inside(p, k) {
-                        kid.refine.push(r);
-                    }
-                }
-            }
-            for piece in &content.pieces {
-                // vertical bisector, then horizontal
-                for (h, side_x) in self.split_piece(piece, qdconvert_geom::Axis::X, cx, &bb)? {
-                    for (q, side_y) in self.split_piece(&h, qdconvert_geom::Axis::Y, cy, &bb)? {
-                        for (k, kid) in kids.iter_mut().enumerate() {
-                            let (dx, dy) = ((k & 1) as i8, (k >> 1) as i8);
-                            let okx = side_x == 0 || (side_x < 0) == (dx == 0);
-                            let oky = side_y == 0 || (side_y < 0) == (dy == 0);
-                            if okx && oky {
-                                kid.pieces.push(q);
-                            }
-                        }
-                    }
-                }
-            }
-            for (k, kid) in kids.into_iter().enumerate() {
-                if !kid.is_empty() {
-                    self.cells[first as usize + k].content = Some(Box::new(kid));
-                }
-            }
-        }
-        Ok(first)
-    }
-
-    /// Materialises one level of uniform block `b`: four blocks (or ordinary leaves) with
-    /// the same target and label. The final tree does not change.
-    fn expand(&mut self, b: u32) {
-        let cell = &self.cells[b as usize];
-        debug_assert!(cell.is_leaf() && cell.content.is_none() && cell.target > cell.depth);
-        let (ix, iy, depth, target, label, empty) = (
-            cell.ix,
-            cell.iy,
-            cell.depth,
-            cell.target,
-            cell.label,
-            cell.empty,
-        );
-        let first = self.cells.len() as u32;
-        for k in 0..4u32 {
-            self.cells.push(Cell {
-                ix: ix * 2 + (k & 1),
-                iy: iy * 2 + (k >> 1),
-                parent: b,
-                children: NONE,
-                depth: depth + 1,
-                target,
-                empty,
-                label,
-                content: None,
-            });
-        }
-        self.cells[b as usize].children = first;
-    }
-
-    /// Leaves in Z order.
-    pub(crate) fn leaves(&self) -> Vec<u32> {
-        let mut out = Vec::new();
-        let mut stack = vec![0u32];
-        while let Some(c) = stack.pop() {
-            let cell = &self.cells[c as usize];
-            if cell.is_leaf() {
-                out.push(c);
-            } else {
-                for k in (0..4).rev() {
-                    stack.push(cell.children + k);
-                }
-            }
-        }
-        out
-    }
-
-    /// Depth a leaf must reach because of the vertices, edges and refinement points it
-    /// holds, and the face its interior belongs to.
-    fn required_depth(&self, c: u32) -> u8 {
-        let cell = &self.cells[c as usize];
-        let mut d = match cell.label {
-            Label::Face(f) => self.face_mcp[f as usize],
-            Label::Exterior => self.exterior_mcp,
-            Label::Unknown => 0,
-        };
-        if let Some(ct) = &cell.content {
-            for p in &ct.pieces {
-                d = d.max(self.edge_mcp[p.edge as usize]);
-            }
-            for &v in &ct.vertices {
-                d = d.max(self.vertex_mcp[v as usize]);
-            }
-            for &r in &ct.refine {
-                d = d.max(self.refine_mcp[r as usize]);
-            }
-        }
-        d.min(self.opts.max_depth)
-    }
-
-    /// The whole partition: MCP and simplicity refinement, labels, face refinement (as
-    /// uniform blocks where the leaf is empty), until stable; then extra curve nodes where
-    /// the depth limit was reached.
-    fn partition(&mut self) -> Result<(), PartitionError> {
-        self.dirty = vec![0];
-        loop {
-            // 1. refine every new leaf to its required depth and until simple
-            while let Some(c) = self.dirty.pop() {
-                let cell = &self.cells[c as usize];
-                if !cell.is_leaf() || cell.target > cell.depth {
-                    continue; // split meanwhile (its children are queued), or a block
-                }
-                let depth = cell.depth;
-                let has_content = cell.content.is_some();
-                if depth < self.required_depth(c)
-                    || (has_content && depth < self.opts.max_depth && !self.is_simple(c))
-                {
-                    self.split(c)?;
-                }
-            }
-            // 2. labels of chord-free leaves
-            self.label_leaves()?;
-            // 3. face (and exterior) refinement of labelled leaves: empty leaves become
-            //    uniform blocks, the others are split (their children inherit the label)
-            let mut blocks = Vec::new();
-            for c in self.leaves() {
-                let mut stack = vec![c];
-                while let Some(c) = stack.pop() {
-                    let cell = &self.cells[c as usize];
-                    if !cell.is_leaf() {
-                        continue;
-                    }
-                    let req = self.required_depth(c);
-                    if cell.target >= req {
-                        continue;
-                    }
-                    if cell.content.is_none() && cell.label != Label::Unknown {
-                        self.cells[c as usize].target = req;
-                        blocks.push((c, req));
-                    } else {
-                        let ch = self.split(c)?;
-                        stack.extend(ch..ch + 4);
-                    }
-                }
-            }
-            // 4. balance around the new blocks
-            let mut scratch = Vec::new();
-            for (b, target) in blocks {
-                self.balance_block(b, target, &mut scratch)?;
-            }
-            if self.dirty.is_empty() {
-                break;
-            }
-        }
-        self.fix_at_depth_limit()
-    }
-
-    /// Refines the leaves across the sides of the region of block `b` (which may have been
-    /// expanded meanwhile) until they are at least `target − 1` deep, as splitting the
-    /// region down to its target would.
-    fn balance_block(
-        &mut self,
-        b: u32,
-        target: u8,
-        scratch: &mut Vec<u32>,
-    ) -> Result<(), PartitionError> {
-        let need = target.saturating_sub(1);
-        for dir in DIRS {
-            let Some(n) = self.neighbor_ge(b, dir) else {
-                continue;
-            };
-            let pair = match dir {
-                Dir::W => [1, 3],
-                Dir::E => [0, 2],
-                Dir::S => [2, 3],
-                Dir::N => [0, 1],
-            };
-            scratch.clear();
-            scratch.push(n);
-            while let Some(x) = scratch.pop() {
-                let cx = &self.cells[x as usize];
-                if !cx.is_leaf() {
-                    if cx.depth < self.cells[b as usize].depth {
-                        // a larger cell was split: only its children along b's side matter
-                        let bb = self.cell_box(b);
-                        for k in pair {
-                            let y = cx.children + k;
-                            let yb = self.cell_box(y);
-                            let overlap = match dir {
-                                Dir::W | Dir::E => yb.min.y < bb.max.y && yb.max.y > bb.min.y,
-                                Dir::S | Dir::N => yb.min.x < bb.max.x && yb.max.x > bb.min.x,
-                            };
-                            if overlap {
-                                scratch.push(y);
-                            }
-                        }
-                    } else {
-                        scratch.push(cx.children + pair[0]);
-                        scratch.push(cx.children + pair[1]);
-                    }
-                    continue;
-                }
-                if cx.target >= need {
-                    continue;
-                }
-                if cx.target > cx.depth {
-                    self.expand(x);
-                } else {
-                    self.split(x)?;
-                }
-                scratch.push(x);
-            }
-        }
-        Ok(())
-    }
-
     /// True when the leaf has a piece that does not run along one of its sides.
     pub(crate) fn has_chords(&self, c: u32) -> bool {
         match &self.cells[c as usize].content {
@@ -1037,200 +598,6 @@ impl Tree {
         None
     }
 
-    /// Registers every special node lying on a dyadic grid line, for perimeter queries.
-    fn finish_lines(&mut self) {
-        let scale = (1u64 << self.opts.max_depth.max(1)) as f64;
-        let dyadic = |v: f64| (0.0..=1.0).contains(&v) && (v * scale).fract() == 0.0;
-        let mut lines: FastMap<(u8, u64), Vec<(f64, u32)>> = FastMap::default();
-        for (i, p) in self.nodes.iter().enumerate() {
-            if dyadic(p.x) {
-                lines
-                    .entry((0, p.x.to_bits()))
-                    .or_default()
-                    .push((p.y, i as u32));
-            }
-            if dyadic(p.y) {
-                lines
-                    .entry((1, p.y.to_bits()))
-                    .or_default()
-                    .push((p.x, i as u32));
-            }
-        }
-        for v in lines.values_mut() {
-            v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        }
-        self.lines = lines;
-    }
-
-    /// Special nodes on the grid line `axis = v` (0: x = v, 1: y = v) with position along
-    /// it in `[lo, hi]`.
-    pub(crate) fn specials_on(&self, axis: u8, v: f64, lo: f64, hi: f64) -> &[(f64, u32)] {
-        let Some(line) = self.lines.get(&(axis, v.to_bits())) else {
-            return &[];
-        };
-        let start = line.partition_point(|e| e.0 < lo);
-        let end = line.partition_point(|e| e.0 <= hi);
-        &line[start..end]
-    }
-
-    /// True when a special node lies on the closed boundary of cell `c`.
-    fn touches_special(&self, c: u32) -> bool {
-        let bb = self.cell_box(c);
-        !self.specials_on(1, bb.min.y, bb.min.x, bb.max.x).is_empty()
-            || !self.specials_on(1, bb.max.y, bb.min.x, bb.max.x).is_empty()
-            || !self.specials_on(0, bb.min.x, bb.min.y, bb.max.y).is_empty()
-            || !self.specials_on(0, bb.max.x, bb.min.y, bb.max.y).is_empty()
-    }
-
-    /// Marks the empty leaves: blocks touching a special node are expanded until the leaf
-    /// touching it is an ordinary leaf (which is then not empty); then sibling blocks with
-    /// the same label and target merge into their parent, bottom-up.
-    fn finish_blocks(&mut self) {
-        let mut stack: Vec<u32> = self
-            .leaves()
-            .into_iter()
-            .filter(|&c| self.cells[c as usize].content.is_none())
-            .collect();
-        while let Some(c) = stack.pop() {
-            if self.touches_special(c) {
-                let cell = &self.cells[c as usize];
-                if cell.target > cell.depth {
-                    self.expand(c);
-                    let ch = self.cells[c as usize].children;
-                    stack.extend(ch..ch + 4);
-                } else {
-                    self.cells[c as usize].empty = false;
-                }
-            } else {
-                self.cells[c as usize].empty = true;
-            }
-        }
-        // Children always come after their parent: a reverse sweep is bottom-up.
-        for p in (0..self.cells.len()).rev() {
-            let ch = self.cells[p].children;
-            if ch == NONE {
-                continue;
-            }
-            let first = &self.cells[ch as usize];
-            let (label, target) = (first.label, first.target);
-            let mergeable = (ch..ch + 4).all(|k| {
-                let c = &self.cells[k as usize];
-                c.is_leaf() && c.empty && c.label == label && c.target == target
-            });
-            if mergeable {
-                let cell = &mut self.cells[p];
-                cell.children = NONE;
-                cell.target = target;
-                cell.label = label;
-                cell.empty = true;
-                cell.content = None;
-            }
-        }
-    }
-
-    /// Nodes on the perimeter of a materialised leaf, counter-clockwise from its lower-left
-    /// corner, as keys with their positions (appended to `out`).
-    pub(crate) fn perimeter(&self, c: u32, out: &mut Vec<(Key, P2)>) {
-        let cell = &self.cells[c as usize];
-        let md = self.opts.max_depth;
-        let sh = md - cell.depth;
-        let (i0, j0) = (cell.ix << sh, cell.iy << sh);
-        let w = 1u32 << sh;
-        let bb = self.cell_box(c);
-        let (xm, ym) = (0.5 * (bb.min.x + bb.max.x), 0.5 * (bb.min.y + bb.max.y));
-        // (axis of the side line, its coordinate, from, to, grid start, grid mid, dir)
-        let sides = [
-            (
-                1u8,
-                bb.min.y,
-                bb.min.x,
-                bb.max.x,
-                (i0, j0),
-                (i0 + w / 2, j0),
-                Dir::S,
-            ),
-            (
-                0u8,
-                bb.max.x,
-                bb.min.y,
-                bb.max.y,
-                (i0 + w, j0),
-                (i0 + w, j0 + w / 2),
-                Dir::E,
-            ),
-            (
-                1u8,
-                bb.max.y,
-                bb.max.x,
-                bb.min.x,
-                (i0 + w, j0 + w),
-                (i0 + w / 2, j0 + w),
-                Dir::N,
-            ),
-            (
-                0u8,
-                bb.min.x,
-                bb.max.y,
-                bb.min.y,
-                (i0, j0 + w),
-                (i0, j0 + w / 2),
-                Dir::W,
-            ),
-        ];
-        for (axis, v, from, to, start, mid, dir) in sides {
-            let (lo, hi) = if from < to { (from, to) } else { (to, from) };
-            let line = self.specials_on(axis, v, lo, hi);
-            let at = |along: f64| {
-                if axis == 0 {
-                    P2::new(v, along)
-                } else {
-                    P2::new(along, v)
-                }
-            };
-            let mid_along = if axis == 0 { ym } else { xm };
-            let has_mid = w > 1 && self.finer_across(c, dir);
-            let mut mid_done = !has_mid;
-            let emit_mid = |out: &mut Vec<(Key, P2)>| {
-                out.push((corner_key(mid.0, mid.1), at(mid_along)));
-            };
-            // the start corner, then the nodes strictly inside the side, in walking order
-            let start_special = if from < to {
-                line.first().filter(|e| e.0 == from)
-            } else {
-                line.last().filter(|e| e.0 == from)
-            };
-            match start_special {
-                Some(&(_, n)) => out.push((special_key(n), self.nodes[n as usize])),
-                None => out.push((corner_key(start.0, start.1), at(from))),
-            }
-            let inner = |e: &&(f64, u32)| e.0 > lo && e.0 < hi;
-            if from < to {
-                for e in line.iter().filter(inner) {
-                    if !mid_done && e.0 >= mid_along {
-                        if e.0 > mid_along {
-                            emit_mid(out);
-                        }
-                        mid_done = true;
-                    }
-                    out.push((special_key(e.1), self.nodes[e.1 as usize]));
-                }
-            } else {
-                for e in line.iter().rev().filter(inner) {
-                    if !mid_done && e.0 <= mid_along {
-                        if e.0 < mid_along {
-                            emit_mid(out);
-                        }
-                        mid_done = true;
-                    }
-                    out.push((special_key(e.1), self.nodes[e.1 as usize]));
-                }
-            }
-            if !mid_done {
-                emit_mid(out);
-            }
-        }
-    }
-
     /// Model vertices strictly inside a leaf, and extra curve nodes strictly inside, as
     /// special node indices.
     pub(crate) fn interior_nodes(&self, c: u32) -> Vec<u32> {
@@ -1251,6 +618,11 @@ impl Tree {
                     }
                 }
             }
+        }
+        if !self.merge_target.is_empty() || !self.slot_nodes.is_empty() {
+            // a node a lattice node merged with, or that took a crossing's place on a grid
+            // line, is on the perimeter
+            out.retain(|n| !self.merge_target.contains_key(n) && !self.slot_nodes.contains_key(n));
         }
         out.sort_unstable();
         out.dedup();
@@ -1307,66 +679,5 @@ impl Tree {
     /// The unit frame of the root cell.
     pub fn frame(&self) -> Frame {
         self.frame
-    }
-}
-
-/// Side of a cell at `depth` in the unit frame.
-#[inline]
-pub(crate) fn cell_side(depth: u8) -> f64 {
-    1.0 / (1u64 << depth) as f64
-}
-
-fn clamp_unit(p: P2) -> P2 {
-    P2::new(p.x.clamp(0.0, 1.0), p.y.clamp(0.0, 1.0))
-}
-
-/// How far (unit frame) a model vertex may lie from a lattice line and be put on it:
-/// 2^-40, 9.1e-13 of the root side — rounding in the source file and in the mapping (in
-/// `step/gmsh_t20_data.step` a vertex at x = -5.9e-14 meant as 0 sits 8e-14 of the root
-/// side beside the root's bisector, whose centre is 2.4e-12 off 0 because Open CASCADE's
-/// box is not quite symmetric), far below any tolerance a drawing means.
-pub(crate) const LATTICE_SNAP: f64 = 1.0 / (1u64 << 40) as f64;
-
-/// A unit-frame position with each coordinate that lies within [`LATTICE_SNAP`] of a grid
-/// line of the `2^max_depth` lattice put exactly on it. Otherwise a vertex a hair beside a
-/// bisector makes a curve ending there cross the bisector just before its end: a crossing
-/// node a hair from the vertex, and a sliver (or, an ulp away, a pair no depth separates).
-/// On the line, the vertex is the crossing (ends on a cell side are compared exactly, and
-/// roots within [`LATTICE_SNAP`] of such an end are that end).
-fn snap_to_lattice(p: P2, max_depth: u8) -> P2 {
-    let n = (1u64 << max_depth) as f64;
-    let snap = |x: f64| {
-        let g = (x * n).round() / n;
-        if (x - g).abs() <= LATTICE_SNAP {
-            g
-        } else {
-            x
-        }
-    };
-    P2::new(snap(p.x), snap(p.y))
-}
-
-/// True when `p` lies on the closed segment `ab` (exactly).
-pub(crate) fn on_segment(a: P2, b: P2, p: P2) -> bool {
-    crate::predicates::orient(a, b, p) == 0.0
-        && p.x >= a.x.min(b.x)
-        && p.x <= a.x.max(b.x)
-        && p.y >= a.y.min(b.y)
-        && p.y <= a.y.max(b.y)
-}
-
-/// The root cell: a square centred on the model's box, its side the larger extent plus
-/// the margin on each side.
-fn root_frame(bb: &BBox, margin: f64) -> Frame {
-    let size = bb.size();
-    let mut side = size.x.max(size.y);
-    if !(side > 0.0) {
-        side = bb.min.x.abs().max(bb.min.y.abs()).max(1.0);
-    }
-    side *= 1.0 + 2.0 * margin;
-    let c = bb.center();
-    Frame {
-        origin: P2::new(c.x - 0.5 * side, c.y - 0.5 * side),
-        side,
     }
 }

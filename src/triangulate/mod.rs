@@ -35,6 +35,9 @@ use crate::quadtree::{key_kind, local_key, special_key, Key, KeyKind, Label, Pie
 use qdconvert_geom::P2;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
+pub mod refine;
+pub use refine::{RefineOptions, RefineReport};
+
 /// The triangles of one materialised leaf.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub(crate) struct CellMesh {
@@ -45,6 +48,48 @@ pub(crate) struct CellMesh {
     pub tris: Vec<[Key; 3]>,
     /// Label of each triangle.
     pub labels: Vec<Label>,
+}
+
+/// The tree and leaf meshes before any split of the refinement, their angle score and the
+/// refinement's budget of splits.
+type Unrefined = (Tree, Vec<Option<CellMesh>>, (usize, f64), usize);
+
+/// Triangles with an angle below `theta` (degrees) and the smallest angle, over the
+/// triangles of the given leaf meshes that are `kept` in the output.
+fn angle_score<'a>(
+    tree: &Tree,
+    meshes: impl Iterator<Item = &'a CellMesh>,
+    theta: f64,
+    kept: &(dyn Fn(Label) -> bool + Sync),
+) -> (usize, f64) {
+    let mut below = 0usize;
+    let mut min = f64::INFINITY;
+    for m in meshes {
+        for (tr, &l) in m.tris.iter().zip(&m.labels) {
+            if !kept(l) {
+                continue;
+            }
+            let [a, b, c] = tr.map(|k| key_pos_in(tree, m, k));
+            let ang = crate::quality::min_angle(a, b, c);
+            below += (ang < theta) as usize;
+            min = min.min(ang);
+        }
+    }
+    (below, min)
+}
+
+impl CellMesh {
+    /// Renames the local nodes to those of the leaf at position `pos` (the leaf order
+    /// changed between rounds of the refinement).
+    fn rekey(&mut self, pos: u32) {
+        for t in &mut self.tris {
+            for k in t.iter_mut() {
+                if let KeyKind::Local(_, i) = key_kind(*k) {
+                    *k = local_key(pos, i);
+                }
+            }
+        }
+    }
 }
 
 /// Why a leaf could not be triangulated (a bug; the partition guarantees valid input).
@@ -132,6 +177,150 @@ pub(crate) fn template_count(mids: u32) -> u32 {
     }
 }
 
+/// Triangulates every materialised leaf that is not empty (empty leaves and uniform blocks
+/// are meshed from templates during classification), in parallel, with the quality
+/// refinement of [`refine`] in rounds: the sides and chords the leaves ask to split are
+/// split on the tree between rounds, and the leaves are triangulated again. `None` for
+/// empty leaves. Leaves are independent within a round and splits are applied in leaf
+/// order, so the result does not depend on the number of threads.
+pub(crate) fn triangulate_tree(
+    tree: &mut Tree,
+    opts: &RefineOptions,
+    kept: &(dyn Fn(Label) -> bool + Sync),
+) -> Result<(Vec<Option<CellMesh>>, RefineReport), TriangulateError> {
+    use rayon::prelude::*;
+    let mut report = RefineReport {
+        min_angle: opts.min_angle,
+        ..RefineReport::default()
+    };
+    type Outcome = (CellMesh, Vec<refine::Split>, refine::LeafRefinement);
+    // results of the last round by cell, with the leaf position they were made at; a leaf
+    // no split touched is not triangulated again
+    let mut cache: crate::quadtree::FastMap<u32, (u32, Option<Outcome>)> =
+        crate::quadtree::FastMap::default();
+    let mut round = 0u32;
+    // the tree and triangulation before any split, kept to fall back to
+    let mut first: Option<Unrefined> = None;
+    loop {
+        let t: &Tree = tree;
+        let results: Vec<Option<Outcome>> = t
+            .leaf_order
+            .par_iter()
+            .enumerate()
+            .map(|(p, &c)| {
+                if let Some((old, r)) = cache.get(&c) {
+                    return Ok(r.clone().map(|mut r| {
+                        if *old != p as u32 {
+                            r.0.rekey(p as u32);
+                        }
+                        r
+                    }));
+                }
+                if t.cells[c as usize].empty {
+                    return Ok(None);
+                }
+                let base = triangulate_leaf(t, p as u32, c)?;
+                refine::refine_leaf(t, p as u32, c, base, opts, kept).map(Some)
+            })
+            .collect::<Result<_, _>>()?;
+        let splits: Vec<refine::Split> = results
+            .iter()
+            .flatten()
+            .flat_map(|r| r.1.iter().copied())
+            .collect();
+        if splits.is_empty() || round >= opts.max_rounds {
+            report.rounds = round;
+            let score = angle_score(
+                t,
+                results.iter().flatten().map(|r| &r.0),
+                opts.min_angle,
+                kept,
+            );
+            if let Some((base_tree, base_meshes, base_score, _)) = first {
+                // refinement must not make the mesh worse: with more triangles below the
+                // bound, or a smallest angle less than half the unrefined one, the leaves
+                // are left as merging made them
+                if score.0 > base_score.0 || score.1 < 0.5 * base_score.1 {
+                    *tree = base_tree;
+                    return Ok((
+                        base_meshes,
+                        RefineReport {
+                            min_angle: opts.min_angle,
+                            rounds: round,
+                            rolled_back: true,
+                            left_at_limit: base_score.0,
+                            ..RefineReport::default()
+                        },
+                    ));
+                }
+            }
+            for (_, _, st) in results.iter().flatten() {
+                report.leaves += (st.steiner > 0) as usize;
+                report.steiner += st.steiner as usize;
+                report.left_input_angle += st.input_angle as usize;
+            }
+            report.left_at_limit = score.0.saturating_sub(report.left_input_angle);
+            return Ok((
+                results.into_iter().map(|r| r.map(|x| x.0)).collect(),
+                report,
+            ));
+        }
+        if first.is_none() {
+            // the round-0 triangulation without refinement, for the comparison at the end
+            let plain: Vec<Option<CellMesh>> = t
+                .leaf_order
+                .par_iter()
+                .enumerate()
+                .map(|(p, &c)| {
+                    if t.cells[c as usize].empty {
+                        Ok(None)
+                    } else {
+                        triangulate_leaf(t, p as u32, c).map(Some)
+                    }
+                })
+                .collect::<Result<_, _>>()?;
+            let score = angle_score(t, plain.iter().flatten(), opts.min_angle, kept);
+            let budget = 64 + plain.iter().flatten().map(|m| m.tris.len()).sum::<usize>();
+            first = Some((t.clone(), plain, score, budget));
+        }
+        let (sides, chords, dirty) = tree.apply_splits(&splits);
+        report.side_splits += sides;
+        report.chord_splits += chords;
+        // the splits may at most double the nodes the boundary leaves started with: past
+        // that the refinement is running away near a small angle, and stops
+        let budget = first.as_ref().map_or(usize::MAX, |f| f.3);
+        let over_budget = report.side_splits + report.chord_splits > budget;
+        cache = tree
+            .leaf_order
+            .iter()
+            .zip(results)
+            .enumerate()
+            .map(|(p, (&c, r))| (c, (p as u32, r)))
+            .collect();
+        for c in dirty {
+            cache.remove(&c);
+        }
+        tree.leaf_order = tree.leaves();
+        round += 1;
+        if sides + chords == 0 || over_budget {
+            // nothing could be split: the next round would be this one again
+            round = opts.max_rounds;
+        }
+    }
+}
+
+/// The smallest quality Q (thesis eq. 3.1) of the triangles leaf `c` would get now, or
+/// `None` when it cannot be triangulated; used to accept or refuse a merge on the partition.
+pub(crate) fn leaf_min_quality(tree: &Tree, c: u32) -> Option<f64> {
+    let m = triangulate_leaf(tree, 0, c).ok()?;
+    let mut q = f64::INFINITY;
+    for t in &m.tris {
+        let [a, b, cc] = t.map(|k| key_pos_in(tree, &m, k));
+        q = q.min(crate::quality::quality(a, b, cc));
+    }
+    Some(q)
+}
+
 /// Triangulates materialised leaf `c` (at position `pos` in the leaf order, which names
 /// its local nodes).
 pub(crate) fn triangulate_leaf(
@@ -154,7 +343,7 @@ pub(crate) fn triangulate_leaf(
             return Ok(m);
         }
     }
-    cdt_leaf(tree, c, &perim, &interior, &chords, label)
+    cdt_leaf(tree, pos, c, &perim, &interior, &chords, label, &[])
 }
 
 /// The 8-slot template ring of a leaf (see [`template`]) when its perimeter holds its four
@@ -227,7 +416,7 @@ fn convex_regions(
     let mut local = Vec::with_capacity(m);
     for (reg, l) in &regions {
         local.clear();
-        if !convex_delaunay(reg, &pts, &mut local) {
+        if !is_convex(reg, &pts) || !convex_delaunay(reg, &pts, &mut local) {
             return Ok(None);
         }
         for t in &local {
@@ -327,6 +516,20 @@ pub(crate) fn chord_regions(
     Ok(Some(out))
 }
 
+/// True when the polygon `poly` (indices into `pts`, counter-clockwise) turns left or goes
+/// straight at every vertex (exact). Cells around a merged lattice node may be concave.
+fn is_convex(poly: &[u32], pts: &[P2]) -> bool {
+    let m = poly.len();
+    (0..m).all(|k| {
+        let (a, b, c) = (
+            pts[poly[k] as usize],
+            pts[poly[(k + 1) % m] as usize],
+            pts[poly[(k + 2) % m] as usize],
+        );
+        crate::predicates::orient(a, b, c) >= 0.0
+    })
+}
+
 /// Delaunay triangulation of a convex polygon whose vertices (counter-clockwise, consecutive
 /// ones possibly collinear) are `poly` (indices into `pts`); appends counter-clockwise
 /// triangles of indices to `out`. Returns false for a degenerate polygon.
@@ -364,14 +567,19 @@ pub(crate) fn convex_delaunay(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>)
 }
 
 /// The general path: a constrained Delaunay triangulation of the perimeter, the interior
-/// nodes and the chords, labelled by a flood fill from the chords.
-fn cdt_leaf(
+/// nodes and the chords, with the perimeter's sides as constraints too (the cells around a
+/// merged lattice node may be concave: the triangles of their convex hull outside the
+/// perimeter are dropped), labelled by a flood fill from the chords.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn cdt_leaf(
     tree: &Tree,
+    pos: u32,
     c: u32,
     perim: &[(Key, P2)],
     interior: &[u32],
     chords: &[Piece],
     label: Label,
+    steiner: &[P2],
 ) -> Result<CellMesh, TriangulateError> {
     let mut pts: Vec<(Key, P2)> = perim.to_vec();
     pts.extend(
@@ -379,10 +587,19 @@ fn cdt_leaf(
             .iter()
             .map(|&n| (special_key(n), tree.nodes[n as usize])),
     );
+    pts.extend(
+        steiner
+            .iter()
+            .enumerate()
+            .map(|(k, &p)| (local_key(pos, k as u32), p)),
+    );
     let index = |n: u32| {
         let k = special_key(n);
         pts.iter().position(|e| e.0 == k)
     };
+    let m = perim.len();
+    let is_side = |a: usize, b: usize| a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
+    let mut constraints: Vec<[usize; 2]> = (0..m).map(|i| [i, (i + 1) % m]).collect();
     let mut edges = Vec::with_capacity(chords.len());
     for ch in chords {
         let (Some(a), Some(b)) = (index(ch.a), index(ch.b)) else {
@@ -393,12 +610,15 @@ fn cdt_leaf(
             ));
         };
         edges.push([a, b]);
+        if !is_side(a, b) {
+            constraints.push([a, b]);
+        }
     }
     let vertices: Vec<Point2<f64>> = pts.iter().map(|e| Point2::new(e.1.x, e.1.y)).collect();
     let mut conflict = false;
     let cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
         vertices,
-        edges.clone(),
+        constraints,
         |_| conflict = true,
     )
     .map_err(|e| cell_error(tree, c, format!("{e:?}")))?;
@@ -414,14 +634,41 @@ fn cdt_leaf(
         let vs = f.vertices();
         tris.push(vs.map(|v| pts[v.fix().index()].0));
     }
+    let faces: Vec<_> = cdt.inner_faces().collect();
+    let edge_ends = |e: &spade::handles::DirectedEdgeHandle<'_, _, _, _, _>| {
+        (e.from().fix().index(), e.to().fix().index())
+    };
+    // Triangles outside the perimeter: reached from the hull without crossing a side.
+    let mut outside = vec![false; tris.len()];
+    let mut stack = Vec::new();
+    for (t, f) in faces.iter().enumerate() {
+        for e in f.adjacent_edges() {
+            let (a, b) = edge_ends(&e);
+            if e.rev().face().is_outer() && !is_side(a, b) && !outside[t] {
+                outside[t] = true;
+                stack.push(t);
+            }
+        }
+    }
+    while let Some(t) = stack.pop() {
+        for e in faces[t].adjacent_edges() {
+            let (a, b) = edge_ends(&e);
+            if is_side(a, b) {
+                continue;
+            }
+            if let Some(f) = e.rev().face().as_inner() {
+                let u = face_tri[f.fix().index()];
+                if !outside[u] {
+                    outside[u] = true;
+                    stack.push(u);
+                }
+            }
+        }
+    }
     let mut labels = vec![Label::Unknown; tris.len()];
     if chords.is_empty() {
         labels.fill(label);
-        return Ok(CellMesh {
-            extra: Vec::new(),
-            tris,
-            labels,
-        });
+        return Ok(keep_inside(tris, labels, &outside, steiner));
     }
     // Seeds from chords and from pieces running along the perimeter.
     let mut seeds: Vec<(usize, Label)> = Vec::new();
@@ -464,9 +711,12 @@ fn cdt_leaf(
             }
         }
     }
-    // Flood fill across non-constraint edges.
+    // Flood fill across non-constraint edges, inside the perimeter.
     let mut stack = Vec::new();
     for (t, l) in seeds {
+        if outside[t] {
+            continue;
+        }
         if labels[t] == Label::Unknown {
             labels[t] = l;
             stack.push(t);
@@ -474,7 +724,6 @@ fn cdt_leaf(
             return Err(cell_error(tree, c, "conflicting face labels"));
         }
     }
-    let faces: Vec<_> = cdt.inner_faces().collect();
     while let Some(t) = stack.pop() {
         for e in faces[t].adjacent_edges() {
             if e.is_constraint_edge() {
@@ -482,6 +731,9 @@ fn cdt_leaf(
             }
             if let Some(f) = e.rev().face().as_inner() {
                 let u = face_tri[f.fix().index()];
+                if outside[u] {
+                    continue;
+                }
                 if labels[u] == Label::Unknown {
                     labels[u] = labels[t];
                     stack.push(u);
@@ -491,14 +743,35 @@ fn cdt_leaf(
             }
         }
     }
-    if labels.contains(&Label::Unknown) {
+    if labels
+        .iter()
+        .zip(&outside)
+        .any(|(&l, &o)| !o && l == Label::Unknown)
+    {
         return Err(cell_error(tree, c, "a region of the cell touches no chord"));
     }
-    Ok(CellMesh {
-        extra: Vec::new(),
+    Ok(keep_inside(tris, labels, &outside, steiner))
+}
+
+/// The triangles (and labels) not marked outside.
+fn keep_inside(
+    tris: Vec<[Key; 3]>,
+    labels: Vec<Label>,
+    outside: &[bool],
+    steiner: &[P2],
+) -> CellMesh {
+    let (tris, labels) = tris
+        .into_iter()
+        .zip(labels)
+        .zip(outside)
+        .filter(|(_, &o)| !o)
+        .map(|(tl, _)| tl)
+        .unzip();
+    CellMesh {
+        extra: steiner.to_vec(),
         tris,
         labels,
-    })
+    }
 }
 
 /// Position (unit frame) of a key used by leaf mesh `cm`.

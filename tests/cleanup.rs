@@ -33,7 +33,7 @@ fn merged_corpus_meshes_stay_valid_and_get_better() {
         let (d, t) = pipeline::import(&root.join(rel), &opts).unwrap();
         let p = pipeline::prepare(d, &opts, t).unwrap();
         let plain = pipeline::mesh_and_write(&p, None, &opts).unwrap().mesh;
-        opts.mesh.merge = Some(0.3);
+        opts.mesh.cleanup = Some(0.3);
         let merged = pipeline::mesh_and_write(&p, None, &opts).unwrap().mesh;
         sanity_check(&p.model, &merged).unwrap_or_else(|e| panic!("{rel}: {e}"));
         let (a, b) = (
@@ -83,7 +83,7 @@ fn merging_is_deterministic_across_thread_counts() {
     b.face(disk, vec![]);
     let model = b.build().unwrap();
     let mut o = MeshOptions {
-        merge: Some(0.3),
+        cleanup: Some(0.3),
         ..MeshOptions::default()
     };
     o.partition.default_face_mcp = Some(qdconvert::model::Mcp::Depth(7));

@@ -1,5 +1,6 @@
-//! Vertex merging for quality (thesis §2.1.3, in the form of an edge collapse on the
-//! finished mesh).
+//! Clean-up by edge collapse on the finished mesh (opt-in, `--cleanup`): the thesis's vertex
+//! merging (§2.1.3) applied after the fact. The merging itself is decided on the partition
+//! before triangulation ([`crate::quadtree::merge`]); this pass only removes what is left.
 //!
 //! The partition places crossings wherever the curves cut the cell sides, so a crossing can
 //! land arbitrarily close to a cell corner and leave a sliver. The thesis merges such a
@@ -27,18 +28,15 @@
 //! triangles still tile exactly its chord polygon (for a free node the polygon is
 //! unchanged, for a crossing it loses the vertex `u`). Collapses run one after another in
 //! a fixed order, so the result is deterministic; unused nodes are removed at the end,
-//! keeping the order of the rest. What this does not do yet: the thesis's *decision on
-//! shared cell sides before triangulation* (moving crossings onto cell corners, which
-//! would put a corner on the curve, §2.1.3–2.1.4), and repair of topology the merge would
-//! change.
+//! keeping the order of the rest. It changes no topology: a collapse that would is refused.
 
 use crate::quality::quality;
 use qdconvert_exporters::Mesh;
 use qdconvert_geom::P2;
 
-/// What a merge pass did.
+/// What a clean-up pass did.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct MergeStats {
+pub struct CleanupStats {
     /// Side collapses made.
     pub merged: usize,
     /// Triangles removed (two per interior collapse).
@@ -66,8 +64,8 @@ struct Lines {
 }
 
 /// Merges vertices of triangles with quality below `q_t` (in `(0, 1)`), in place.
-pub fn merge_vertices(mesh: &mut Mesh, q_t: f64) -> MergeStats {
-    let mut stats = MergeStats::default();
+pub fn collapse_slivers(mesh: &mut Mesh, q_t: f64) -> CleanupStats {
+    let mut stats = CleanupStats::default();
     let n = mesh.nodes.len();
     let mut incident: Vec<Vec<u32>> = vec![Vec::new(); n];
     for (i, t) in mesh.triangles.iter().enumerate() {

@@ -1,0 +1,238 @@
+//! What a mesh can be trusted for: the quality certificate of its leaves (thesis §2.1.4,
+//! Condition 2.1.1 and eq. 2.4) and its geometric error against the exact curves (§3.4,
+//! eq. 3.2 and Table 3.1, generalised from the circle to any model).
+//!
+//! # Certificate
+//!
+//! A leaf with geometry is *certified* when it meets Condition 2.1.1, extended as
+//! measurement requires: at most two boundary nodes (crossings, model vertices, nodes a
+//! lattice node merged with) on its perimeter and at most one on each side, none inside
+//! it, no hanging midpoint on a side holding a boundary node (a one-chord leaf with a
+//! hanging midpoint falls to Q = 0.054 at m_t = 0.1, below the bound), and no boundary
+//! node on a side closer than `d_m` to the side's ends (a corner merges once; a second
+//! crossing near it stays, which Fig. 2.21 does not cover). With the thesis's
+//! snap merging, no triangle of a certified leaf is below
+//! `q_t = m_t(1 − m_t)√3 / (2m_t² − m_t + 1)` (eq. 2.4); with warp merging and the quality
+//! refinement the figures are measured, not proven. Either way the certificate reports
+//! the certified share of leaves, q_t, the smallest Q in certified and in other leaves, and
+//! the worst places, so a user sees where the mesh is weakest.
+//!
+//! # Geometric error
+//!
+//! For every piece of a model edge in a leaf, the region between its chord (the mesh's
+//! line element) and the exact curve over the piece's parameter interval, sampled at
+//! [`SAMPLES`] points: its area, summed over the model and divided by the meshed area (the
+//! thesis's eq. 3.2 is this for a circle), and the largest distance from a curve sample to
+//! its chord (the one-sided Hausdorff distance from the model's edges to the mesh's).
+
+use crate::quadtree::{key_kind, KeyKind, NodeKind, Tree};
+use crate::triangulate::CellMesh;
+use qdconvert_geom::P2;
+use serde::{Deserialize, Serialize};
+
+/// Curve samples per piece for the geometric error.
+pub const SAMPLES: usize = 16;
+
+/// A weak place of the mesh.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WeakPlace {
+    /// Model coordinates of the leaf's centre.
+    pub x: f64,
+    /// Model coordinates.
+    pub y: f64,
+    /// Smallest Q in the leaf.
+    pub q_min: f64,
+    /// Why the leaf is not certified (empty when it is, but below q_t).
+    pub why: String,
+}
+
+/// The quality certificate (module doc).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Certificate {
+    /// Merge tolerance the bound is for (0 without merging).
+    pub m_t: f64,
+    /// The bound q_t of eq. 2.4 for m_t (0 without merging).
+    pub q_t: f64,
+    /// Leaves with geometry (boundary nodes or chords).
+    pub leaves: usize,
+    /// Of those, the ones meeting the (extended) Condition 2.1.1.
+    pub certified: usize,
+    /// Smallest Q of the triangles in certified leaves (1 when there are none).
+    pub q_min_certified: f64,
+    /// Smallest Q of the triangles in the other leaves with geometry (1 when none).
+    pub q_min_other: f64,
+    /// The worst leaves (smallest Q first), at most 5.
+    pub worst: Vec<WeakPlace>,
+}
+
+/// Geometric error of the mesh boundary against the exact curves (module doc).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GeometricError {
+    /// Area between the line elements and the curves, model units².
+    pub area: f64,
+    /// That over the meshed area.
+    pub relative_area: f64,
+    /// Largest distance from the curves to their line elements, model units.
+    pub hausdorff: f64,
+    /// That over the model's larger extent.
+    pub relative_hausdorff: f64,
+}
+
+/// The certificate of the leaves of `tree` triangulated as `meshes` (by leaf position),
+/// over the triangles that are `kept` in the output.
+pub(crate) fn certificate(
+    tree: &Tree,
+    meshes: &[Option<CellMesh>],
+    m_t: f64,
+    kept: &dyn Fn(crate::quadtree::Label) -> bool,
+) -> Certificate {
+    let q_t = if m_t > 0.0 {
+        crate::quality::merge_cutoff(m_t)
+    } else {
+        0.0
+    };
+    let mut cert = Certificate {
+        m_t,
+        q_t,
+        q_min_certified: 1.0,
+        q_min_other: 1.0,
+        ..Certificate::default()
+    };
+    let mut places: Vec<WeakPlace> = Vec::new();
+    let mut perim = Vec::new();
+    for (p, m) in meshes.iter().enumerate() {
+        let Some(m) = m else {
+            continue;
+        };
+        let c = tree.leaf_order[p];
+        perim.clear();
+        tree.perimeter_slots(c, &mut perim);
+        let boundary: Vec<usize> = (0..perim.len())
+            .filter(|&i| matches!(key_kind(perim[i].key), KeyKind::Special(n) if !matches!(tree.kinds[n as usize], NodeKind::Side)))
+            .collect();
+        let interior = tree.interior_nodes(c);
+        let chords = tree.chords(c);
+        if boundary.is_empty() && interior.is_empty() && chords.is_empty() {
+            continue;
+        }
+        if !m.labels.iter().any(|&l| kept(l)) {
+            continue;
+        }
+        cert.leaves += 1;
+        let bb = tree.cell_box(c);
+        // boundary nodes per side: the grid line of the side each one is on (or starts)
+        let mut per_side: Vec<((u8, u64), usize)> = Vec::new();
+        for &i in &boundary {
+            let side = (perim[i].axis, perim[i].line.to_bits());
+            match per_side.iter_mut().find(|e| e.0 == side) {
+                Some(e) => e.1 += 1,
+                None => per_side.push((side, 1)),
+            }
+        }
+        let mids = perim
+            .iter()
+            .filter(|s| matches!(key_kind(s.key), KeyKind::Corner(..)) && !is_corner(&bb, s.pos))
+            .count();
+        // a boundary node on a side (not at a corner) closer than d_m to the side's ends:
+        // its merge did not happen (the corner took another node), so Fig. 2.21's cases do
+        // not cover the leaf
+        let side = bb.size().x;
+        let near_corner = m_t > 0.0
+            && boundary.iter().any(|&i| {
+                let s = &perim[i];
+                let (lo, hi) = if s.axis == 0 {
+                    (bb.min.y, bb.max.y)
+                } else {
+                    (bb.min.x, bb.max.x)
+                };
+                !is_corner(&bb, s.pos) && (s.along - lo).min(hi - s.along) < m_t * side
+            });
+        let why = if boundary.len() > 2 {
+            format!("{} boundary nodes on the perimeter", boundary.len())
+        } else if per_side.iter().any(|e| e.1 > 1) {
+            "two boundary nodes on one side".to_string()
+        } else if !interior.is_empty() {
+            "a model vertex inside".to_string()
+        } else if mids > 0 && !boundary.is_empty() {
+            "a hanging midpoint".to_string()
+        } else if near_corner {
+            "a boundary node within the merge distance of a corner".to_string()
+        } else {
+            String::new()
+        };
+        let q = m
+            .tris
+            .iter()
+            .zip(&m.labels)
+            .filter(|(_, &l)| kept(l))
+            .map(|(t, _)| {
+                let [a, b, cc] = t.map(|k| crate::triangulate::key_pos_in(tree, m, k));
+                crate::quality::quality(a, b, cc)
+            })
+            .fold(1.0f64, f64::min);
+        if why.is_empty() {
+            cert.certified += 1;
+            cert.q_min_certified = cert.q_min_certified.min(q);
+        } else {
+            cert.q_min_other = cert.q_min_other.min(q);
+        }
+        if !why.is_empty() || q < q_t {
+            let at = tree.frame.to_model(bb.center());
+            places.push(WeakPlace {
+                x: at.x,
+                y: at.y,
+                q_min: q,
+                why,
+            });
+        }
+    }
+    places.sort_by(|a, b| a.q_min.total_cmp(&b.q_min).then(a.x.total_cmp(&b.x)));
+    places.truncate(5);
+    cert.worst = places;
+    cert
+}
+
+/// True when `p` is a corner of the box.
+fn is_corner(bb: &qdconvert_geom::BBox, p: P2) -> bool {
+    (p.x == bb.min.x || p.x == bb.max.x) && (p.y == bb.min.y || p.y == bb.max.y)
+}
+
+/// The geometric error of the pieces of `tree` (module doc); `meshed_area` in model
+/// units².
+pub(crate) fn geometric_error(tree: &Tree, meshed_area: f64) -> GeometricError {
+    let mut seen = std::collections::HashSet::new();
+    let (mut area, mut haus) = (0.0f64, 0.0f64);
+    for &c in &tree.leaf_order {
+        let Some(ct) = &tree.cells[c as usize].content else {
+            continue;
+        };
+        for pc in &ct.pieces {
+            if !seen.insert((pc.edge, pc.a, pc.b)) {
+                continue;
+            }
+            let curve = &tree.curves[tree.edge_curve[pc.edge as usize] as usize];
+            let (a, b) = (tree.nodes[pc.a as usize], tree.nodes[pc.b as usize]);
+            // the polygon chord a → b, then the curve back from tb to ta
+            let mut poly = vec![a, b];
+            for k in (1..SAMPLES).rev() {
+                let t = pc.ta + (pc.tb - pc.ta) * k as f64 / SAMPLES as f64;
+                let q = curve.eval(t);
+                haus = haus.max(crate::geometry::dist_to_segment(q, a, b));
+                poly.push(q);
+            }
+            area += crate::geometry::polygon_area2(&poly).abs() * 0.5;
+        }
+    }
+    let s = tree.frame.side;
+    let area = area * s * s;
+    GeometricError {
+        area,
+        relative_area: if meshed_area > 0.0 {
+            area / meshed_area
+        } else {
+            0.0
+        },
+        hausdorff: haus * s,
+        relative_hausdorff: haus,
+    }
+}

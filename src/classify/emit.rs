@@ -1,0 +1,286 @@
+//! Emission of the numbered mesh: the context every leaf reads (owners, node ids, entity of
+//! a node), the output slices and the parallel walk over the leaves.
+
+use super::*;
+
+/// A node used by elements but not numbered by a meshed block (see the module doc).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Seam {
+    pub(super) key: Key,
+    /// Position of the owner leaf in the leaf order.
+    pub(super) owner: u32,
+    /// Order of first use: (leaf position << 32 | triangle), MAX for lines and points.
+    pub(super) rank: u64,
+    /// Surface of the first triangle using it (0 for lines and points).
+    pub(super) surface: u32,
+}
+
+/// Per materialised leaf: its place in the output.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct LeafPlan {
+    /// Surface of the leaf's label (empty leaves).
+    pub(super) surface: u32,
+    /// Nodes numbered by the block (corners and own border nodes).
+    pub(super) block_nodes: u32,
+    /// Range of its seam nodes in the owner-sorted seam list.
+    pub(super) seam_start: u32,
+    pub(super) seam_end: u32,
+    /// Output triangles.
+    pub(super) tris: u64,
+    pub(super) node_base: u32,
+    pub(super) tri_base: u64,
+}
+
+/// Everything emission reads.
+pub(super) struct Ctx<'a> {
+    pub(super) tree: &'a Tree,
+    pub(super) tags: &'a Tags,
+    pub(super) leaves: &'a [u32],
+    pub(super) leaf_pos: Vec<u32>,
+    pub(super) plans: Vec<LeafPlan>,
+    pub(super) blocks: Vec<Option<BlockPlan>>,
+    pub(super) links: Vec<Option<Links>>,
+    pub(super) meshes: Vec<Option<CellMesh>>,
+    /// Seam nodes sorted by owner then key; and (key, id) sorted by key.
+    pub(super) seams: Vec<Seam>,
+    pub(super) seam_ids: Vec<(Key, u32)>,
+    pub(super) total_tris: u64,
+    pub(super) parts: u32,
+}
+
+impl Ctx<'_> {
+    /// The leaf position owning a tree key.
+    #[inline]
+    pub(super) fn owner(&self, k: Key) -> u32 {
+        match key_kind(k) {
+            KeyKind::Local(leaf, _) => leaf,
+            _ => self.leaf_pos[self.tree.find_leaf(self.tree.key_pos(k)) as usize],
+        }
+    }
+
+    /// True when the leaf at `pos` is a meshed block.
+    #[inline]
+    pub(super) fn kept_block(&self, pos: u32) -> bool {
+        self.blocks[pos as usize].is_some()
+    }
+
+    /// The output id of a node, if it is numbered.
+    pub(super) fn node_id(&self, k: Key) -> Option<u32> {
+        if let KeyKind::Corner(i, j) = key_kind(k) {
+            let pos = self.owner(k);
+            if let Some(b) = &self.blocks[pos as usize] {
+                let base = self.plans[pos as usize].node_base;
+                let sh = self.tree.opts.max_depth - b.t;
+                let low = (1u32 << sh) - 1;
+                if i & low == 0 && j & low == 0 {
+                    let (ii, jj) = ((i >> sh).wrapping_sub(b.i0), (j >> sh).wrapping_sub(b.j0));
+                    if ii < b.n && jj < b.n {
+                        return Some(base + morton(ii, jj) as u32);
+                    }
+                }
+                let nn = b.n * b.n;
+                return b
+                    .extras_sorted
+                    .binary_search_by_key(&k, |e| e.0)
+                    .ok()
+                    .map(|x| base + nn + b.extras_sorted[x].1);
+            }
+        }
+        self.seam_ids
+            .binary_search_by_key(&k, |e| e.0)
+            .ok()
+            .map(|x| self.seam_ids[x].1)
+    }
+
+    /// Subdomain of a leaf whose first triangle has index `start` (contiguous groups of
+    /// about equal triangle count, boundaries on cell sides).
+    #[inline]
+    pub(super) fn part_of(&self, start: u64) -> u32 {
+        if self.parts <= 1 || self.total_tris == 0 {
+            return 0;
+        }
+        let p = ((start as u128 * self.parts as u128) / self.total_tris as u128) as u32;
+        p.min(self.parts - 1)
+    }
+
+    /// Model coordinates of a unit-frame point.
+    #[inline]
+    pub(super) fn model(&self, p: P2) -> [f64; 2] {
+        let q = self.tree.frame.to_model(p);
+        [q.x, q.y]
+    }
+
+    /// The entity of a numbered node that no vertex or edge claims.
+    pub(super) fn entity_of(&self, k: Key, surface: u32) -> EntityRef {
+        if let KeyKind::Special(n) = key_kind(k) {
+            match self.tree.kinds[n as usize] {
+                NodeKind::Vertex(v) if self.tags.vertex_tag[v as usize] != 0 => {
+                    return EntityRef {
+                        dim: 0,
+                        tag: self.tags.vertex_tag[v as usize],
+                    };
+                }
+                NodeKind::OnEdge(e, _) if self.tags.edge_tag[e as usize] != 0 => {
+                    return EntityRef {
+                        dim: 1,
+                        tag: self.tags.edge_tag[e as usize],
+                    };
+                }
+                _ => {}
+            }
+        }
+        EntityRef {
+            dim: 2,
+            tag: surface,
+        }
+    }
+
+    /// Unit position of a key.
+    pub(super) fn key_pos(&self, k: Key) -> P2 {
+        match key_kind(k) {
+            KeyKind::Local(leaf, i) => self.meshes[leaf as usize]
+                .as_ref()
+                .map(|m| m.extra[i as usize])
+                .unwrap_or(P2::new(f64::NAN, f64::NAN)),
+            _ => self.tree.key_pos(k),
+        }
+    }
+}
+
+/// Output slices of a run of leaves.
+pub(super) struct Out<'a> {
+    pub(super) nodes: &'a mut [[f64; 2]],
+    pub(super) entity: &'a mut [EntityRef],
+    pub(super) tris: &'a mut [[u32; 3]],
+    pub(super) surf: &'a mut [u32],
+    pub(super) qual: &'a mut [f64],
+    pub(super) depth: &'a mut [u8],
+    pub(super) part: &'a mut [u32],
+}
+
+impl<'a> Out<'a> {
+    pub(super) fn split_at(self, nodes: usize, tris: usize) -> (Out<'a>, Out<'a>) {
+        let (n0, n1) = self.nodes.split_at_mut(nodes);
+        let (e0, e1) = self.entity.split_at_mut(nodes);
+        let (t0, t1) = self.tris.split_at_mut(tris);
+        let (s0, s1) = self.surf.split_at_mut(tris);
+        let (q0, q1) = self.qual.split_at_mut(tris);
+        let (d0, d1) = self.depth.split_at_mut(tris);
+        let (p0, p1) = self.part.split_at_mut(tris);
+        (
+            Out {
+                nodes: n0,
+                entity: e0,
+                tris: t0,
+                surf: s0,
+                qual: q0,
+                depth: d0,
+                part: p0,
+            },
+            Out {
+                nodes: n1,
+                entity: e1,
+                tris: t1,
+                surf: s1,
+                qual: q1,
+                depth: d1,
+                part: p1,
+            },
+        )
+    }
+
+    #[inline]
+    pub(super) fn tri(
+        &mut self,
+        at: usize,
+        t: [u32; 3],
+        p: [[f64; 2]; 3],
+        s: u32,
+        depth: u8,
+        part: u32,
+    ) {
+        let pt = |q: [f64; 2]| P2::new(q[0], q[1]);
+        self.tris[at] = t;
+        self.surf[at] = s;
+        self.qual[at] = crate::quality::quality(pt(p[0]), pt(p[1]), pt(p[2]));
+        self.depth[at] = depth;
+        self.part[at] = part;
+    }
+}
+
+/// Triangles emitted per parallel task, about.
+pub(super) const GRAIN: u64 = 1 << 14;
+
+/// Emits leaves `lo..hi` (positions) into `out`, which starts at leaf `lo`'s first node and
+/// triangle; in parallel, split where the triangle count halves.
+pub(super) fn emit_leaves(ctx: &Ctx, lo: usize, hi: usize, out: Out) {
+    let (t0, t1) = (
+        ctx.plans[lo].tri_base,
+        if hi < ctx.plans.len() {
+            ctx.plans[hi].tri_base
+        } else {
+            ctx.total_tris
+        },
+    );
+    if hi - lo > 1 && t1 - t0 > GRAIN {
+        let half = t0 + (t1 - t0) / 2;
+        let mut m = lo + ctx.plans[lo..hi].partition_point(|p| p.tri_base <= half);
+        m = m.clamp(lo + 1, hi - 1);
+        let nodes = (ctx.plans[m].node_base - ctx.plans[lo].node_base) as usize;
+        let tris = (ctx.plans[m].tri_base - t0) as usize;
+        let (a, b) = out.split_at(nodes, tris);
+        rayon::join(|| emit_leaves(ctx, lo, m, a), || emit_leaves(ctx, m, hi, b));
+        return;
+    }
+    let mut out = out;
+    for pos in lo..hi {
+        let plan = ctx.plans[pos];
+        let nodes = plan.block_nodes as usize + (plan.seam_end - plan.seam_start) as usize;
+        let (here, rest) = out.split_at(nodes, plan.tris as usize);
+        out = rest;
+        emit_leaf(ctx, pos, here);
+    }
+}
+
+/// Emits one materialised leaf: its nodes and triangles.
+pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
+    let plan = ctx.plans[pos];
+    let (blocknodes, seam_out) = out.split_at(plan.block_nodes as usize, 0);
+    // seam nodes held by this leaf
+    for (r, s) in ctx.seams[plan.seam_start as usize..plan.seam_end as usize]
+        .iter()
+        .enumerate()
+    {
+        seam_out.nodes[r] = ctx.model(ctx.key_pos(s.key));
+        seam_out.entity[r] = ctx.entity_of(s.key, s.surface);
+    }
+    if let Some(b) = &ctx.blocks[pos] {
+        // the seam part is empty for a block; its triangles are in `seam_out`
+        let links = ctx.links[pos].as_ref().expect("a meshed block has links");
+        let out = Out {
+            nodes: blocknodes.nodes,
+            entity: blocknodes.entity,
+            tris: seam_out.tris,
+            surf: seam_out.surf,
+            qual: seam_out.qual,
+            depth: seam_out.depth,
+            part: seam_out.part,
+        };
+        emit_block(ctx, pos, b, links, out);
+    } else if let Some(cm) = &ctx.meshes[pos] {
+        let mut out = seam_out;
+        let depth = ctx.tree.cells[ctx.leaves[pos] as usize].depth;
+        let part = ctx.part_of(plan.tri_base);
+        let mut at = 0;
+        for (t, &l) in cm.tris.iter().zip(&cm.labels) {
+            let s = ctx.tags.surface(l);
+            if s == 0 {
+                continue;
+            }
+            let ids = t.map(|k| ctx.node_id(k).expect("every used node is numbered"));
+            let p = t.map(|k| ctx.model(key_pos_in(ctx.tree, cm, k)));
+            out.tri(at, ids, p, s, depth, part);
+            at += 1;
+        }
+    }
+}

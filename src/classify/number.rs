@@ -1,0 +1,223 @@
+//! Numbering (see the module doc, "Numbering"): the seam nodes, the place of every leaf in
+//! the output, and the links of the meshed blocks to their neighbours.
+
+use super::*;
+
+/// The seam nodes (see the module doc): every node used by an element or a line element
+/// that no meshed block numbers, once, sorted by owner leaf then key; each with the surface
+/// of the first triangle using it.
+pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
+    let tree = ctx.tree;
+    let tags = ctx.tags;
+    let leaves = ctx.leaves;
+    let md = tree.opts.max_depth;
+    let uses: Vec<Vec<Seam>> = (0..leaves.len())
+        .into_par_iter()
+        .map(|p| {
+            let mut v = Vec::new();
+            if let Some(cm) = &ctx.meshes[p] {
+                for (ti, (t, &l)) in cm.tris.iter().zip(&cm.labels).enumerate() {
+                    let s = tags.surface(l);
+                    if s == 0 {
+                        continue;
+                    }
+                    for &k in t {
+                        let owner = ctx.owner(k);
+                        if !ctx.kept_block(owner) {
+                            v.push(Seam {
+                                key: k,
+                                owner,
+                                rank: ((p as u64) << 32) | ti as u64,
+                                surface: s,
+                            });
+                        }
+                    }
+                }
+                // line elements and points
+                let c = leaves[p];
+                if let Some(ct) = &tree.cells[c as usize].content {
+                    let push = |n: u32, v: &mut Vec<Seam>| {
+                        let k = special_key(n);
+                        v.push(Seam {
+                            key: k,
+                            owner: ctx.owner(k),
+                            rank: u64::MAX,
+                            surface: 0,
+                        });
+                    };
+                    for pc in &ct.pieces {
+                        if tags.edge_tag[pc.edge as usize] != 0 {
+                            push(pc.a, &mut v);
+                            push(pc.b, &mut v);
+                        }
+                    }
+                }
+            } else if let Some(b) = &ctx.blocks[p] {
+                let sh = md - b.t;
+                let s = ctx.plans[p].surface;
+                let check = |li: u64, lj: u64, v: &mut Vec<Seam>| {
+                    let k = corner_key(li as u32, lj as u32);
+                    let owner = ctx.owner(k);
+                    if !ctx.kept_block(owner) {
+                        v.push(Seam {
+                            key: k,
+                            owner,
+                            rank: (p as u64) << 32,
+                            surface: s,
+                        });
+                    }
+                };
+                let (n, i0, j0) = (b.n as u64, b.i0 as u64, b.j0 as u64);
+                if !b.east_root {
+                    for j in 0..=n {
+                        check((i0 + n) << sh, (j0 + j) << sh, &mut v);
+                    }
+                    for j in 0..n {
+                        if bit(&b.masks[1], j as u32) {
+                            check(
+                                (2 * (i0 + n)) << (sh - 1),
+                                (2 * (j0 + j) + 1) << (sh - 1),
+                                &mut v,
+                            );
+                        }
+                    }
+                }
+                if !b.north_root {
+                    let last = if b.east_root { n } else { n - 1 };
+                    for i in 0..=last {
+                        check((i0 + i) << sh, (j0 + n) << sh, &mut v);
+                    }
+                    for i in 0..n {
+                        if bit(&b.masks[3], i as u32) {
+                            check(
+                                (2 * (i0 + i) + 1) << (sh - 1),
+                                (2 * (j0 + n)) << (sh - 1),
+                                &mut v,
+                            );
+                        }
+                    }
+                }
+            }
+            v
+        })
+        .collect();
+    let mut seams: Vec<Seam> = uses.into_iter().flatten().collect();
+    for (v, &tag) in tags.vertex_tag.iter().enumerate() {
+        if tag != 0 {
+            let k = special_key(tree.vertex_node[v]);
+            seams.push(Seam {
+                key: k,
+                owner: ctx.owner(k),
+                rank: u64::MAX,
+                surface: 0,
+            });
+        }
+    }
+    seams.par_sort_unstable_by_key(|s| (s.key, s.rank));
+    seams.dedup_by_key(|s| s.key);
+    seams.par_sort_unstable_by_key(|s| (s.owner, s.key));
+    seams
+}
+
+/// Gives every leaf its place in the output: the ranges of its seam nodes, its node and
+/// triangle bases; then the output id of every seam node.
+pub(super) fn place_leaves(ctx: &mut Ctx, seams: Vec<Seam>) {
+    let leaves = ctx.leaves;
+    let tags = ctx.tags;
+    {
+        let mut si = 0usize;
+        let (mut nb, mut tb) = (0u64, 0u64);
+        for p in 0..leaves.len() {
+            let start = si;
+            while si < seams.len() && seams[si].owner as usize == p {
+                si += 1;
+            }
+            let plan = &mut ctx.plans[p];
+            plan.seam_start = start as u32;
+            plan.seam_end = si as u32;
+            if let Some(b) = &ctx.blocks[p] {
+                plan.block_nodes = (b.n as u64 * b.n as u64 + b.extras.len() as u64) as u32;
+                plan.tris = b.tris;
+            } else if let Some(cm) = &ctx.meshes[p] {
+                plan.tris = cm.labels.iter().filter(|&&l| tags.surface(l) != 0).count() as u64;
+            }
+            plan.node_base = nb as u32;
+            plan.tri_base = tb;
+            nb += plan.block_nodes as u64 + (si - start) as u64;
+            tb += plan.tris;
+        }
+        assert!(nb < u32::MAX as u64, "more than 2^32 nodes");
+        ctx.total_tris = tb;
+    }
+    let mut seam_ids: Vec<(Key, u32)> = Vec::with_capacity(seams.len());
+    for (i, s) in seams.iter().enumerate() {
+        let plan = &ctx.plans[s.owner as usize];
+        let id = plan.node_base + plan.block_nodes + (i as u32 - plan.seam_start);
+        seam_ids.push((s.key, id));
+    }
+    seam_ids.par_sort_unstable_by_key(|e| e.0);
+    ctx.seams = seams;
+    ctx.seam_ids = seam_ids;
+}
+
+/// The global ids of every meshed block's border nodes and its grid lines in model
+/// coordinates.
+pub(super) fn block_links(ctx: &Ctx) -> Vec<Option<Links>> {
+    let tree = ctx.tree;
+    let leaves = ctx.leaves;
+    let md = tree.opts.max_depth;
+    (0..leaves.len())
+        .into_par_iter()
+        .map(|p| {
+            let b = ctx.blocks[p].as_ref()?;
+            let sh = md - b.t;
+            let (n, i0, j0) = (b.n as u64, b.i0 as u64, b.j0 as u64);
+            let id = |li: u64, lj: u64| {
+                ctx.node_id(corner_key(li as u32, lj as u32))
+                    .expect("a block's neighbour nodes are numbered")
+            };
+            let east = (0..=n)
+                .map(|j| id((i0 + n) << sh, (j0 + j) << sh))
+                .collect();
+            let north = (0..=n)
+                .map(|i| id((i0 + i) << sh, (j0 + n) << sh))
+                .collect();
+            let mids = |m: &[u64], f: &dyn Fn(u64) -> (u64, u64)| -> Vec<u32> {
+                if m.iter().all(|&w| w == 0) {
+                    return Vec::new();
+                }
+                (0..n)
+                    .map(|k| {
+                        if bit(m, k as u32) {
+                            let (a, c) = f(k);
+                            id(a, c)
+                        } else {
+                            NONE
+                        }
+                    })
+                    .collect()
+            };
+            let e_mid = mids(&b.masks[1], &|j| {
+                ((2 * (i0 + n)) << (sh - 1), (2 * (j0 + j) + 1) << (sh - 1))
+            });
+            let n_mid = mids(&b.masks[3], &|i| {
+                ((2 * (i0 + i) + 1) << (sh - 1), (2 * (j0 + n)) << (sh - 1))
+            });
+            let h = crate::quadtree::cell_side(b.t);
+            let xs = (0..=n)
+                .map(|i| ctx.model(P2::new((i0 + i) as f64 * h, 0.0))[0])
+                .collect();
+            let ys = (0..=n)
+                .map(|j| ctx.model(P2::new(0.0, (j0 + j) as f64 * h))[1])
+                .collect();
+            Some(Links {
+                east,
+                north,
+                e_mid,
+                n_mid,
+                xs,
+                ys,
+            })
+        })
+        .collect()
+}

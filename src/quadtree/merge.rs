@@ -1,0 +1,1011 @@
+//! Node merging on the finished partition (thesis §2.1.3, Fig. 2.18, eq. 2.3), decided once
+//! per lattice node before any cell is triangulated, so every cell sharing a node sees the
+//! same result.
+//!
+//! The partition puts a crossing wherever a curve cuts a cell side, so a crossing can land
+//! a hair from a cell corner (or a model vertex a hair from a corner or a side) and leave a
+//! sliver. Two ways of merging such a pair are built; both use the merge distance
+//! `d_m = m_t × s` of eq. 2.3, where `m_t` is the merge tolerance of the boundary node's
+//! entity (an edge's or a vertex's, [`super::inherit`]) and `s` the side of the finest cell
+//! at the lattice node:
+//!
+//! * **Warp** ([`MergeMode::Warp`], the default): the *lattice node* (a cell corner or a
+//!   hanging midpoint, shared by up to four cells) moves onto the boundary node — a crossing
+//!   on one of its sides within `d_m`, or a model vertex (or extra curve node) inside one of
+//!   its cells within `d_m`. Boundary nodes never move, so the mesh boundary is exactly the
+//!   one of the plain method (every boundary node on its curve) and the faces keep their
+//!   topology by construction; the cells around the moved node become quadrilaterals or
+//!   polygons, triangulated by constrained Delaunay. This is the lattice warping of Bern,
+//!   Eppstein and Gilbert's quadtree meshing and of Labelle and Shewchuk's isosurface
+//!   stuffing, on the thesis's quadtree. Here `s` is the side of the smallest cell at the
+//!   lattice node, so no cell is distorted by more than `m_t` of its side.
+//! * **Snap** ([`MergeMode::Snap`], the thesis's rule, Fig. 2.18 (a) and (b)): the
+//!   *boundary node* moves onto the lattice node — a crossing within `d_m` of a corner of
+//!   its side goes to that corner, a model vertex within `d_m` of a corner goes to it.
+//!   Corners never move; a corner wins over a crossing (case (c), a vertex merging into a
+//!   crossing, would join two model entities and is not made). Here `s` is the length of
+//!   the shared tree element (the finest side holding the crossing, the cell holding the
+//!   vertex), as in eq. 2.3. The boundary moves by up to `d_m`, which is the error of
+//!   Fig. 3.12.
+//!
+//! # How a merge is decided
+//!
+//! Every pair (lattice node, boundary node) within the merge distance is a candidate.
+//! Candidates are taken in increasing order of their distance relative to `s` (then by
+//! lattice key and node index, so the order is total and the result deterministic); a
+//! candidate is accepted when neither of its nodes is merged yet and every cell around the
+//! lattice node stays *valid* with all merges accepted so far: its perimeter is a simple
+//! counter-clockwise polygon, every chord lies inside it without crossing or touching a
+//! side (a chord may coincide with a side: in warp mode a cut-off corner becomes the side
+//! between two cells, in snap mode the corner region between the chord and the lattice
+//! node vanishes, and its face goes on around the node), no chord has zero length and
+//! chords cross no chord, and every interior node lies strictly inside. In warp mode a
+//! merge must also not lower the smallest quality of the cells it touches; the thesis's
+//! snap merges are made whenever they are valid. Each node merges at most once, so chains
+//! cannot form: no node ends farther than `d_m` from where it was. Refused candidates are
+//! counted in the [`MergeReport`].
+//!
+//! # Short pieces and vertices near a side (warp mode)
+//!
+//! After the lattice nodes have moved, two more merges keep every boundary node on its
+//! curve and remove the slivers the first cannot: a crossing whose piece to the next node
+//! of its edge is shorter than `m_t` of the finest cell side at it merges into that node
+//! (the curve passed a hair from a lattice node and crossed both lines there; the node
+//! takes the crossing's place on its grid line, and the piece between them is dropped; an
+//! edge keeps at least two pieces, a closed one three, so no loop degenerates); and a model
+//! vertex inside a leaf within `m_t` of one of its sides becomes a node of that side, so
+//! the side bends through it (Fig. 2.20's case). Both are checked and accepted like the
+//! lattice merges.
+//!
+//! A merged pair is one node of the output: the boundary node's key (so it is classified
+//! on its vertex or curve) at the boundary node's position (warp) or the lattice node's
+//! (snap). [`Tree::perimeter`] maps merged lattice nodes to it. Leaves around a merged
+//! lattice node are materialised (uniform blocks are expanded) and not empty, so they are
+//! triangulated from their actual perimeter.
+
+use super::*;
+use crate::geometry::{is_simple_ccw, point_in_polygon};
+use crate::predicates::{orient, segments_conflict};
+use serde::{Deserialize, Serialize};
+
+/// How nodes merge on the partition (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MergeMode {
+    /// No merging: the plain method (the thesis's figures without merging).
+    Off,
+    /// Lattice nodes move onto nearby boundary nodes; the boundary stays exact.
+    Warp,
+    /// Boundary nodes move onto nearby lattice nodes (thesis Fig. 2.18).
+    Snap,
+}
+
+/// Options of node merging. Defaults in brackets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MergeOptions {
+    /// How nodes merge [warp].
+    pub mode: MergeMode,
+    /// Merge tolerance m_t of every entity without its own, a fraction of the cell side in
+    /// `[0, 0.5)` [0.3].
+    pub tolerance: f64,
+}
+
+impl Default for MergeOptions {
+    fn default() -> Self {
+        MergeOptions {
+            mode: MergeMode::Warp,
+            tolerance: 0.3,
+        }
+    }
+}
+
+impl MergeOptions {
+    /// The plain method: no merging.
+    pub fn off() -> Self {
+        MergeOptions {
+            mode: MergeMode::Off,
+            tolerance: 0.0,
+        }
+    }
+
+    /// Checks the tolerance (thesis §2.1.3: any value in `[0, 0.5)`).
+    pub fn validate(&self) -> Result<(), String> {
+        if !(0.0..0.5).contains(&self.tolerance) {
+            return Err(format!(
+                "merge tolerance {} is outside [0, 0.5)",
+                self.tolerance
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What merging did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MergeReport {
+    /// How nodes merged.
+    pub mode: Option<MergeMode>,
+    /// Pairs within the merge distance.
+    pub candidates: usize,
+    /// Pairs merged.
+    pub merged: usize,
+    /// Pairs refused because a cell would have become invalid.
+    pub refused: usize,
+    /// Short pieces collapsed (warp mode: a crossing merged into the next node of its
+    /// edge).
+    pub collapsed: usize,
+    /// Model vertices made nodes of a nearby cell side (warp mode).
+    pub onto_sides: usize,
+}
+
+/// A candidate pair.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    /// Distance relative to the reference side.
+    r: f64,
+    /// Lattice node.
+    i: u32,
+    j: u32,
+    /// Special node.
+    node: u32,
+}
+
+impl Tree {
+    /// Merge tolerance of special node `n`.
+    fn node_mt(&self, n: usize) -> f64 {
+        match self.kinds[n] {
+            NodeKind::Vertex(v) => self.vertex_mt[v as usize],
+            NodeKind::OnEdge(e, _) => self.edge_mt[e as usize],
+            NodeKind::Side => 0.0,
+        }
+    }
+
+    /// Position of lattice node `(i, j)`.
+    #[inline]
+    pub(crate) fn lattice_pos(&self, i: u32, j: u32) -> P2 {
+        let u = cell_side(self.opts.max_depth);
+        P2::new(i as f64 * u, j as f64 * u)
+    }
+
+    /// The leaves around lattice node `(i, j)`: south-west, south-east, north-west,
+    /// north-east of it (`None` outside the root; a leaf may appear twice, where the node
+    /// is a hanging midpoint of its side).
+    pub(crate) fn around(&self, i: u32, j: u32) -> [Option<u32>; 4] {
+        let h = 0.5 * cell_side(self.opts.max_depth);
+        let p = self.lattice_pos(i, j);
+        let mut out = [None; 4];
+        for (k, (dx, dy)) in [(-h, -h), (h, -h), (-h, h), (h, h)].into_iter().enumerate() {
+            let q = P2::new(p.x + dx, p.y + dy);
+            if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
+                out[k] = Some(self.find_leaf(q));
+            }
+        }
+        out
+    }
+
+    /// Side of the smallest leaf at lattice node `(i, j)` (the implicit leaves of uniform
+    /// blocks counted at their depth).
+    fn finest_side_at(&self, i: u32, j: u32) -> f64 {
+        self.around(i, j)
+            .iter()
+            .flatten()
+            .map(|&c| cell_side(self.cells[c as usize].target))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Expands uniform blocks until every leaf around lattice node `(i, j)` is an ordinary
+    /// leaf; returns those leaves.
+    fn materialise_around(&mut self, i: u32, j: u32) -> [Option<u32>; 4] {
+        loop {
+            let around = self.around(i, j);
+            let block = around.iter().flatten().copied().find(|&c| {
+                let cell = &self.cells[c as usize];
+                cell.target > cell.depth
+            });
+            match block {
+                Some(b) => self.expand(b),
+                None => return around,
+            }
+        }
+    }
+
+    /// Decides the merges (module doc) and records them in [`Tree::merged`].
+    pub(super) fn merge_nodes(&mut self) {
+        let mode = self.opts.merge.mode;
+        if mode == MergeMode::Off {
+            return;
+        }
+        self.merge_report.mode = Some(mode);
+        let mut cands = self.merge_candidates(mode);
+        cands.sort_by(|a, b| {
+            a.r.total_cmp(&b.r)
+                .then((a.i, a.j).cmp(&(b.i, b.j)))
+                .then(a.node.cmp(&b.node))
+        });
+        self.merge_report.candidates = cands.len();
+        for cd in cands {
+            let key = corner_key(cd.i, cd.j);
+            if self.merged.contains_key(&key) || self.merge_target.contains_key(&cd.node) {
+                continue;
+            }
+            let around = self.materialise_around(cd.i, cd.j);
+            let mut cells: Vec<u32> = around.iter().flatten().copied().collect();
+            cells.sort_unstable();
+            cells.dedup();
+            let before = if mode == MergeMode::Warp {
+                self.min_quality(&cells)
+            } else {
+                0.0
+            };
+            let old = self.nodes[cd.node as usize];
+            self.merged.insert(key, cd.node);
+            self.merge_target.insert(cd.node, key);
+            let mut saved = Vec::new();
+            if mode == MergeMode::Snap {
+                self.nodes[cd.node as usize] = self.lattice_pos(cd.i, cd.j);
+                // the pieces ending at the moved node: their on-a-grid-line flags change
+                for &c in &cells {
+                    let cell = &self.cells[c as usize];
+                    if let Some(ct) = &cell.content {
+                        if ct
+                            .pieces
+                            .iter()
+                            .any(|pc| pc.a == cd.node || pc.b == cd.node)
+                        {
+                            saved.push((c, cell.content.clone()));
+                            let pieces: Vec<Piece> = ct
+                                .pieces
+                                .iter()
+                                .map(|pc| self.make_piece(pc.edge, pc.ta, pc.tb, pc.a, pc.b))
+                                .collect();
+                            if let Some(ct) = &mut self.cells[c as usize].content {
+                                ct.pieces = pieces;
+                            }
+                        }
+                    }
+                }
+            }
+            // warp merges must not lower the quality of the cells they touch; the thesis's
+            // snap merges are made whenever they keep the cells valid (its bound, eq. 2.4,
+            // is a property of the result)
+            let okv = cells.iter().all(|&c| self.cell_valid(c, Check::of(mode)))
+                && (mode == MergeMode::Snap || self.min_quality(&cells) >= before);
+            if okv {
+                self.merge_report.merged += 1;
+                for c in cells {
+                    self.cells[c as usize].empty = false;
+                }
+            } else {
+                self.merged.remove(&key);
+                self.merge_target.remove(&cd.node);
+                self.nodes[cd.node as usize] = old;
+                for (c, content) in saved {
+                    self.cells[c as usize].content = content;
+                }
+                self.merge_report.refused += 1;
+            }
+        }
+        if mode == MergeMode::Warp {
+            self.collapse_short_pieces();
+            self.vertices_onto_sides();
+        }
+    }
+
+    /// Expands uniform blocks until the leaf holding `p` is an ordinary leaf.
+    pub(crate) fn materialise_at(&mut self, p: P2) -> u32 {
+        loop {
+            let c = self.find_leaf(p);
+            let cell = &self.cells[c as usize];
+            if cell.target > cell.depth {
+                self.expand(c);
+            } else {
+                return c;
+            }
+        }
+    }
+
+    /// The nodes of side `dir` of leaf `c` in order along it, ends included, as (place
+    /// along the side's grid line, position after the merges): the registry's order.
+    fn side_slots(&self, c: u32, dir: Dir) -> Vec<(f64, P2)> {
+        let bb = self.cell_box(c);
+        let (axis, v) = match dir {
+            Dir::S => (1u8, bb.min.y),
+            Dir::N => (1u8, bb.max.y),
+            Dir::W => (0u8, bb.min.x),
+            Dir::E => (0u8, bb.max.x),
+        };
+        let mut slots = Vec::with_capacity(12);
+        self.perimeter_slots(c, &mut slots);
+        let m = slots.len();
+        let mut out = Vec::new();
+        for (i, s) in slots.iter().enumerate() {
+            if s.axis == axis && s.line == v {
+                out.push((s.along, s.pos));
+                out.push((s.next_along, slots[(i + 1) % m].pos));
+            }
+        }
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out.dedup_by(|a, b| a.0 == b.0);
+        out
+    }
+
+    /// Warp mode, last: a model vertex strictly inside a leaf whose distance to one of the
+    /// leaf's sides (between two of its nodes) is within `m_t` of the leaf's side becomes a
+    /// node of that side, so the side bends through it (module doc, "Vertices near a
+    /// side"); both leaves sharing the side see it.
+    fn vertices_onto_sides(&mut self) {
+        // (r, node, axis, line coordinate, place along)
+        let mut cands: Vec<(f64, u32, u8, f64, f64)> = Vec::new();
+        for c in self.leaves() {
+            let Some(ct) = &self.cells[c as usize].content else {
+                continue;
+            };
+            let bb = self.cell_box(c);
+            let side = bb.size().x;
+            for &vid in &ct.vertices {
+                let n = self.vertex_node[vid as usize];
+                if self.merge_target.contains_key(&n) || self.slot_nodes.contains_key(&n) {
+                    continue;
+                }
+                let p = self.nodes[n as usize];
+                if !(p.x > bb.min.x && p.x < bb.max.x && p.y > bb.min.y && p.y < bb.max.y) {
+                    continue;
+                }
+                let mt = self.vertex_mt[vid as usize];
+                for dir in DIRS {
+                    let (axis, v) = match dir {
+                        Dir::S => (1u8, bb.min.y),
+                        Dir::N => (1u8, bb.max.y),
+                        Dir::W => (0u8, bb.min.x),
+                        Dir::E => (0u8, bb.max.x),
+                    };
+                    if v == 0.0 || v == 1.0 {
+                        continue; // the root's sides stay straight
+                    }
+                    let along = if axis == 0 { p.y } else { p.x };
+                    let slots = self.side_slots(c, dir);
+                    for w in slots.windows(2) {
+                        if w[0].0 < along && along < w[1].0 {
+                            let d = crate::geometry::dist_to_segment(p, w[0].1, w[1].1);
+                            let r = d / side;
+                            if r <= mt {
+                                cands.push((r, n, axis, v, along));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        for (_, n, axis, v, along) in cands {
+            if self.slot_nodes.contains_key(&n) {
+                continue;
+            }
+            let on_line = if axis == 0 {
+                P2::new(v, along)
+            } else {
+                P2::new(along, v)
+            };
+            let h = 0.5 * cell_side(self.opts.max_depth);
+            for (dx, dy) in [(-h, 0.0), (h, 0.0), (0.0, -h), (0.0, h)] {
+                let q = P2::new(on_line.x + dx, on_line.y + dy);
+                if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
+                    self.materialise_at(q);
+                }
+            }
+            let mut leaves = self.leaves_touching(on_line);
+            leaves.push(self.find_leaf(self.nodes[n as usize]));
+            leaves.sort_unstable();
+            leaves.dedup();
+            let before = self.min_quality(&leaves);
+            let line = self.lines.entry((axis, v.to_bits())).or_default();
+            let k = line.partition_point(|e| e.0 < along);
+            line.insert(k, (along, n));
+            *self.slot_nodes.entry(n).or_insert(0) += 1;
+            let okv = leaves.iter().all(|&l| self.cell_valid(l, Check::WARP))
+                && self.min_quality(&leaves) >= before;
+            if okv {
+                self.merge_report.onto_sides += 1;
+                for l in leaves {
+                    self.cells[l as usize].empty = false;
+                }
+            } else {
+                let line = self
+                    .lines
+                    .get_mut(&(axis, v.to_bits()))
+                    .expect("just inserted");
+                line.retain(|e| e.1 != n);
+                self.slot_nodes.remove(&n);
+                self.merge_report.refused += 1;
+            }
+        }
+    }
+
+    /// The leaves whose closed box holds `p` (unit frame).
+    pub(crate) fn leaves_touching(&self, p: P2) -> Vec<u32> {
+        let h = 0.5 * cell_side(self.opts.max_depth);
+        let mut out = vec![self.find_leaf(p)];
+        for (dx, dy) in [(-h, -h), (h, -h), (-h, h), (h, h)] {
+            let q = P2::new(p.x + dx, p.y + dy);
+            if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
+                out.push(self.find_leaf(q));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// The grid line holding special node `n` in the registry, as (axis, coordinate bits),
+    /// when it lies on exactly one.
+    fn line_of(&self, n: u32) -> Option<(u8, u64)> {
+        let p = self.nodes[n as usize];
+        let mut found = None;
+        for (axis, v, along) in [(0u8, p.x, p.y), (1u8, p.y, p.x)] {
+            if let Some(line) = self.lines.get(&(axis, v.to_bits())) {
+                let k = line.partition_point(|e| e.0 < along);
+                if line[k..]
+                    .iter()
+                    .take_while(|e| e.0 == along)
+                    .any(|e| e.1 == n)
+                {
+                    if found.is_some() {
+                        return None; // on two lines: a lattice point
+                    }
+                    found = Some((axis, v.to_bits()));
+                }
+            }
+        }
+        found
+    }
+
+    /// Warp mode, after the lattice nodes have moved: a crossing whose piece to the next
+    /// node of its edge (a model vertex, a warped-to node or another crossing) is shorter
+    /// than `m_t` of the finest cell side at it merges into that node (module doc,
+    /// "Short pieces"). Its place on its grid line is taken by that node.
+    fn collapse_short_pieces(&mut self) {
+        let mut cands: Vec<(f64, u32, u32, u32)> = Vec::new(); // (r, p, q, edge)
+        for &c in &self.leaves() {
+            let Some(ct) = &self.cells[c as usize].content else {
+                continue;
+            };
+            for pc in &ct.pieces {
+                for (p, q) in [(pc.a, pc.b), (pc.b, pc.a)] {
+                    if !matches!(self.kinds[p as usize], NodeKind::OnEdge(..))
+                        || self.merge_target.contains_key(&p)
+                    {
+                        continue;
+                    }
+                    let mt = self.edge_mt[pc.edge as usize];
+                    let (pp, pq) = (self.nodes[p as usize], self.nodes[q as usize]);
+                    let s = self
+                        .leaves_touching(pp)
+                        .iter()
+                        .map(|&l| cell_side(self.cells[l as usize].target))
+                        .fold(f64::INFINITY, f64::min);
+                    let r = pp.dist(pq) / s;
+                    if r <= mt {
+                        cands.push((r, p, q, pc.edge));
+                    }
+                }
+            }
+        }
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
+        cands.dedup_by(|a, b| a.1 == b.1 && a.2 == b.2);
+        // distinct pieces per edge (a piece along a side is held by both leaves)
+        let mut pieces: Vec<(u32, u32, u32)> = Vec::new();
+        for c in self.leaves() {
+            if let Some(ct) = &self.cells[c as usize].content {
+                pieces.extend(
+                    ct.pieces
+                        .iter()
+                        .map(|pc| (pc.edge, pc.a.min(pc.b), pc.a.max(pc.b))),
+                );
+            }
+        }
+        pieces.sort_unstable();
+        pieces.dedup();
+        let mut count = vec![0u32; self.edge_min_pieces.len()];
+        for &(e, _, _) in &pieces {
+            count[e as usize] += 1;
+        }
+        for (_, p, q, e) in cands {
+            if count[e as usize] <= self.edge_min_pieces[e as usize] {
+                continue;
+            }
+            if self.collapsed.contains_key(&p)
+                || self.collapsed.contains_key(&q)
+                || self.slot_nodes.contains_key(&p)
+            {
+                continue;
+            }
+            let Some(line) = self.line_of(p) else {
+                continue;
+            };
+            let leaves = self.leaves_touching(self.nodes[p as usize]);
+            let before = self.min_quality(&leaves);
+            let saved: Vec<(u32, Option<Box<Content>>, Label)> = leaves
+                .iter()
+                .map(|&l| {
+                    let cell = &self.cells[l as usize];
+                    (l, cell.content.clone(), cell.label)
+                })
+                .collect();
+            // what the collapsed piece tells of each leaf's interior, read before it goes
+            let told: Vec<Option<Label>> = leaves
+                .iter()
+                .map(|&l| self.dropped_label(l, p, q))
+                .collect();
+            let lost: Vec<u32> = leaves
+                .iter()
+                .copied()
+                .filter(|&l| self.substitute(l, p, q))
+                .collect();
+            let slot = self
+                .lines
+                .get_mut(&line)
+                .and_then(|v| v.iter_mut().find(|e| e.1 == p));
+            if let Some(e) = slot {
+                e.1 = q;
+            }
+            self.collapsed.insert(p, q);
+            *self.slot_nodes.entry(q).or_insert(0) += 1;
+            // a leaf that lost its last chord takes the label its perimeter pieces tell
+            let mut labelled = true;
+            for &l in &lost {
+                let k = leaves.iter().position(|&x| x == l).expect("a touched leaf");
+                let found = match (told[k], self.chordless_label(l)) {
+                    (Some(a), Some(b)) if a != b => None,
+                    (a, b) => a.or(b),
+                };
+                match found {
+                    Some(label) => self.cells[l as usize].label = label,
+                    None => labelled = false,
+                }
+            }
+            let okv = labelled
+                && leaves
+                    .iter()
+                    .all(|&l| self.cell_valid(l, Check::MOVED_CHORDS))
+                && self.min_quality(&leaves) >= before;
+            if okv {
+                self.merge_report.collapsed += 1;
+                count[e as usize] -= 1;
+            } else {
+                for (l, content, label) in saved {
+                    self.cells[l as usize].content = content;
+                    self.cells[l as usize].label = label;
+                }
+                if let Some(e) = self.lines.get_mut(&line).and_then(|v| {
+                    v.iter_mut().find(|e| {
+                        e.1 == q && self.nodes[p as usize].coord(1 - line.0 as usize) == e.0
+                    })
+                }) {
+                    e.1 = p;
+                }
+                self.collapsed.remove(&p);
+                if let Some(k) = self.slot_nodes.get_mut(&q) {
+                    *k -= 1;
+                    if *k == 0 {
+                        self.slot_nodes.remove(&q);
+                    }
+                }
+                self.merge_report.refused += 1;
+            }
+        }
+    }
+
+    /// Replaces node `p` by `q` in the pieces of leaf `l`, dropping the piece between
+    /// them. True when the leaf had chords and has none left: its interior label must then
+    /// be found again ([`Tree::chordless_label`]) once the registry holds the new slots.
+    fn substitute(&mut self, l: u32, p: u32, q: u32) -> bool {
+        let Some(mut ct) = self.cells[l as usize].content.take() else {
+            return false;
+        };
+        // the parameter of q on the collapsed piece, for the pieces that now end at q
+        let tq = ct.pieces.iter().find_map(|pc| {
+            if pc.a == q && pc.b == p {
+                Some(pc.ta)
+            } else if pc.a == p && pc.b == q {
+                Some(pc.tb)
+            } else {
+                None
+            }
+        });
+        let bb = self.cell_box(l);
+        let had_chords = ct.pieces.iter().any(|pc| self.on_side(pc, &bb).is_none());
+        let mut out = Vec::with_capacity(ct.pieces.len());
+        for pc in &ct.pieces {
+            let (mut a, mut b, mut ta, mut tb) = (pc.a, pc.b, pc.ta, pc.tb);
+            if a == p {
+                a = q;
+                ta = tq.unwrap_or(ta);
+            }
+            if b == p {
+                b = q;
+                tb = tq.unwrap_or(tb);
+            }
+            if a == b {
+                continue;
+            }
+            out.push(self.make_piece(pc.edge, ta, tb, a, b));
+        }
+        let has_chords = out.iter().any(|pc| self.on_side(pc, &bb).is_none());
+        ct.pieces = out;
+        self.cells[l as usize].content = Some(ct);
+        had_chords && !has_chords
+    }
+
+    /// The label of what is left of leaf `l` when its piece between `p` and `q` collapses
+    /// and `q` takes `p`'s place, read on the perimeter before the collapse: when `p` and
+    /// `q` are consecutive perimeter nodes, the region between the piece and the perimeter
+    /// edge `p`–`q` vanishes and the leaf keeps the region on the piece's other side (on
+    /// the left of `p → q` when `q` follows `p` counter-clockwise, on its right when it
+    /// precedes it). `None` when the leaf holds no such piece or `p` and `q` are not
+    /// consecutive.
+    fn dropped_label(&self, l: u32, p: u32, q: u32) -> Option<Label> {
+        let ct = self.cells[l as usize].content.as_ref()?;
+        let pc = ct
+            .pieces
+            .iter()
+            .find(|pc| (pc.a == p && pc.b == q) || (pc.a == q && pc.b == p))?;
+        let mut perim = Vec::with_capacity(12);
+        self.perimeter(l, &mut perim);
+        let id = |k: Key| match key_kind(k) {
+            KeyKind::Special(n) => Some(n),
+            _ => None,
+        };
+        let m = perim.len();
+        let sides = self.edge_sides[pc.edge as usize];
+        // left and right of p → q in the piece's own sides
+        let (left, right) = if pc.a == p {
+            (sides[0], sides[1])
+        } else {
+            (sides[1], sides[0])
+        };
+        for i in 0..m {
+            let (u, v) = (id(perim[i].0), id(perim[(i + 1) % m].0));
+            if u == Some(p) && v == Some(q) {
+                return Some(left);
+            }
+            if u == Some(q) && v == Some(p) {
+                return Some(right);
+            }
+        }
+        None
+    }
+
+    /// The interior label of leaf `l` when it has no chords left after a collapse, read
+    /// from the pieces now running along its perimeter: a piece on a straight side has the
+    /// leaf's centre on its inner side; a piece joining two consecutive perimeter nodes has
+    /// the leaf on its left when it runs with the (counter-clockwise) perimeter, on its
+    /// right otherwise. `None` when no piece tells, or two disagree: the collapse is then
+    /// refused rather than the label guessed.
+    fn chordless_label(&self, l: u32) -> Option<Label> {
+        let ct = self.cells[l as usize].content.as_ref()?;
+        let bb = self.cell_box(l);
+        let mut perim = Vec::with_capacity(12);
+        self.perimeter(l, &mut perim);
+        let special: Vec<Option<u32>> = perim
+            .iter()
+            .map(|&(k, _)| match key_kind(k) {
+                KeyKind::Special(n) => Some(n),
+                _ => None,
+            })
+            .collect();
+        let m = special.len();
+        let mut found: Option<Label> = None;
+        for pc in &ct.pieces {
+            let sides = self.edge_sides[pc.edge as usize];
+            let l = if self.on_side(pc, &bb).is_some() {
+                Some(self.interior_side_label(pc, bb.center()))
+            } else {
+                (0..m).find_map(|i| {
+                    let (u, v) = (special[i], special[(i + 1) % m]);
+                    if u == Some(pc.a) && v == Some(pc.b) {
+                        Some(sides[0])
+                    } else if u == Some(pc.b) && v == Some(pc.a) {
+                        Some(sides[1])
+                    } else {
+                        None
+                    }
+                })
+            };
+            match (found, l) {
+                (_, None) => {}
+                (None, Some(x)) => found = Some(x),
+                (Some(f), Some(x)) if f != x => return None,
+                _ => {}
+            }
+        }
+        found
+    }
+
+    /// Every (lattice node, special node) pair within the merge distance.
+    fn merge_candidates(&self, mode: MergeMode) -> Vec<Candidate> {
+        let md = self.opts.max_depth;
+        let scale = (1u64 << md) as f64;
+        let lattice = |v: f64| (v * scale) as u32;
+        let mut out = Vec::new();
+        let mut perim = Vec::new();
+        let mut across = Vec::new();
+        for n in 0..self.nodes.len() {
+            let mt = self.node_mt(n);
+            if !(mt > 0.0) {
+                continue;
+            }
+            let p = self.nodes[n];
+            let l = self.find_leaf(p);
+            let bb = self.cell_box(l);
+            let on_x = p.x == bb.min.x || p.x == bb.max.x;
+            let on_y = p.y == bb.min.y || p.y == bb.max.y;
+            // (lattice i, j, distance, shared tree element's side)
+            let mut near: Vec<(u32, u32, f64, f64)> = Vec::new();
+            match (on_x, on_y) {
+                (true, true) => continue, // a cell corner already
+                (false, false) => {
+                    let s = bb.size().x;
+                    perim.clear();
+                    self.perimeter(l, &mut perim);
+                    for &(k, q) in &perim {
+                        if let KeyKind::Corner(i, j) = key_kind(k) {
+                            near.push((i, j, p.dist(q), s));
+                        }
+                    }
+                }
+                _ => {
+                    let dir = if on_x {
+                        if p.x == bb.min.x {
+                            Dir::W
+                        } else {
+                            Dir::E
+                        }
+                    } else if p.y == bb.min.y {
+                        Dir::S
+                    } else {
+                        Dir::N
+                    };
+                    let along = |b: &BBox| {
+                        if on_x {
+                            (b.min.y, b.max.y)
+                        } else {
+                            (b.min.x, b.max.x)
+                        }
+                    };
+                    let t = if on_x { p.y } else { p.x };
+                    let mut fine = bb;
+                    across.clear();
+                    self.across_leaves(l, dir, &mut across);
+                    for &x in &across {
+                        let xb = self.cell_box(x);
+                        let (lo, hi) = along(&xb);
+                        if lo <= t && t <= hi && xb.size().x < fine.size().x {
+                            fine = xb;
+                        }
+                    }
+                    let (lo, hi) = along(&fine);
+                    let s = fine.size().x;
+                    let at = |v: f64| {
+                        if on_x {
+                            (lattice(p.x), lattice(v))
+                        } else {
+                            (lattice(v), lattice(p.y))
+                        }
+                    };
+                    let (a, b) = (at(lo), at(hi));
+                    near.push((a.0, a.1, t - lo, s));
+                    near.push((b.0, b.1, hi - t, s));
+                }
+            }
+            for (i, j, d, shared) in near {
+                let q = self.lattice_pos(i, j);
+                if self
+                    .node_index
+                    .contains_key(&(q.x.to_bits(), q.y.to_bits()))
+                {
+                    continue; // a special node sits on it: it is no plain lattice node
+                }
+                // the root's corners never move, nodes on its sides only along them
+                let on_root_x = q.x == 0.0 || q.x == 1.0;
+                let on_root_y = q.y == 0.0 || q.y == 1.0;
+                let leaves_root = (on_root_x && p.x != q.x) || (on_root_y && p.y != q.y);
+                if (on_root_x && on_root_y) || leaves_root {
+                    continue;
+                }
+                let s = match mode {
+                    MergeMode::Warp => shared.min(self.finest_side_at(i, j)),
+                    _ => shared,
+                };
+                let r = d / s;
+                if r <= mt {
+                    out.push(Candidate {
+                        r,
+                        i,
+                        j,
+                        node: n as u32,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The smallest quality of the triangles the given leaves would get now (`-1` when one
+    /// of them cannot be triangulated).
+    fn min_quality(&self, cells: &[u32]) -> f64 {
+        cells
+            .iter()
+            .map(|&c| crate::triangulate::leaf_min_quality(self, c).unwrap_or(-1.0))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// True when leaf `c` is still valid after a split of the quality refinement (the
+    /// checks of a merge that moves chords).
+    pub(crate) fn split_valid(&self, c: u32) -> bool {
+        self.cell_valid(c, Check::MOVED_CHORDS)
+    }
+
+    /// True when leaf `c` is valid with the merges made so far (module doc).
+    fn cell_valid(&self, c: u32, check: Check) -> bool {
+        self.check_cell(c, check).is_ok()
+    }
+
+    /// [`Tree::cell_valid`] with the first reason a leaf is not valid.
+    fn check_cell(&self, c: u32, check: Check) -> Result<(), &'static str> {
+        let mut perim = Vec::new();
+        self.perimeter(c, &mut perim);
+        let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
+        if !is_simple_ccw(&poly) {
+            return Err("perimeter not simple");
+        }
+        let interior = self.interior_nodes(c);
+        if interior
+            .iter()
+            .any(|&n| !point_in_polygon(self.nodes[n as usize], &poly))
+        {
+            return Err("interior node outside");
+        }
+        let chords = self.chords(c);
+        let m = poly.len();
+        let index = |n: u32| perim.iter().position(|e| e.0 == special_key(n));
+        for (ci, ch) in chords.iter().enumerate() {
+            let (a, b) = (self.nodes[ch.a as usize], self.nodes[ch.b as usize]);
+            if a == b {
+                return Err("zero-length chord");
+            }
+            let mut on_perimeter = false;
+            for k in 0..m {
+                let (u, v) = (poly[k], poly[(k + 1) % m]);
+                if (u == a && v == b) || (u == b && v == a) {
+                    on_perimeter = true;
+                    continue;
+                }
+                if segments_conflict(a, b, u, v) {
+                    return Err("chord meets a side");
+                }
+            }
+            if on_perimeter {
+                if !check.chord_on_side {
+                    return Err("chord on a side");
+                }
+                continue;
+            }
+            // the chord leaves its end on the perimeter into the polygon
+            let inside = match (index(ch.a), index(ch.b)) {
+                (Some(k), _) => enters(&poly, k, b),
+                (None, Some(k)) => enters(&poly, k, a),
+                (None, None) => true,
+            };
+            if !inside {
+                return Err("chord outside");
+            }
+            if check.chords_moved {
+                for other in &chords[ci + 1..] {
+                    let (c2, d2) = (self.nodes[other.a as usize], self.nodes[other.b as usize]);
+                    if segments_conflict(a, b, c2, d2) {
+                        return Err("chords cross");
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What a validity check allows and checks.
+#[derive(Clone, Copy)]
+struct Check {
+    /// A chord may coincide with a side of the cell's polygon (a cut-off corner that
+    /// became the side between two cells).
+    chord_on_side: bool,
+    /// Chords moved, so they must be checked against each other.
+    chords_moved: bool,
+}
+
+impl Check {
+    /// Lattice nodes moved: chords stay, sides move.
+    const WARP: Check = Check {
+        chord_on_side: true,
+        chords_moved: false,
+    };
+    /// Crossings merged into their neighbours: chords moved too.
+    const MOVED_CHORDS: Check = Check {
+        chord_on_side: true,
+        chords_moved: true,
+    };
+    /// Boundary nodes moved onto lattice nodes. A chord may come to lie on a side: it has
+    /// one end at the lattice node, and the region between it and the side, cut off a
+    /// corner of the cell, is of the face around the lattice node (which was on no curve),
+    /// and that face goes on in the other cells at the node (each node merges once), so no
+    /// face is split and none vanishes (Fig. 2.18 (a)).
+    const SNAP: Check = Check {
+        chord_on_side: true,
+        chords_moved: true,
+    };
+
+    fn of(mode: MergeMode) -> Check {
+        match mode {
+            MergeMode::Snap => Check::SNAP,
+            _ => Check::WARP,
+        }
+    }
+}
+
+/// True when the segment from vertex `k` of the counter-clockwise simple polygon `poly` to
+/// `b` starts into the polygon's interior (exact).
+fn enters(poly: &[P2], k: usize, b: P2) -> bool {
+    let m = poly.len();
+    let (prev, a, next) = (poly[(k + m - 1) % m], poly[k], poly[(k + 1) % m]);
+    let left_of_next = orient(a, next, b) > 0.0;
+    let left_of_prev = orient(prev, a, b) > 0.0;
+    if orient(prev, a, next) >= 0.0 {
+        left_of_next && left_of_prev
+    } else {
+        left_of_next || left_of_prev
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn enters_tells_the_inside_at_convex_and_reflex_corners() {
+        // an L: the corner at (1, 1) is reflex
+        let l = [
+            P2::new(0.0, 0.0),
+            P2::new(2.0, 0.0),
+            P2::new(2.0, 1.0),
+            P2::new(1.0, 1.0),
+            P2::new(1.0, 2.0),
+            P2::new(0.0, 2.0),
+        ];
+        assert!(enters(&l, 0, P2::new(1.0, 0.5)), "into the convex corner");
+        assert!(
+            !enters(&l, 0, P2::new(-1.0, 0.5)),
+            "out of the convex corner"
+        );
+        assert!(enters(&l, 3, P2::new(0.5, 0.5)), "into the reflex corner");
+        assert!(
+            enters(&l, 3, P2::new(1.5, 0.5)),
+            "along the reflex corner's wide side"
+        );
+        assert!(
+            !enters(&l, 3, P2::new(1.5, 1.5)),
+            "out of the reflex corner"
+        );
+    }
+
+    #[test]
+    fn options_validate_the_tolerance() {
+        assert!(MergeOptions::default().validate().is_ok());
+        assert!(MergeOptions::off().validate().is_ok());
+        for t in [0.5, -0.1, f64::NAN] {
+            let o = MergeOptions {
+                mode: MergeMode::Warp,
+                tolerance: t,
+            };
+            assert!(o.validate().is_err(), "{t}");
+        }
+    }
+}

@@ -1,0 +1,183 @@
+//! Splits that the quality refinement of the leaves asks for between its rounds
+//! ([`crate::triangulate::refine`]): a cell side split once for both leaves sharing it, by
+//! a node in the per-grid-line registry (on the model edge when the side is one, else a
+//! free node); a chord split at its curve's parameter midpoint by a node on the curve.
+
+use super::*;
+use crate::triangulate::refine::Split;
+
+impl Tree {
+    /// Carries out `splits` in order; returns the numbers of side and chord splits made,
+    /// and the leaves they changed. Splits that no longer apply (a side already split, a
+    /// piece gone) are skipped.
+    pub(crate) fn apply_splits(&mut self, splits: &[Split]) -> (usize, usize, Vec<u32>) {
+        let (mut sides, mut chords) = (0, 0);
+        let mut dirty = Vec::new();
+        for s in splits {
+            match *s {
+                Split::Side {
+                    axis,
+                    line,
+                    along,
+                    ends,
+                    pos,
+                } => {
+                    if self.split_side(axis, line, along, ends, pos, &mut dirty) {
+                        sides += 1;
+                    }
+                }
+                Split::Chord { leaf, edge, a, b } => {
+                    if self.split_chord(leaf, edge, a, b) {
+                        chords += 1;
+                        dirty.push(leaf);
+                    }
+                }
+            }
+        }
+        dirty.sort_unstable();
+        dirty.dedup();
+        (sides, chords, dirty)
+    }
+
+    fn split_side(
+        &mut self,
+        axis: u8,
+        line: f64,
+        along: [f64; 2],
+        ends: [Key; 2],
+        pos: [P2; 2],
+        dirty: &mut Vec<u32>,
+    ) -> bool {
+        let (lo, hi) = (along[0].min(along[1]), along[0].max(along[1]));
+        let am = 0.5 * (lo + hi);
+        if !(am > lo && am < hi) {
+            return false;
+        }
+        if let Some(reg) = self.lines.get(&(axis, line.to_bits())) {
+            let k = reg.partition_point(|e| e.0 <= lo);
+            if reg.get(k).is_some_and(|e| e.0 < hi) {
+                return false; // split already (the other leaf asked too)
+            }
+        }
+        let on_line = if axis == 0 {
+            P2::new(line, am)
+        } else {
+            P2::new(am, line)
+        };
+        let h = 0.5 * cell_side(self.opts.max_depth);
+        for (dx, dy) in [(-h, 0.0), (h, 0.0), (0.0, -h), (0.0, h)] {
+            let q = P2::new(on_line.x + dx, on_line.y + dy);
+            if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
+                self.materialise_at(q);
+            }
+        }
+        let leaves = self.leaves_touching(on_line);
+        let saved: Vec<(u32, Option<Box<Content>>)> = leaves
+            .iter()
+            .map(|&l| (l, self.cells[l as usize].content.clone()))
+            .collect();
+        // a model edge along the perimeter edge: the new node is on it
+        let specials = ends.map(|k| match key_kind(k) {
+            KeyKind::Special(n) => Some(n),
+            _ => None,
+        });
+        let mut piece = None;
+        if let [Some(a), Some(b)] = specials {
+            'find: for &l in &leaves {
+                let bb = self.cell_box(l);
+                if let Some(ct) = &self.cells[l as usize].content {
+                    for pc in &ct.pieces {
+                        if (pc.a, pc.b) == (a, b) || (pc.a, pc.b) == (b, a) {
+                            piece = Some((*pc, self.on_side(pc, &bb).is_some()));
+                            break 'find;
+                        }
+                    }
+                }
+            }
+        }
+        let n = match piece {
+            Some((pc, along_side)) => {
+                // the perimeter edge is a piece of a model edge (along the side, or a chord
+                // that became the side between two leaves): the node is on its curve
+                let tm = 0.5 * (pc.ta + pc.tb);
+                let mut p = self.curves[self.edge_curve[pc.edge as usize] as usize].eval(tm);
+                if along_side {
+                    if axis == 0 {
+                        p.x = line;
+                    } else {
+                        p.y = line;
+                    }
+                }
+                let n = self.node(p, NodeKind::OnEdge(pc.edge, tm));
+                for &l in &leaves {
+                    self.split_piece_at(l, &pc, tm, n);
+                }
+                n
+            }
+            None => self.node(pos[0].mid(pos[1]), NodeKind::Side),
+        };
+        let reg = self.lines.entry((axis, line.to_bits())).or_default();
+        let k = reg.partition_point(|e| e.0 < am);
+        reg.insert(k, (am, n));
+        if !leaves.iter().all(|&l| self.split_valid(l)) {
+            if let Some(reg) = self.lines.get_mut(&(axis, line.to_bits())) {
+                reg.retain(|e| e.1 != n);
+            }
+            for (l, content) in saved {
+                self.cells[l as usize].content = content;
+            }
+            return false;
+        }
+        for l in leaves {
+            self.cells[l as usize].empty = false;
+            dirty.push(l);
+        }
+        true
+    }
+
+    fn split_chord(&mut self, leaf: u32, edge: u32, a: u32, b: u32) -> bool {
+        let Some(ct) = &self.cells[leaf as usize].content else {
+            return false;
+        };
+        let Some(pc) = ct
+            .pieces
+            .iter()
+            .find(|pc| pc.edge == edge && pc.a == a && pc.b == b)
+            .copied()
+        else {
+            return false;
+        };
+        let tm = 0.5 * (pc.ta + pc.tb);
+        if !(tm != pc.ta && tm != pc.tb) {
+            return false;
+        }
+        let p = self.curves[self.edge_curve[edge as usize] as usize].eval(tm);
+        let bb = self.cell_box(leaf);
+        if !(p.x > bb.min.x && p.x < bb.max.x && p.y > bb.min.y && p.y < bb.max.y) {
+            return false;
+        }
+        let n = self.node(p, NodeKind::OnEdge(edge, tm));
+        if n == a || n == b {
+            return false;
+        }
+        let saved = self.cells[leaf as usize].content.clone();
+        self.split_piece_at(leaf, &pc, tm, n);
+        if !self.split_valid(leaf) {
+            self.cells[leaf as usize].content = saved;
+            return false;
+        }
+        true
+    }
+
+    /// Replaces piece `pc` in leaf `l` by its two halves at parameter `tm`, node `n`.
+    fn split_piece_at(&mut self, l: u32, pc: &Piece, tm: f64, n: u32) {
+        let first = self.make_piece(pc.edge, pc.ta, tm, pc.a, n);
+        let second = self.make_piece(pc.edge, tm, pc.tb, n, pc.b);
+        if let Some(ct) = &mut self.cells[l as usize].content {
+            if let Some(k) = ct.pieces.iter().position(|x| x == pc) {
+                ct.pieces[k] = first;
+                ct.pieces.insert(k + 1, second);
+            }
+        }
+    }
+}

@@ -1,0 +1,457 @@
+//! Quality refinement of a leaf: Delaunay refinement (Ruppert 1995, Chew 1993; as in
+//! Shewchuk's Triangle) inside one cell of the partition. The thesis's successive
+//! triangulation may be a Delaunay refinement (§2.1.2.2); here it is the last step of the
+//! quality work (DESIGN "Quality is decided on the partition"): after merging, a leaf whose
+//! triangulation still has an angle below the bound is refined locally, and only there.
+//!
+//! # One round in one leaf
+//!
+//! The leaf's perimeter, chords and interior nodes are fixed for the round. Repeatedly, the
+//! worst triangle inside the leaf with an angle below [`RefineOptions::min_angle`] is taken
+//! (smallest angle first, ties by its nodes, so the result is deterministic):
+//!
+//! * if its smallest angle lies between two constraint segments (chords or cell sides) it
+//!   is an *input angle* — a sharp corner of the drawing, or a curve crossing a cell side at
+//!   a small angle — and is left as it is (Triangle does the same with small input
+//!   angles; counted in [`LeafRefinement::input_angle`]);
+//! * if its circumcentre lies in the diametral circle of a constraint segment, or outside
+//!   the leaf, the segment must be split first: a chord at its curve's parameter midpoint,
+//!   a perimeter edge at its middle. Both are requests ([`Split`]) carried out between
+//!   rounds on the whole tree, so that a cell side is split once for both leaves sharing
+//!   it, and a chord's new node is an ordinary node on its curve;
+//! * otherwise the circumcentre is inserted as a Steiner point (a node local to the leaf).
+//!
+//! # Limits
+//!
+//! A leaf inserts at most `64 + 8 n` points per round (`n` the nodes it starts with), and
+//! never refines a triangle with an edge shorter than [`SIZE_FLOOR`] of the leaf's side nor
+//! splits a segment into halves shorter than that, so a round always ends and the
+//! refinement cannot run away near small angles between constraints (Ruppert's algorithm
+//! is only guaranteed to end where those are at least 60°); what is left is counted.
+//!
+//! # Rounds
+//!
+//! [`crate::triangulate::triangulate_tree`] triangulates every leaf (in parallel), applies
+//! all requested splits in a fixed order, and repeats until no leaf asks for one or the
+//! round limit is reached. Leaves depend only on their own perimeter and content, and the
+//! splits are applied sequentially in leaf order, so the result is the same for any number
+//! of threads. Guarantee: every triangle the refinement did not leave for one of the
+//! counted reasons has all angles at least `min_angle`; the mesh stays conforming (sides
+//! are split for both neighbours), and every node on a model curve lies on the curve.
+
+use super::{cdt_leaf, CellMesh, TriangulateError};
+use crate::geometry::point_in_polygon;
+use crate::quadtree::{special_key, Key, Slot, Tree};
+use crate::quality::min_angle;
+use qdconvert_geom::P2;
+use serde::{Deserialize, Serialize};
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+use std::collections::HashSet;
+
+/// Smallest edge the refinement makes, as a fraction of the leaf's side: triangles with a
+/// shorter edge are not refined and segments are not split below it. This bounds the work
+/// near small angles between constraints (two curves meeting, a curve crossing a cell side
+/// at a shallow angle), where Delaunay refinement would otherwise split without end.
+pub(crate) const SIZE_FLOOR: f64 = 1.0 / 32.0;
+
+/// Options of the quality refinement. Defaults in brackets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineOptions {
+    /// Triangles with an angle below this (degrees) are refined; 0 turns the refinement
+    /// off [20]. Above about 30° the refinement may not end before its limits.
+    pub min_angle: f64,
+    /// Rounds of side and chord splits [16].
+    pub max_rounds: u32,
+}
+
+impl Default for RefineOptions {
+    fn default() -> Self {
+        RefineOptions {
+            min_angle: 20.0,
+            max_rounds: 16,
+        }
+    }
+}
+
+impl RefineOptions {
+    /// No refinement.
+    pub fn off() -> Self {
+        RefineOptions {
+            min_angle: 0.0,
+            max_rounds: 0,
+        }
+    }
+
+    /// Checks the bound: in `[0, 40]` degrees.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(0.0..=40.0).contains(&self.min_angle) {
+            return Err(format!(
+                "minimum angle {}° is outside [0, 40]",
+                self.min_angle
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A split a leaf asks for, carried out between rounds (module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Split {
+    /// The perimeter edge between two consecutive perimeter nodes `ends`, on the grid line
+    /// `axis = line`, from place `along[0]` to `along[1]` on it; `pos` are the ends'
+    /// positions.
+    Side {
+        axis: u8,
+        line: f64,
+        along: [f64; 2],
+        ends: [Key; 2],
+        pos: [P2; 2],
+    },
+    /// The chord of edge `edge` from special node `a` to `b` in leaf `leaf` (cell index).
+    Chord {
+        leaf: u32,
+        edge: u32,
+        a: u32,
+        b: u32,
+    },
+}
+
+/// What the refinement did in one leaf.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct LeafRefinement {
+    /// Steiner points inserted.
+    pub steiner: u32,
+    /// Bad triangles left at an input angle.
+    pub input_angle: u32,
+    /// Bad triangles left waiting for a split.
+    pub waiting: u32,
+    /// True when the leaf reached its point limit.
+    pub capped: bool,
+    /// Bad triangles left at the size floor.
+    pub small: u32,
+}
+
+/// What the refinement did over the whole tree.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RefineReport {
+    /// The angle bound, degrees (0: off).
+    pub min_angle: f64,
+    /// Rounds run.
+    pub rounds: u32,
+    /// Leaves refined.
+    pub leaves: usize,
+    /// Steiner points inside leaves.
+    pub steiner: usize,
+    /// Cell sides split (for both leaves sharing them).
+    pub side_splits: usize,
+    /// Chords split at their curve's midpoint.
+    pub chord_splits: usize,
+    /// Triangles below the bound left at input angles (sharp corners, curves crossing a
+    /// cell side at a small angle).
+    pub left_input_angle: usize,
+    /// Triangles below the bound left because the round or point limit was reached.
+    pub left_at_limit: usize,
+    /// True when the refined mesh was worse (more triangles below the bound, or a smallest
+    /// angle less than half as large) than the unrefined one, which was kept instead.
+    pub rolled_back: bool,
+}
+
+/// Refines the triangulation `base` of leaf `c` (at position `pos`): returns the refined
+/// mesh and the splits it asks for (module doc).
+pub(crate) fn refine_leaf(
+    tree: &Tree,
+    pos: u32,
+    c: u32,
+    base: CellMesh,
+    opts: &RefineOptions,
+    kept: &(dyn Fn(crate::quadtree::Label) -> bool + Sync),
+) -> Result<(CellMesh, Vec<Split>, LeafRefinement), TriangulateError> {
+    let theta = opts.min_angle;
+    let mut stats = LeafRefinement::default();
+    if !(theta > 0.0) {
+        return Ok((base, Vec::new(), stats));
+    }
+    let bad = base.tris.iter().zip(&base.labels).any(|(t, &l)| {
+        let [a, b, cc] = t.map(|k| super::key_pos_in(tree, &base, k));
+        kept(l) && min_angle(a, b, cc) < theta
+    });
+    // the region (label) of a point of the leaf, from the unrefined triangulation
+    let base_tris: Vec<([P2; 3], crate::quadtree::Label)> = base
+        .tris
+        .iter()
+        .zip(&base.labels)
+        .map(|(t, &l)| (t.map(|k| super::key_pos_in(tree, &base, k)), l))
+        .collect();
+    let kept_at = |p: P2| {
+        base_tris.iter().any(|(t, l)| {
+            kept(*l)
+                && crate::predicates::orient(t[0], t[1], p) >= 0.0
+                && crate::predicates::orient(t[1], t[2], p) >= 0.0
+                && crate::predicates::orient(t[2], t[0], p) >= 0.0
+        })
+    };
+    if !bad {
+        return Ok((base, Vec::new(), stats));
+    }
+    let mut slots: Vec<Slot> = Vec::with_capacity(16);
+    tree.perimeter_slots(c, &mut slots);
+    let perim: Vec<(Key, P2)> = slots.iter().map(|s| (s.key, s.pos)).collect();
+    let chords = tree.chords(c);
+    let interior = tree.interior_nodes(c);
+    let label = tree.cells[c as usize].label;
+    let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
+    let m = perim.len();
+    // the points: perimeter, interior nodes (then Steiner points)
+    let mut pts: Vec<P2> = poly.clone();
+    pts.extend(interior.iter().map(|&n| tree.nodes[n as usize]));
+    let index = |n: u32| {
+        let k = special_key(n);
+        perim
+            .iter()
+            .position(|e| e.0 == k)
+            .or_else(|| interior.iter().position(|&x| x == n).map(|i| m + i))
+    };
+    // constraint segments: perimeter edges, then the chords that are not one of them (a
+    // chord that became the side between two leaves is split as that side, for both)
+    let mut segs: Vec<[usize; 2]> = (0..m).map(|i| [i, (i + 1) % m]).collect();
+    let mut seg_chord: Vec<usize> = Vec::new();
+    for (ci, ch) in chords.iter().enumerate() {
+        let (Some(a), Some(b)) = (index(ch.a), index(ch.b)) else {
+            return Ok((base, Vec::new(), stats));
+        };
+        let on_side = a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
+        if !on_side {
+            segs.push([a, b]);
+            seg_chord.push(ci);
+        }
+    }
+    let mut constraint: HashSet<(usize, usize)> = HashSet::new();
+    for s in &segs {
+        constraint.insert((s[0].min(s[1]), s[0].max(s[1])));
+    }
+    let vertices: Vec<Point2<f64>> = pts.iter().map(|p| Point2::new(p.x, p.y)).collect();
+    let edges: Vec<[usize; 2]> = segs
+        .iter()
+        .filter(|s| s[0] != s[1])
+        .copied()
+        .collect::<HashSet<_>>()
+        .into_iter()
+        .collect::<Vec<_>>();
+    let mut edges = edges;
+    edges.sort_unstable();
+    let mut conflict = false;
+    let Ok(mut cdt) =
+        ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(vertices, edges, |_| {
+            conflict = true
+        })
+    else {
+        return Ok((base, Vec::new(), stats));
+    };
+    if conflict || cdt.num_vertices() != pts.len() {
+        return Ok((base, Vec::new(), stats));
+    }
+    let cap = 64 + 8 * pts.len();
+    let floor = tree.cell_box(c).size().x * SIZE_FLOOR;
+    let mut steiner: Vec<P2> = Vec::new();
+    let mut splits: Vec<Split> = Vec::new();
+    let mut skip: HashSet<[usize; 3]> = HashSet::new();
+    'rounds: loop {
+        // every bad triangle inside the leaf that is not set aside, worst first; each is
+        // handled if it is still a triangle when its turn comes, then the leaf is scanned
+        // again
+        let mut bad: Vec<Bad> = Vec::new();
+        for f in cdt.inner_faces() {
+            let vs = f.vertices();
+            let idx = vs.map(|v| v.fix().index());
+            let ps = vs.map(|v| {
+                let p = v.position();
+                P2::new(p.x, p.y)
+            });
+            let ang = min_angle(ps[0], ps[1], ps[2]);
+            if !(ang < theta) {
+                continue;
+            }
+            let mut key = idx;
+            key.sort_unstable();
+            if skip.contains(&key) {
+                continue;
+            }
+            let centroid = P2::new(
+                (ps[0].x + ps[1].x + ps[2].x) / 3.0,
+                (ps[0].y + ps[1].y + ps[2].y) / 3.0,
+            );
+            if point_in_polygon(centroid, &poly) && kept_at(centroid) {
+                bad.push((ang, key, idx, ps));
+            }
+        }
+        if bad.is_empty() {
+            break;
+        }
+        bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        let mut inserted = false;
+        'batch: for (_, key, idx, ps) in bad {
+            if steiner.len() >= cap {
+                stats.capped = true;
+                break 'rounds;
+            }
+            if !is_face(&cdt, idx) {
+                continue 'batch;
+            }
+            // the corner with the smallest angle, and whether both its sides are constraints
+            // (spade numbers the bulk-loaded points in input order, inserted ones after them)
+            let (apex, others) = smallest_corner(ps);
+            let (ia, ib, ic) = (idx[apex], idx[others.0], idx[others.1]);
+            let is_c = |u: usize, v: usize| constraint.contains(&(u.min(v), u.max(v)));
+            if is_c(ia, ib) && is_c(ia, ic) {
+                skip.insert(key);
+                stats.input_angle += 1;
+                continue 'batch;
+            }
+            let Some(cc) = circumcentre(ps) else {
+                skip.insert(key);
+                continue 'batch;
+            };
+            let mut wanted: Vec<usize> = segs
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| {
+                    let (u, w) = (pts[s[0]], pts[s[1]]);
+                    s[0] != s[1] && (cc - u).dot(cc - w) < 0.0
+                })
+                .map(|(i, _)| i)
+                .collect();
+            if wanted
+                .iter()
+                .any(|&i| pts[segs[i][0]].dist(pts[segs[i][1]]) < 2.0 * floor)
+            {
+                // a split would go below the floor
+                skip.insert(key);
+                stats.small += 1;
+                continue 'batch;
+            }
+            if wanted.is_empty() && !point_in_polygon(cc, &poly) {
+                // outside without encroaching: the perimeter edge between the triangle and cc
+                let from = P2::new(
+                    (ps[0].x + ps[1].x + ps[2].x) / 3.0,
+                    (ps[0].y + ps[1].y + ps[2].y) / 3.0,
+                );
+                if let Some(i) = (0..m).find(|&i| {
+                    let (u, w) = (poly[i], poly[(i + 1) % m]);
+                    crate::predicates::segments_conflict(from, cc, u, w)
+                }) {
+                    wanted.push(i);
+                }
+            }
+            if !wanted.is_empty() {
+                for i in wanted {
+                    let split = if i < m {
+                        let j = (i + 1) % m;
+                        let s = &slots[i];
+                        Split::Side {
+                            axis: s.axis,
+                            line: s.line,
+                            along: [s.along, s.next_along],
+                            ends: [perim[i].0, perim[j].0],
+                            pos: [poly[i], poly[j]],
+                        }
+                    } else {
+                        let ch = &chords[seg_chord[i - m]];
+                        Split::Chord {
+                            leaf: c,
+                            edge: ch.edge,
+                            a: ch.a,
+                            b: ch.b,
+                        }
+                    };
+                    if !splits.contains(&split) {
+                        splits.push(split);
+                    }
+                }
+                skip.insert(key);
+                stats.waiting += 1;
+                continue 'batch;
+            }
+            let before = cdt.num_vertices();
+            if cdt.insert(Point2::new(cc.x, cc.y)).is_err() || cdt.num_vertices() == before {
+                skip.insert(key);
+                continue 'batch;
+            }
+            steiner.push(cc);
+            inserted = true;
+        }
+        if !inserted {
+            break;
+        }
+    }
+    stats.steiner = steiner.len() as u32;
+    if steiner.is_empty() {
+        return Ok((base, splits, stats));
+    }
+    let mesh = cdt_leaf(tree, pos, c, &perim, &interior, &chords, label, &steiner)?;
+    Ok((mesh, splits, stats))
+}
+
+/// A triangle below the bound: its smallest angle, its point indices sorted and in face
+/// order, and its corners.
+type Bad = (f64, [usize; 3], [usize; 3], [P2; 3]);
+
+/// True when the points with indices `idx` still form a triangle of `cdt`.
+fn is_face(cdt: &ConstrainedDelaunayTriangulation<Point2<f64>>, idx: [usize; 3]) -> bool {
+    use spade::handles::FixedVertexHandle;
+    let h = idx.map(FixedVertexHandle::from_index);
+    let Some(e) = cdt.get_edge_from_neighbors(h[0], h[1]) else {
+        return false;
+    };
+    [e, e.rev()].iter().any(|e| {
+        e.face()
+            .as_inner()
+            .is_some_and(|f| f.vertices().iter().any(|v| v.fix() == h[2]))
+    })
+}
+
+/// The corner of triangle `ps` with the smallest angle, and the other two.
+fn smallest_corner(ps: [P2; 3]) -> (usize, (usize, usize)) {
+    let ang = |k: usize| {
+        let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
+        let (u, v) = (q - p, r - p);
+        u.cross(v).abs().atan2(u.dot(v))
+    };
+    let k = (0..3)
+        .min_by(|&a, &b| ang(a).total_cmp(&ang(b)))
+        .unwrap_or(0);
+    (k, ((k + 1) % 3, (k + 2) % 3))
+}
+
+/// Circumcentre of a triangle, `None` when it is degenerate.
+fn circumcentre(ps: [P2; 3]) -> Option<P2> {
+    let (a, b, c) = (ps[0], ps[1], ps[2]);
+    let (bx, by) = (b.x - a.x, b.y - a.y);
+    let (cx, cy) = (c.x - a.x, c.y - a.y);
+    let d = 2.0 * (bx * cy - by * cx);
+    if d == 0.0 {
+        return None;
+    }
+    let (b2, c2) = (bx * bx + by * by, cx * cx + cy * cy);
+    let ux = (cy * b2 - by * c2) / d;
+    let uy = (bx * c2 - cx * b2) / d;
+    let p = P2::new(a.x + ux, a.y + uy);
+    (p.x.is_finite() && p.y.is_finite()).then_some(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn circumcentre_of_a_right_triangle_is_the_hypotenuse_midpoint() {
+        let c = circumcentre([P2::new(0.0, 0.0), P2::new(2.0, 0.0), P2::new(0.0, 1.0)]).unwrap();
+        assert!((c.x - 1.0).abs() < 1e-15 && (c.y - 0.5).abs() < 1e-15);
+        assert!(circumcentre([P2::new(0.0, 0.0), P2::new(1.0, 0.0), P2::new(2.0, 0.0)]).is_none());
+    }
+
+    #[test]
+    fn smallest_corner_is_found() {
+        let (k, _) = smallest_corner([P2::new(0.0, 0.0), P2::new(10.0, 0.0), P2::new(10.0, 1.0)]);
+        assert_eq!(k, 0);
+    }
+}
