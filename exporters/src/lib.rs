@@ -171,10 +171,13 @@ pub struct WriteOptions {
     pub encoding: Option<Encoding>,
     /// Gmsh version for `.msh`; default 4.1.
     pub msh_version: MshVersion,
-    /// `.msh`: write only the elements of entities in a physical group, as Gmsh does by
-    /// default (`Mesh.SaveAll = 0`). Default `false`: every element is written, those in no
-    /// group with no physical tag (2.2: physical tag 0).
-    pub msh_physical_only: bool,
+    /// `.msh`: write every element, also those of entities in no physical group (Gmsh's
+    /// `Mesh.SaveAll = 1`; 2.2 gives them physical tag 0). Default `false`, Gmsh's own
+    /// default: when the mesh has physical groups, only the elements of entities in one are
+    /// written (so every element has a positive physical tag, as MFEM and Palace require,
+    /// and every 4.1 element block has one, as meshio requires); a mesh without groups has
+    /// all its elements written.
+    pub msh_save_all: bool,
     /// 2D (default) or 3D coordinates.
     pub coordinates: Coordinates,
     /// `.vtu`/`.pvtu`: also write the line elements along model curves as `VTK_LINE` cells

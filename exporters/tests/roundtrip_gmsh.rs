@@ -28,7 +28,7 @@ fn copies(mesh: &Mesh, dim: u8, tag: u32, physical_only: bool) -> usize {
 fn check(name: &str, mesh: &Mesh, suffix: &str, r: &Value) {
     let what = format!("{name}{suffix}");
     let v22 = suffix.contains("v22");
-    let physical_only = suffix.contains("physical");
+    let physical_only = !suffix.contains("saveall") && !mesh.physical_groups.is_empty();
     let partitioned = mesh.num_partitions > 1;
     let n = mesh.nodes.len();
     assert_eq!(count(r, "nodes"), n, "{what}: node count");

@@ -3,7 +3,8 @@
 //!
 //! Scope, from meshio 5.3.5's own limits: it cannot read a partitioned MSH 4.1 file (not
 //! even Gmsh's), nor a 4.1 file in which some element blocks have physical tags and others
-//! none; such meshes are read here as MSH 2.2 and as 4.1 written with `msh_physical_only`.
+//! none, which only a save-all file (`msh_save_all`) of a mesh with some groups is; such
+//! files are read here as MSH 2.2 only. Every default file is read.
 
 mod common;
 
@@ -25,7 +26,7 @@ fn phys_first(mesh: &Mesh, dim: u8, tag: u32) -> Option<u32> {
 /// The cells of a `.msh` in file order (see the `msh` module docs).
 fn msh_cells(mesh: &Mesh, suffix: &str) -> Vec<Cell> {
     let v22 = suffix.contains("v22");
-    let physical_only = suffix.contains("physical");
+    let physical_only = !suffix.contains("saveall") && !mesh.physical_groups.is_empty();
     let xyz = |v: u32| common::xyz(mesh, suffix, v as usize);
     let mut out = Vec::new();
     let mut push = |kind, nodes: Vec<[f64; 3]>, dim: u8, tag: u32| {
@@ -242,7 +243,7 @@ fn meshio_reads_msh_vtu_and_obj() {
     let written: Vec<_> = common::write_all(dir.path(), meshio_reads)
         .into_iter()
         .filter(|(_, mesh, suffix, _)| {
-            if !suffix.ends_with(".msh") || suffix.contains("v22") || suffix.contains("physical") {
+            if !suffix.ends_with(".msh") || suffix.contains("v22") || !suffix.contains("saveall") {
                 return true;
             }
             // 4.1 with every element: only where meshio can read it (see the module docs).

@@ -1,5 +1,12 @@
 //! Curve, surface and point entities, physical groups, and the air box of a meshed
 //! exterior.
+//!
+//! Physical groups, so that a solver can address every region and every boundary: a kept
+//! face is in the group of its `physical` attribute, else of its source layer (the region
+//! it came from: a hatch, a filled path, a B-rep face, the layer of its outer loop), else
+//! `face<N>`; a kept curve likewise from its `physical` attribute, its source layer, its
+//! source name, else `curve<N>`; a model vertex only from its `physical` attribute. Entities
+//! with the same name and dimension share a group; tags are positive and unique.
 
 use super::*;
 
@@ -92,10 +99,16 @@ pub(super) fn entities(
         if tags.edge_tag[i] == 0 {
             continue;
         }
-        let mut physicals = Vec::new();
-        if let Some(name) = &e.attrs.physical {
-            physicals.push(phys_tag(1, name, &mut phys));
-        }
+        // every kept curve is addressable (a boundary condition needs a group): its
+        // `physical` attribute, else its source layer, else its source name, else its own
+        let name = e
+            .attrs
+            .physical
+            .clone()
+            .or_else(|| e.origin.layer.clone())
+            .or_else(|| e.origin.name.clone())
+            .unwrap_or_else(|| format!("curve{}", tags.edge_tag[i]));
+        let physicals = vec![phys_tag(1, &name, &mut phys)];
         mesh.curves.push(CurveEntity {
             tag: tags.edge_tag[i],
             start: tags.vertex_tag[e.start.0 as usize],

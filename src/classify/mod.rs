@@ -33,8 +33,9 @@
 //!   sides become curves of their own (the air-box boundary) in a physical group
 //!   `exterior_boundary`.
 //! * Physical groups: a face's `physical` attribute, else its source layer, else
-//!   `face<N>`; faces sharing a name share the group. Edges and vertices get groups only
-//!   from their `physical` attribute.
+//!   `face<N>`; a curve's `physical` attribute, else its source layer, else its source
+//!   name, else `curve<N>`; entities sharing a name and dimension share the group.
+//!   Vertices get groups only from their `physical` attribute (see `entities`).
 
 mod block;
 mod emit;

@@ -261,9 +261,10 @@ pub struct WriteArgs {
     /// .vtu: also write the line elements along model curves.
     #[arg(long, help_heading = "Output")]
     pub vtk_lines: bool,
-    /// .msh: only elements in physical groups, as Gmsh saves by default.
+    /// .msh: write every element, also those in no physical group (Gmsh's Mesh.SaveAll);
+    /// by default, as Gmsh, only elements in a physical group are written.
     #[arg(long, help_heading = "Output")]
-    pub physical_only: bool,
+    pub save_all: bool,
     /// .gltf: binary buffer in a .bin file beside it instead of embedded.
     #[arg(long, help_heading = "Output")]
     pub gltf_sidecar: bool,

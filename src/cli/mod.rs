@@ -264,7 +264,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
             CoordsArg::D3 => Coordinates::Plane3d,
         };
         write.vtk_lines = w.vtk_lines;
-        write.msh_physical_only = w.physical_only;
+        write.msh_save_all = w.save_all;
         write.gltf_buffer = if w.gltf_sidecar {
             GltfBuffer::Sidecar
         } else {

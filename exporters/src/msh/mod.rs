@@ -20,11 +20,13 @@
 //! Gmsh does, an element whose entity is in several physical groups is written once per
 //! group (with consecutive element tags), and with physical tag 0 when it is in none.
 //!
-//! With [`WriteOptions::msh_physical_only`], only the elements of entities in a physical
-//! group are written (Gmsh's own default, `Mesh.SaveAll = 0`); all nodes are written
-//! either way. Reader note: meshio 5.3.5 cannot read a 4.1 file in which some element
-//! blocks have physical tags and others have none (nor any partitioned 4.1 file, Gmsh's
-//! own included); for meshio, write with `msh_physical_only` or as 2.2.
+//! As Gmsh does by default (`Mesh.SaveAll = 0`), when the mesh has physical groups only the
+//! elements of entities in a physical group are written; [`WriteOptions::msh_save_all`]
+//! writes every element. All nodes are written either way. Reader notes: MFEM (and so
+//! Palace) rejects elements with physical tag 0, which only a save-all 2.2 file has;
+//! meshio 5.3.5 cannot read a 4.1 file in which some element blocks have physical tags and
+//! others have none (a save-all file of a mesh with some groups), nor any partitioned 4.1
+//! file (Gmsh's own included).
 //!
 //! Numbering, both versions: node tag = index in [`Mesh::nodes`] + 1. Element tags run from
 //! 1: point elements (by point tag), then lines (by curve tag, mesh order within a curve),
@@ -69,7 +71,7 @@ fn write_indexed(
     w: &mut dyn Write,
 ) -> Result<(), ExportError> {
     let binary = encoding == Encoding::Binary;
-    let physical_only = opts.msh_physical_only;
+    let physical_only = !opts.msh_save_all && !index.mesh.physical_groups.is_empty();
     let mut out = Out::new(w);
     match opts.msh_version {
         MshVersion::V4_1 => v4::write(index, binary, physical_only, &mut out)?,

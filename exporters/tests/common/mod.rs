@@ -176,9 +176,17 @@ pub fn variants() -> Vec<Variant> {
             },
         ),
         v(
-            ".physical.msh",
+            ".saveall.msh",
             WriteOptions {
-                msh_physical_only: true,
+                msh_save_all: true,
+                ..o()
+            },
+        ),
+        v(
+            ".v22saveall.msh",
+            WriteOptions {
+                msh_version: MshVersion::V2_2,
+                msh_save_all: true,
                 ..o()
             },
         ),

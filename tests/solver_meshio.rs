@@ -1,0 +1,106 @@
+//! Default outputs go straight into meshio (the reader most solver pipelines — dolfinx,
+//! scikit-fem, PETSc scripts — go through): a drawing with a named plate (layer PLATE), a
+//! hole (layer HOLE) and an embedded strip (layer STRIP) is converted with no option to
+//! every mesh format, and meshio reads each with every element block tagged, the curve
+//! groups named after the layers, and triangles and lines in the counts qdconvert reports.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::path::PathBuf;
+
+const PLATE_DXF: &str = "0\nSECTION\n2\nENTITIES\n\
+0\nLINE\n8\nPLATE\n10\n0\n20\n0\n11\n4\n21\n0\n\
+0\nLINE\n8\nPLATE\n10\n4\n20\n0\n11\n4\n21\n3\n\
+0\nLINE\n8\nPLATE\n10\n4\n20\n3\n11\n0\n21\n3\n\
+0\nLINE\n8\nPLATE\n10\n0\n20\n3\n11\n0\n21\n0\n\
+0\nCIRCLE\n8\nHOLE\n10\n1.2\n20\n1.5\n40\n0.5\n\
+0\nLINE\n8\nSTRIP\n10\n2.5\n20\n1.0\n11\n3.5\n21\n2.0\n\
+0\nENDSEC\n0\nEOF\n";
+
+fn python() -> PathBuf {
+    match std::env::var_os("QDCONVERT_PYTHON").filter(|p| !p.is_empty()) {
+        Some(p) => PathBuf::from(p),
+        None => PathBuf::from(std::env::var_os("HOME").expect("HOME is not set"))
+            .join(".cache/qdconvert-venv/bin/python"),
+    }
+}
+
+const READ: &str = r#"
+import json, sys, meshio
+m = meshio.read(sys.argv[1])
+out = {"cells": {}, "tagged_blocks": 0, "blocks": len(m.cells), "names": {}}
+for c in m.cells:
+    out["cells"][c.type] = out["cells"].get(c.type, 0) + len(c.data)
+for key in ("gmsh:physical", "physical"):
+    if key in m.cell_data:
+        out["tagged_blocks"] = sum(1 for d in m.cell_data[key] if len(d) and min(d) > 0)
+out["names"] = {k: [int(x) for x in v] for k, v in m.field_data.items()}
+print(json.dumps(out))
+"#;
+
+#[test]
+fn meshio_reads_every_default_output_with_its_groups() {
+    let py = python();
+    assert!(
+        py.exists(),
+        "reference Python {} is missing (run scripts/setup-reference-tools.sh)",
+        py.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let dxf = dir.path().join("plate.dxf");
+    std::fs::write(&dxf, PLATE_DXF).unwrap();
+    for (name, extra) in [
+        ("plate.msh", &[][..]),
+        ("plate_bin.msh", &["--binary"][..]),
+        ("plate22.msh", &["--msh-version", "2.2"][..]),
+        ("plate22_bin.msh", &["--msh-version", "2.2", "--binary"][..]),
+        ("plate.vtu", &[][..]),
+    ] {
+        let out = dir.path().join(name);
+        let stats = dir.path().join(format!("{name}.json"));
+        Command::cargo_bin("qdconvert")
+            .unwrap()
+            .arg(&dxf)
+            .args(["--mcp", "5", "-q"])
+            .args(extra)
+            .arg("-o")
+            .arg(&out)
+            .arg("--stats")
+            .arg(&stats)
+            .assert()
+            .success();
+        let st: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        let r = std::process::Command::new(&py)
+            .arg("-c")
+            .arg(READ)
+            .arg(&out)
+            .output()
+            .expect("run the reference Python");
+        assert!(
+            r.status.success(),
+            "meshio cannot read {name}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        let text = String::from_utf8_lossy(&r.stdout);
+        let got: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        assert_eq!(
+            got["cells"]["triangle"], st["triangles"],
+            "{name}: triangles {got}"
+        );
+        assert_eq!(
+            got["tagged_blocks"], got["blocks"],
+            "{name}: every element block has a positive physical tag: {got}"
+        );
+        if name.ends_with(".msh") {
+            assert_eq!(got["cells"]["line"], st["lines"], "{name}: lines {got}");
+            for layer in ["HOLE", "STRIP"] {
+                let g = &got["names"][layer];
+                assert_eq!(g[1], 1, "{name}: {layer} is a curve group: {got}");
+            }
+            assert!(
+                got["cells"].get("vertex").is_none(),
+                "{name}: points in no group are not written: {got}"
+            );
+        }
+    }
+}
