@@ -1,0 +1,63 @@
+//! One invariant checker for meshes (STYLE practice 5), used by unit, property and
+//! end-to-end tests alike, by every debug build and behind `--check` in release.
+//!
+//! [`sanity_check`] runs the named checks below in order, for a [`Mesh`] made from a
+//! [`Model`], and fails with the first violation:
+//! * [`check_nodes`]: the mesh's own consistency ([`Mesh::validate`]: indices, tags,
+//!   positive counter-clockwise areas) and no two nodes at the same coordinates;
+//! * [`check_conformity`]: every directed triangle side is used once, every interior side
+//!   by exactly two triangles in opposite directions, and a side used once lies on a model
+//!   curve (a line element) or on the boundary of the meshed box — so there are no hanging
+//!   nodes — and every line element is a side of a triangle;
+//! * [`check_chains`]: the line elements of each curve form one chain from its start
+//!   vertex to its end vertex;
+//! * [`check_areas`]: each surface's triangle area equals the area of the polygon of its
+//!   boundary chords (relative 1e-9, plus the rounding of the sums);
+//! * [`check_topology`]: each face of the model is meshed as one connected piece whose
+//!   Euler characteristic gives the face's number of holes.
+
+mod areas;
+mod chains;
+mod conformity;
+mod nodes;
+mod topology;
+
+pub use areas::check_areas;
+pub use chains::check_chains;
+pub use conformity::check_conformity;
+pub use nodes::check_nodes;
+pub use topology::check_topology;
+
+use crate::model::Model;
+use qdconvert_exporters::Mesh;
+use std::collections::HashMap;
+
+/// Figures gathered while checking.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CheckReport {
+    /// Area of each surface, by tag.
+    pub surface_area: HashMap<u32, f64>,
+    /// Holes found in each face surface, by tag.
+    pub holes: HashMap<u32, usize>,
+}
+
+/// Directed triangle sides: (from node, to node) -> triangle.
+pub type DirectedSides = HashMap<(u32, u32), usize>;
+
+/// Line elements of each curve, by curve tag, in mesh order.
+pub type CurveLines = HashMap<u32, Vec<[u32; 2]>>;
+
+/// Runs every check listed in the module documentation; the error names the first
+/// violation found.
+pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
+    check_nodes(mesh)?;
+    let directed = check_conformity(mesh)?;
+    let by_curve = check_chains(mesh)?;
+    let mut report = CheckReport::default();
+    check_areas(model, mesh, &by_curve, &mut report)?;
+    check_topology(model, mesh, &directed, &mut report)?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests;
