@@ -82,7 +82,11 @@ pub(crate) struct FastHasher(u64);
 
 impl Hasher for FastHasher {
     fn finish(&self) -> u64 {
-        self.0
+        // the product's low bits depend only on the key's low bits, which are all zero for
+        // lattice keys and dyadic float bits: fold the well-mixed high bits down (the
+        // table takes its bucket from the low bits)
+        let h = self.0;
+        (h ^ (h >> 32)).wrapping_mul(0xff51_afd7_ed55_8ccd) ^ (h >> 29)
     }
     fn write(&mut self, bytes: &[u8]) {
         for &b in bytes {

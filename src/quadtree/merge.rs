@@ -120,6 +120,20 @@ impl MergeOptions {
     }
 }
 
+/// The smallest triangle quality of leaves whose current state has been triangulated
+/// during merging, by cell.
+#[derive(Default)]
+struct QualityCache(FastMap<u32, f64>);
+
+impl QualityCache {
+    /// Drops the values of leaves that changed without being measured.
+    fn forget(&mut self, cells: &[u32]) {
+        for c in cells {
+            self.0.remove(c);
+        }
+    }
+}
+
 /// What merging did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MergeReport {
@@ -223,6 +237,9 @@ impl Tree {
                 .then(a.node.cmp(&b.node))
         });
         self.merge_report.candidates = cands.len();
+        // the smallest quality of each leaf in its current state, kept up to date as merges
+        // are accepted (a refused merge restores the leaves, so their values stand)
+        let mut qc = QualityCache::default();
         for cd in cands {
             let key = corner_key(cd.i, cd.j);
             if self.merged.contains_key(&key) || self.merge_target.contains_key(&cd.node) {
@@ -233,7 +250,7 @@ impl Tree {
             cells.sort_unstable();
             cells.dedup();
             let before = if mode == MergeMode::Warp {
-                self.min_quality(&cells)
+                self.cached_min_quality(&cells, &mut qc)
             } else {
                 0.0
             };
@@ -269,7 +286,10 @@ impl Tree {
             // snap merges are made whenever they keep the cells valid (its bound, eq. 2.4,
             // is a property of the result)
             let okv = cells.iter().all(|&c| self.cell_valid(c, Check::of(mode)))
-                && (mode == MergeMode::Snap || self.min_quality(&cells) >= before);
+                && (mode == MergeMode::Snap || self.improves(&cells, before, &mut qc));
+            if okv && mode == MergeMode::Snap {
+                qc.forget(&cells);
+            }
             if okv {
                 self.merge_report.merged += 1;
                 for c in cells {
@@ -286,8 +306,8 @@ impl Tree {
             }
         }
         if mode == MergeMode::Warp {
-            self.collapse_short_pieces();
-            self.vertices_onto_sides();
+            self.collapse_short_pieces(&mut qc);
+            self.vertices_onto_sides(&mut qc);
         }
     }
 
@@ -333,7 +353,7 @@ impl Tree {
     /// leaf's sides (between two of its nodes) is within `m_t` of the leaf's side becomes a
     /// node of that side, so the side bends through it (module doc, "Vertices near a
     /// side"); both leaves sharing the side see it.
-    fn vertices_onto_sides(&mut self) {
+    fn vertices_onto_sides(&mut self, qc: &mut QualityCache) {
         // (r, node, axis, line coordinate, place along)
         let mut cands: Vec<(f64, u32, u8, f64, f64)> = Vec::new();
         for c in self.leaves() {
@@ -397,13 +417,13 @@ impl Tree {
             leaves.push(self.find_leaf(self.nodes[n as usize]));
             leaves.sort_unstable();
             leaves.dedup();
-            let before = self.min_quality(&leaves);
+            let before = self.cached_min_quality(&leaves, qc);
             let line = self.lines.entry((axis, v.to_bits())).or_default();
             let k = line.partition_point(|e| e.0 < along);
             line.insert(k, (along, n));
             *self.slot_nodes.entry(n).or_insert(0) += 1;
             let okv = leaves.iter().all(|&l| self.cell_valid(l, Check::WARP))
-                && self.min_quality(&leaves) >= before;
+                && self.improves(&leaves, before, qc);
             if okv {
                 self.merge_report.onto_sides += 1;
                 for l in leaves {
@@ -463,7 +483,7 @@ impl Tree {
     /// node of its edge (a model vertex, a warped-to node or another crossing) is shorter
     /// than `m_t` of the finest cell side at it merges into that node (module doc,
     /// "Short pieces"). Its place on its grid line is taken by that node.
-    fn collapse_short_pieces(&mut self) {
+    fn collapse_short_pieces(&mut self, qc: &mut QualityCache) {
         let mut cands: Vec<(f64, u32, u32, u32)> = Vec::new(); // (r, p, q, edge)
         for &c in &self.leaves() {
             let Some(ct) = &self.cells[c as usize].content else {
@@ -523,7 +543,7 @@ impl Tree {
                 continue;
             };
             let leaves = self.leaves_touching(self.nodes[p as usize]);
-            let before = self.min_quality(&leaves);
+            let before = self.cached_min_quality(&leaves, qc);
             let saved: Vec<(u32, Option<Box<Content>>, Label)> = leaves
                 .iter()
                 .map(|&l| {
@@ -567,7 +587,7 @@ impl Tree {
                 && leaves
                     .iter()
                     .all(|&l| self.cell_valid(l, Check::MOVED_CHORDS))
-                && self.min_quality(&leaves) >= before;
+                && self.improves(&leaves, before, qc);
             if okv {
                 self.merge_report.collapsed += 1;
                 count[e as usize] -= 1;
@@ -832,11 +852,31 @@ impl Tree {
 
     /// The smallest quality of the triangles the given leaves would get now (`-1` when one
     /// of them cannot be triangulated).
-    fn min_quality(&self, cells: &[u32]) -> f64 {
+    fn leaf_quality(&self, c: u32) -> f64 {
+        crate::triangulate::leaf_min_quality(self, c).unwrap_or(-1.0)
+    }
+
+    /// The smallest quality over `cells` in their current state, from the cache where a
+    /// leaf's value is known.
+    fn cached_min_quality(&self, cells: &[u32], qc: &mut QualityCache) -> f64 {
         cells
             .iter()
-            .map(|&c| crate::triangulate::leaf_min_quality(self, c).unwrap_or(-1.0))
+            .map(|&c| *qc.0.entry(c).or_insert_with(|| self.leaf_quality(c)))
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// True when the smallest quality over `cells` now is at least `before`; the new values
+    /// go into the cache when it is (the change is then kept), and stay out when it is not
+    /// (the change is then undone).
+    fn improves(&self, cells: &[u32], before: f64, qc: &mut QualityCache) -> bool {
+        let now: Vec<f64> = cells.iter().map(|&c| self.leaf_quality(c)).collect();
+        let ok = now.iter().copied().fold(f64::INFINITY, f64::min) >= before;
+        if ok {
+            for (&c, q) in cells.iter().zip(now) {
+                qc.0.insert(c, q);
+            }
+        }
+        ok
     }
 
     /// True when leaf `c` is still valid after a split of the quality refinement (the

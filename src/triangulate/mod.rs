@@ -194,35 +194,75 @@ pub(crate) fn triangulate_tree(
         ..RefineReport::default()
     };
     type Outcome = (CellMesh, Vec<refine::Split>, refine::LeafRefinement);
-    // results of the last round by cell, with the leaf position they were made at; a leaf
-    // no split touched is not triangulated again
-    let mut cache: crate::quadtree::FastMap<u32, (u32, Option<Outcome>)> =
-        crate::quadtree::FastMap::default();
+    // results of the last round in its leaf order, and the leaves no split touched (by
+    // cell, their position then): those are not triangulated again but moved over
+    let mut prev: Vec<Option<Outcome>> = Vec::new();
+    let mut kept_from: crate::quadtree::FastMap<u32, usize> = crate::quadtree::FastMap::default();
     let mut round = 0u32;
     // the tree and triangulation before any split, kept to fall back to
     let mut first: Option<Unrefined> = None;
+    let mut plain: Vec<Option<CellMesh>> = Vec::new();
     loop {
         let t: &Tree = tree;
-        let results: Vec<Option<Outcome>> = t
+        let todo: Vec<(u32, u32)> = t
             .leaf_order
-            .par_iter()
+            .iter()
             .enumerate()
-            .map(|(p, &c)| {
-                if let Some((old, r)) = cache.get(&c) {
-                    return Ok(r.clone().map(|mut r| {
-                        if *old != p as u32 {
-                            r.0.rekey(p as u32);
-                        }
-                        r
-                    }));
-                }
+            .filter(|(_, c)| !kept_from.contains_key(c))
+            .map(|(p, &c)| (p as u32, c))
+            .collect();
+        let keep_base = round == 0;
+        type Fresh = Option<(Option<CellMesh>, Outcome)>;
+        let fresh: Vec<Fresh> = todo
+            .par_iter()
+            .map(|&(p, c)| {
                 if t.cells[c as usize].empty {
                     return Ok(None);
                 }
-                let base = triangulate_leaf(t, p as u32, c)?;
-                refine::refine_leaf(t, p as u32, c, base, opts, kept).map(Some)
+                let base = triangulate_leaf(t, p, c)?;
+                let copy = keep_base.then(|| base.clone());
+                refine::refine_leaf(t, p, c, base, opts, kept).map(|r| Some((copy, r)))
             })
             .collect::<Result<_, _>>()?;
+        let mut fresh = fresh.into_iter();
+        let results: Vec<Option<Outcome>> = t
+            .leaf_order
+            .iter()
+            .enumerate()
+            .map(|(p, c)| match kept_from.get(c) {
+                Some(&i) => prev[i].take().map(|mut r| {
+                    if i != p {
+                        r.0.rekey(p as u32);
+                    }
+                    r
+                }),
+                None => {
+                    let f = fresh.next().expect("one result per leaf to do");
+                    f.map(|(copy, r)| {
+                        if keep_base {
+                            plain.push(copy);
+                        }
+                        r
+                    })
+                }
+            })
+            .collect();
+        if keep_base {
+            // the leaf order of round 0 has no cached leaf: `plain` lists the non-empty
+            // ones; put the empty ones back in their places
+            let mut it = std::mem::take(&mut plain).into_iter();
+            plain = t
+                .leaf_order
+                .iter()
+                .map(|&c| {
+                    if t.cells[c as usize].empty {
+                        None
+                    } else {
+                        it.next().flatten()
+                    }
+                })
+                .collect();
+        }
         let splits: Vec<refine::Split> = results
             .iter()
             .flatten()
@@ -267,18 +307,7 @@ pub(crate) fn triangulate_tree(
         }
         if first.is_none() {
             // the round-0 triangulation without refinement, for the comparison at the end
-            let plain: Vec<Option<CellMesh>> = t
-                .leaf_order
-                .par_iter()
-                .enumerate()
-                .map(|(p, &c)| {
-                    if t.cells[c as usize].empty {
-                        Ok(None)
-                    } else {
-                        triangulate_leaf(t, p as u32, c).map(Some)
-                    }
-                })
-                .collect::<Result<_, _>>()?;
+            let plain = std::mem::take(&mut plain);
             let score = angle_score(t, plain.iter().flatten(), opts.min_angle, kept);
             let budget = 64 + plain.iter().flatten().map(|m| m.tris.len()).sum::<usize>();
             first = Some((t.clone(), plain, score, budget));
@@ -290,16 +319,16 @@ pub(crate) fn triangulate_tree(
         // that the refinement is running away near a small angle, and stops
         let budget = first.as_ref().map_or(usize::MAX, |f| f.3);
         let over_budget = report.side_splits + report.chord_splits > budget;
-        cache = tree
+        kept_from = tree
             .leaf_order
             .iter()
-            .zip(results)
             .enumerate()
-            .map(|(p, (&c, r))| (c, (p as u32, r)))
+            .map(|(p, &c)| (c, p))
             .collect();
         for c in dirty {
-            cache.remove(&c);
+            kept_from.remove(&c);
         }
+        prev = results;
         tree.leaf_order = tree.leaves();
         round += 1;
         if sides + chords == 0 || over_budget {

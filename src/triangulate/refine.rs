@@ -320,15 +320,6 @@ pub(crate) fn refine_leaf(
                 })
                 .map(|(i, _)| i)
                 .collect();
-            if wanted
-                .iter()
-                .any(|&i| pts[segs[i][0]].dist(pts[segs[i][1]]) < 2.0 * floor)
-            {
-                // a split would go below the floor
-                skip.insert(key);
-                stats.small += 1;
-                continue 'batch;
-            }
             if wanted.is_empty() && !point_in_polygon(cc, &poly) {
                 // outside without encroaching: the perimeter edge between the triangle and cc
                 let from = P2::new(
@@ -341,6 +332,15 @@ pub(crate) fn refine_leaf(
                 }) {
                     wanted.push(i);
                 }
+            }
+            if wanted
+                .iter()
+                .any(|&i| pts[segs[i][0]].dist(pts[segs[i][1]]) < 2.0 * floor)
+            {
+                // a split would go below the floor
+                skip.insert(key);
+                stats.small += 1;
+                continue 'batch;
             }
             if !wanted.is_empty() {
                 for i in wanted {
