@@ -50,6 +50,61 @@ pub struct ConvertOptions {
     pub sizing: Sizing,
     /// Per-entity attributes.
     pub attrs: Option<AttrsFile>,
+    /// Units of the written coordinates ([`OutputUnits`]).
+    pub units: OutputUnits,
+}
+
+/// What the written coordinates are in. The engine meshes in the drawing's own units (mm
+/// when the file states a unit, else as they are); a solver may want metres (Elmer, a
+/// Palace run with `L0 = 1`), so the output can be converted.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum OutputUnits {
+    /// As meshed: mm when the file states its unit, else the file's numbers.
+    #[default]
+    AsDrawn,
+    /// Converted to this unit; the file must state its unit.
+    Unit(Unit),
+    /// Multiplied by this factor; the output is then unitless.
+    Scale(f64),
+}
+
+/// A length unit for the output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    /// Micrometre.
+    Um,
+    /// Millimetre.
+    Mm,
+    /// Centimetre.
+    Cm,
+    /// Metre.
+    M,
+    /// Inch.
+    In,
+}
+
+impl Unit {
+    /// Millimetres per unit.
+    pub fn mm(self) -> f64 {
+        match self {
+            Unit::Um => 1e-3,
+            Unit::Mm => 1.0,
+            Unit::Cm => 10.0,
+            Unit::M => 1000.0,
+            Unit::In => 25.4,
+        }
+    }
+
+    /// The unit's symbol, as written into the output.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Unit::Um => "um",
+            Unit::Mm => "mm",
+            Unit::Cm => "cm",
+            Unit::M => "m",
+            Unit::In => "in",
+        }
+    }
 }
 
 /// Wall time of each phase, seconds.
@@ -155,6 +210,26 @@ pub enum ConvertError {
     /// Writing.
     #[error(transparent)]
     Export(#[from] ExportError),
+    /// The output unit asked for cannot be reached from the input.
+    #[error("{file}: {what}")]
+    Units {
+        /// The input.
+        file: String,
+        /// What is wrong.
+        what: String,
+    },
+}
+
+/// Multiplies every coordinate of `mesh` by `f` (nodes, and the origin of the plane the
+/// 3D coordinates are mapped through); connectivity, tags and qualities stay.
+fn scale_mesh(mesh: &mut Mesh, f: f64) {
+    for p in &mut mesh.nodes {
+        p[0] *= f;
+        p[1] *= f;
+    }
+    if let Some(pl) = &mut mesh.plane {
+        pl.origin = pl.origin.map(|x| x * f);
+    }
 }
 
 /// The result of [`convert`].
@@ -238,6 +313,32 @@ pub fn mesh_and_write(
         u: pl.u,
         v: pl.v,
     });
+    let factor = match opts.units {
+        OutputUnits::AsDrawn => None,
+        OutputUnits::Scale(f) => {
+            mesh.unit = String::new();
+            Some(f)
+        }
+        OutputUnits::Unit(u) => match p.drawing.unit {
+            LengthUnit::Millimetre => {
+                mesh.unit = u.symbol().to_string();
+                Some(1.0 / u.mm())
+            }
+            LengthUnit::Unitless => {
+                return Err(ConvertError::Units {
+                    file,
+                    what: format!(
+                        "the file states no length unit, so its coordinates cannot be \
+                         converted to {}; give the factor with --scale instead",
+                        u.symbol()
+                    ),
+                })
+            }
+        },
+    };
+    if let Some(f) = factor.filter(|&f| f != 1.0) {
+        scale_mesh(&mut mesh, f);
+    }
     let t_write = Instant::now();
     let outputs: Vec<PathBuf> = match output {
         Some(o) => qdconvert_exporters::write(&mesh, o, &opts.write)?,

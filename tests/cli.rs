@@ -517,3 +517,88 @@ fn step_vertex_beside_a_bisector_leaves_no_sliver() {
     let angle = stats(&s)["quality"]["min_angle_deg"].as_f64().unwrap();
     assert!(angle > 5.0, "minimum angle {angle}°");
 }
+
+/// Node coordinates of an ASCII Gmsh 2.2 file, and its bounding box.
+fn msh22_box(path: &Path) -> [f64; 4] {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().skip_while(|l| *l != "$Nodes").skip(1);
+    let n: usize = lines.next().unwrap().parse().unwrap();
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for l in lines.take(n) {
+        let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+        b = [
+            b[0].min(v[1]),
+            b[1].min(v[2]),
+            b[2].max(v[1]),
+            b[3].max(v[2]),
+        ];
+    }
+    b
+}
+
+#[test]
+fn output_units_convert_the_coordinates_or_refuse() {
+    let d = tmp();
+    let run = |extra: &[&str], name: &str| {
+        let out = d.path().join(name);
+        let s = d.path().join(format!("{name}.json"));
+        qd().arg(board())
+            .args(["--mcp", "4", "-q", "--msh-version", "2.2", "--stats"])
+            .arg(&s)
+            .args(extra)
+            .arg("-o")
+            .arg(&out)
+            .assert()
+            .success();
+        (
+            msh22_box(&out),
+            stats(&s)["unit"].as_str().unwrap().to_string(),
+        )
+    };
+    // the board states millimetres
+    let (mm, unit) = run(&[], "mm.msh");
+    assert_eq!(unit, "mm");
+    let (m, unit) = run(&["--unit", "m"], "m.msh");
+    assert_eq!(unit, "m");
+    let (inch, unit) = run(&["--unit", "in"], "in.msh");
+    assert_eq!(unit, "in");
+    let (scaled, unit) = run(&["--scale", "2"], "s.msh");
+    assert_eq!(unit, "");
+    for k in 0..4 {
+        assert!(
+            (m[k] - mm[k] * 1e-3).abs() <= 1e-12 * mm[k].abs().max(1.0),
+            "{m:?} {mm:?}"
+        );
+        assert!((inch[k] - mm[k] / 25.4).abs() <= 1e-12 * mm[k].abs().max(1.0));
+        assert_eq!(scaled[k], 2.0 * mm[k]);
+    }
+    // a file without a unit cannot be converted to one, and the error says what to do
+    let dxf = d.path().join("plain.dxf");
+    std::fs::write(
+        &dxf,
+        "0\nSECTION\n2\nENTITIES\n0\nCIRCLE\n8\n0\n10\n0\n20\n0\n40\n1\n0\nENDSEC\n0\nEOF\n",
+    )
+    .unwrap();
+    let out = qd()
+        .arg(&dxf)
+        .args(["--unit", "m", "-q", "-o"])
+        .arg(d.path().join("plain.msh"))
+        .assert()
+        .code(1);
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(
+        err.contains("no length unit") && err.contains("--scale"),
+        "{err}"
+    );
+    assert!(!d.path().join("plain.msh").exists());
+    qd().arg(&dxf)
+        .args(["--scale", "0", "-q", "-o"])
+        .arg(d.path().join("zero.msh"))
+        .assert()
+        .code(2);
+}

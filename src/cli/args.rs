@@ -265,6 +265,12 @@ pub struct WriteArgs {
     /// by default, as Gmsh, only elements in a physical group are written.
     #[arg(long, help_heading = "Output")]
     pub save_all: bool,
+    /// Write coordinates in this unit (the file must state its own; meshing is in mm).
+    #[arg(long, value_enum, conflicts_with = "scale", help_heading = "Output")]
+    pub unit: Option<UnitArg>,
+    /// Multiply the written coordinates by F (a unitless output), e.g. 0.001 for mm -> m.
+    #[arg(long, value_name = "F", value_parser = positive_factor, help_heading = "Output")]
+    pub scale: Option<f64>,
     /// .gltf: binary buffer in a .bin file beside it instead of embedded.
     #[arg(long, help_heading = "Output")]
     pub gltf_sidecar: bool,
@@ -307,6 +313,20 @@ pub enum MshVersionArg {
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UnitArg {
+    /// Micrometre.
+    Um,
+    /// Millimetre.
+    Mm,
+    /// Centimetre.
+    Cm,
+    /// Metre.
+    M,
+    /// Inch.
+    In,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CoordsArg {
     /// The model's plane.
     #[value(name = "2d")]
@@ -314,4 +334,13 @@ pub enum CoordsArg {
     /// 3D through the source plane.
     #[value(name = "3d")]
     D3,
+}
+
+/// A positive finite factor (`--scale`).
+fn positive_factor(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(f) if f.is_finite() && f > 0.0 => Ok(f),
+        Ok(_) => Err("the factor must be a positive finite number".into()),
+        Err(e) => Err(e.to_string()),
+    }
 }

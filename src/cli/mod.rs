@@ -6,14 +6,14 @@ mod inspect;
 use anyhow::{Context, Result};
 use args::{
     Cli, Command, ConvertArgs, CoordsArg, MergeModeArg, ModelArgs, MshVersionArg, RegionsArg,
-    StrokesArg, WriteArgs,
+    StrokesArg, UnitArg, WriteArgs,
 };
 use clap::{CommandFactory, Parser};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use qdconvert::engine::MeshOptions;
 use qdconvert::heal::{HealOptions, RegionMode};
 use qdconvert::model::Mcp;
-use qdconvert::pipeline::{self, ConvertOptions, Sizing};
+use qdconvert::pipeline::{self, ConvertOptions, OutputUnits, Sizing, Unit};
 use qdconvert::quadtree::{MergeMode, MergeOptions};
 use qdconvert_exporters::{Coordinates, Encoding, GltfBuffer, MshVersion, WriteOptions};
 use qdconvert_importers::{ImportOptions, PlaneChoice, StrokeMode};
@@ -247,7 +247,20 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         ..HealOptions::default()
     };
     let mut write = WriteOptions::default();
+    let mut units = OutputUnits::AsDrawn;
     if let Some(w) = w {
+        if let Some(f) = w.scale {
+            units = OutputUnits::Scale(f);
+        }
+        if let Some(u) = w.unit {
+            units = OutputUnits::Unit(match u {
+                UnitArg::Um => Unit::Um,
+                UnitArg::Mm => Unit::Mm,
+                UnitArg::Cm => Unit::Cm,
+                UnitArg::M => Unit::M,
+                UnitArg::In => Unit::In,
+            });
+        }
         write.encoding = if w.binary {
             Some(Encoding::Binary)
         } else if w.ascii {
@@ -278,6 +291,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         write,
         sizing,
         attrs,
+        units,
     })
 }
 
