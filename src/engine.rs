@@ -40,6 +40,9 @@ pub struct MeshOptions {
     /// Run the invariant checker ([`crate::check::sanity_check`]) on the result and fail
     /// with its finding [off; always on in debug builds].
     pub check: bool,
+    /// Second-order elements, mid-edge nodes on the exact curves ([`crate::order2`])
+    /// [off: linear].
+    pub second_order: bool,
 }
 
 /// Wall time of each phase, seconds.
@@ -80,6 +83,8 @@ pub struct MeshStats {
     pub certificate: crate::certify::Certificate,
     /// Area and distance between the mesh boundary and the exact curves (eq. 3.2).
     pub geometric_error: crate::certify::GeometricError,
+    /// What the elevation to second order did, when asked for.
+    pub second_order: Option<crate::order2::Order2Report>,
     /// Phase times.
     pub timings: Timings,
 }
@@ -138,6 +143,16 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     if opts.check || cfg!(debug_assertions) {
         crate::check::sanity_check(model, &mesh).map_err(EngineError::Check)?;
     }
+    let second_order = if opts.second_order {
+        let r = crate::order2::elevate(model, &mut mesh, opts.exterior);
+        if opts.check || cfg!(debug_assertions) {
+            mesh.validate()
+                .map_err(|e| EngineError::Check(e.to_string()))?;
+        }
+        Some(r)
+    } else {
+        None
+    };
     let t4 = Instant::now();
     let quality = QualityStats::of_mesh(&mesh);
     let meshed_area: f64 = mesh
@@ -161,6 +176,7 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
         refine,
         certificate,
         geometric_error,
+        second_order,
         timings: Timings {
             partition: (t1 - t0).as_secs_f64(),
             triangulate: (t2 - t1).as_secs_f64(),

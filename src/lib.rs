@@ -19,6 +19,7 @@ pub mod engine;
 pub mod geometry;
 pub mod heal;
 pub mod model;
+pub mod order2;
 pub mod pipeline;
 pub mod predicates;
 pub mod quadtree;

@@ -178,6 +178,9 @@ pub struct Stats {
     pub certificate: crate::certify::Certificate,
     /// Area and distance between the mesh boundary and the exact curves.
     pub geometric_error: crate::certify::GeometricError,
+    /// Second-order elevation (`--order 2`): curved and straightened sides.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second_order: Option<crate::order2::Order2Report>,
     /// Healing counts.
     pub heal: serde_json::Value,
     /// Entities read and skipped by the importer, and its warnings.
@@ -372,6 +375,7 @@ pub fn mesh_and_write(
         refine: ms.refine.clone(),
         certificate: ms.certificate.clone(),
         geometric_error: ms.geometric_error.clone(),
+        second_order: ms.second_order.clone(),
         heal: serde_json::to_value(&p.heal_report.counts).unwrap_or_default(),
         import: serde_json::to_value(&p.drawing.report).unwrap_or_default(),
         attr_warnings: p.attr_warnings.clone(),

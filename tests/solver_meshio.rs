@@ -2,7 +2,8 @@
 //! scikit-fem, PETSc scripts — go through): a drawing with a named plate (layer PLATE), a
 //! hole (layer HOLE) and an embedded strip (layer STRIP) is converted with no option to
 //! every mesh format, and meshio reads each with every element block tagged, the curve
-//! groups named after the layers, and triangles and lines in the counts qdconvert reports.
+//! groups named after the layers, and triangles and lines in the counts qdconvert reports,
+//! at element order 1 and 2 (meshio's `triangle6` and `line3`).
 
 use assert_cmd::Command;
 use serde_json::Value;
@@ -55,7 +56,19 @@ fn meshio_reads_every_default_output_with_its_groups() {
         ("plate22.msh", &["--msh-version", "2.2"][..]),
         ("plate22_bin.msh", &["--msh-version", "2.2", "--binary"][..]),
         ("plate.vtu", &[][..]),
+        ("plate_o2.msh", &["--order", "2"][..]),
+        (
+            "plate22_o2.msh",
+            &["--order", "2", "--msh-version", "2.2"][..],
+        ),
+        ("plate_o2.vtu", &["--order", "2"][..]),
     ] {
+        let quadratic = name.contains("o2");
+        let (tri, line) = if quadratic {
+            ("triangle6", "line3")
+        } else {
+            ("triangle", "line")
+        };
         let out = dir.path().join(name);
         let stats = dir.path().join(format!("{name}.json"));
         Command::cargo_bin("qdconvert")
@@ -84,7 +97,7 @@ fn meshio_reads_every_default_output_with_its_groups() {
         let text = String::from_utf8_lossy(&r.stdout);
         let got: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
         assert_eq!(
-            got["cells"]["triangle"], st["triangles"],
+            got["cells"][tri], st["triangles"],
             "{name}: triangles {got}"
         );
         assert_eq!(
@@ -92,7 +105,7 @@ fn meshio_reads_every_default_output_with_its_groups() {
             "{name}: every element block has a positive physical tag: {got}"
         );
         if name.ends_with(".msh") {
-            assert_eq!(got["cells"]["line"], st["lines"], "{name}: lines {got}");
+            assert_eq!(got["cells"][line], st["lines"], "{name}: lines {got}");
             for layer in ["HOLE", "STRIP"] {
                 let g = &got["names"][layer];
                 assert_eq!(g[1], 1, "{name}: {layer} is a curve group: {got}");

@@ -6,8 +6,9 @@
 //! The mesh is written with no option but `--msh-version 2.2` (MFEM, and so Palace, reads
 //! only Gmsh 2.2). Palace's boundary conditions name the curve groups qdconvert made from
 //! the layers. Exact answers: Z0 = (η0 / 2π) ln(b / a) / √εr and n_eff = √εr.
-//! Requirements (issue "solver-ready output"): Z0 within 1e-3 with first-order elements,
-//! n_eff within 1e-6, and no warning in Palace's log. (The eigensolver's target is set off
+//! Requirements (issue "solver-ready output"): Z0 within 1e-3 with first-order elements and
+//! within 1e-4 with `--order 2` (curved 6-node triangles, Palace's order 2), n_eff within
+//! 1e-6, and no warning in Palace's log. (The eigensolver's target is set off
 //! the exact n_eff: shift-and-invert at an exact eigenvalue is singular.)
 
 use assert_cmd::Command;
@@ -88,6 +89,19 @@ fn column(row: &BTreeMap<String, f64>, prefix: &str) -> f64 {
 
 #[test]
 fn palace_solves_the_coax_cross_section_of_a_default_mesh() {
+    let err = coax_z0_error(1);
+    assert!(err < 1e-3, "Z0 is {err} off with first-order elements");
+}
+
+#[test]
+fn palace_solves_the_coax_cross_section_of_a_second_order_mesh() {
+    let err = coax_z0_error(2);
+    assert!(err < 1e-4, "Z0 is {err} off with second-order elements");
+}
+
+/// Meshes the coax at element order `order`, solves it with Palace at that order, checks
+/// n_eff and the log, and returns the relative error of Z0.
+fn coax_z0_error(order: u8) -> f64 {
     let palace = palace();
     let dir = tempfile::tempdir().unwrap();
     let dxf = dir.path().join("coax.dxf");
@@ -96,7 +110,9 @@ fn palace_solves_the_coax_cross_section_of_a_default_mesh() {
     Command::cargo_bin("qdconvert")
         .unwrap()
         .arg(&dxf)
-        .args(["--mcp-size", "0.1", "--msh-version", "2.2", "-q", "-o"])
+        .args(["--mcp-size", "0.1", "--msh-version", "2.2", "-q", "--order"])
+        .arg(order.to_string())
+        .arg("-o")
         .arg(&msh)
         .assert()
         .success();
@@ -117,7 +133,7 @@ fn palace_solves_the_coax_cross_section_of_a_default_mesh() {
             "Postprocessing": {"Impedance": [{"Index": 1, "VoltagePath": [[1.0, 0.0], [2.3, 0.0]]}]}
         },
         "Solver": {
-            "Order": 1,
+            "Order": order,
             "BoundaryMode": {"Freq": 1.0, "N": 1, "Save": 0, "Target": 0.9 * eps.sqrt(), "Tol": 1e-9},
             "Linear": {"Tol": 1e-10}
         }
@@ -146,10 +162,7 @@ fn palace_solves_the_coax_cross_section_of_a_default_mesh() {
     let n_eff = column(&csv_row(&post.join("mode-kn.csv")), "Re{n_eff}");
     let eta0 = 4e-7 * std::f64::consts::PI * 299_792_458.0;
     let z_exact = eta0 / (2.0 * std::f64::consts::PI) * (2.3f64).ln() / eps.sqrt();
-    eprintln!("Z0 {z} (exact {z_exact}), n_eff {n_eff}");
-    assert!(
-        ((z - z_exact) / z_exact).abs() < 1e-3,
-        "Z0 {z} is not within 1e-3 of {z_exact}"
-    );
+    eprintln!("order {order}: Z0 {z} (exact {z_exact}), n_eff {n_eff}");
     assert!((n_eff - eps.sqrt()).abs() < 1e-6, "n_eff {n_eff}");
+    ((z - z_exact) / z_exact).abs()
 }

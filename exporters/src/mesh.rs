@@ -86,7 +86,8 @@ impl Plane {
     }
 }
 
-/// A linear triangle mesh of a planar model, classified on the model's topology.
+/// A triangle mesh of a planar model, classified on the model's topology: linear, or of
+/// second order when [`Mesh::triangle_mid`] and [`Mesh::line_mid`] give the mid-edge nodes.
 ///
 /// Invariants (checked by [`Mesh::validate`]): every per-node vector has `nodes.len()`
 /// entries and every per-element vector the length of its element list; node indices are
@@ -127,6 +128,11 @@ pub struct Mesh {
     pub plane: Option<Plane>,
     /// Unit of the coordinates (`"mm"` or `""` when unknown).
     pub unit: String,
+    /// Second order: the mid-edge node of each triangle side (entry `k` on the side from
+    /// corner `k` to corner `k + 1`), one entry per triangle; empty for a linear mesh.
+    pub triangle_mid: Vec<[u32; 3]>,
+    /// Second order: the mid node of each line element; empty for a linear mesh.
+    pub line_mid: Vec<u32>,
 }
 
 /// A [`Mesh`] that breaks its own invariants (a bug in the producer).
@@ -166,6 +172,25 @@ impl Mesh {
         }
         if self.num_partitions == 0 {
             return e("num_partitions is 0".into());
+        }
+        if self.is_quadratic() || !self.line_mid.is_empty() {
+            if self.triangle_mid.len() != nt || self.line_mid.len() != self.lines.len() {
+                return e(format!(
+                    "second order: {} triangle and {} line mid-node entries for {nt} triangles and {} lines",
+                    self.triangle_mid.len(),
+                    self.line_mid.len(),
+                    self.lines.len()
+                ));
+            }
+            if let Some(i) = self
+                .triangle_mid
+                .iter()
+                .flatten()
+                .chain(&self.line_mid)
+                .position(|&v| v as usize >= n)
+            {
+                return e(format!("mid-edge node entry {i} is out of range"));
+            }
         }
         if let Some(i) = self
             .nodes
@@ -260,6 +285,11 @@ impl Mesh {
             }
         }
         Ok(())
+    }
+
+    /// True for a second-order mesh (6-node triangles, 3-node lines).
+    pub fn is_quadratic(&self) -> bool {
+        !self.triangle_mid.is_empty()
     }
 
     /// Bounding box of the nodes, `[min, max]`.

@@ -1,7 +1,9 @@
 //! VTK XML output: `.vtu` (UnstructuredGrid) and `.pvtu` (PUnstructuredGrid).
 //!
 //! A `.vtu` holds every node and triangle (`VTK_TRIANGLE`), then, when
-//! [`WriteOptions::vtk_lines`] is set, the line elements along model curves (`VTK_LINE`).
+//! [`WriteOptions::vtk_lines`] is set, the line elements along model curves (`VTK_LINE`);
+//! a second-order mesh has `VTK_QUADRATIC_TRIANGLE` and `VTK_QUADRATIC_EDGE` cells (corners,
+//! then mid-edge nodes), and is not written as `.pvtu` pieces.
 //! Data arrays are written in appended raw binary by default (`header_type="UInt64"`,
 //! little-endian) or inline ASCII on request. Coordinates are `(x, y, 0)` or mapped to 3D
 //! through [`Mesh::plane`].
@@ -46,6 +48,8 @@ use crate::mesh::Plane;
 
 const VTK_LINE: u8 = 3;
 const VTK_TRIANGLE: u8 = 5;
+const VTK_QUADRATIC_EDGE: u8 = 21;
+const VTK_QUADRATIC_TRIANGLE: u8 = 22;
 
 /// Writes `mesh` as one `.vtu` file. Returns the file written.
 pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBuf>, ExportError> {
@@ -74,6 +78,11 @@ pub fn write_parallel(
 ) -> Result<Vec<PathBuf>, ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let binary = opts.encoding_for(Format::Pvtu)? == Encoding::Binary;
+    if mesh.is_quadratic() {
+        return Err(ExportError::BadOptions(
+            "second-order elements are not written as .pvtu pieces: write a .vtu".into(),
+        ));
+    }
     let stem = path.file_stem().and_then(|s| s.to_str()).ok_or_else(|| {
         ExportError::BadOptions(format!("output path {path:?} has no UTF-8 file name"))
     })?;
@@ -486,22 +495,42 @@ fn arrays<'a>(
             })
         }),
     };
+    // second order: corners, then the mid-edge nodes in VTK's order (sides 0-1, 1-2, 2-0)
+    let quadratic = m.is_quadratic();
+    let (tn, ln) = if quadratic { (6, 3) } else { (3, 2) };
+    let (tt, lt) = if quadratic {
+        (VTK_QUADRATIC_TRIANGLE, VTK_QUADRATIC_EDGE)
+    } else {
+        (VTK_TRIANGLE, VTK_LINE)
+    };
     let cells = vec![
         Array {
             name: "connectivity",
             kind: Kind::I64,
             components: 1,
-            values: 3 * nt + 2 * nl,
+            values: tn * nt + ln * nl,
             fill: Box::new(move |s| {
                 (0..nt).try_for_each(|i| {
+                    let mids: &[u32] = if quadratic {
+                        &m.triangle_mid[tri(i)]
+                    } else {
+                        &[]
+                    };
                     m.triangles[tri(i)]
-                        .into_iter()
-                        .try_for_each(|v| s.i64(i64::from(piece.local(v))))
+                        .iter()
+                        .chain(mids)
+                        .try_for_each(|&v| s.i64(i64::from(piece.local(v))))
                 })?;
                 (0..nl).try_for_each(|i| {
+                    let mids: &[u32] = if quadratic {
+                        std::slice::from_ref(&m.line_mid[line(i)])
+                    } else {
+                        &[]
+                    };
                     m.lines[line(i)]
-                        .into_iter()
-                        .try_for_each(|v| s.i64(i64::from(piece.local(v))))
+                        .iter()
+                        .chain(mids)
+                        .try_for_each(|&v| s.i64(i64::from(piece.local(v))))
                 })
             }),
         },
@@ -511,8 +540,9 @@ fn arrays<'a>(
             components: 1,
             values: nc,
             fill: Box::new(move |s| {
-                (0..nt).try_for_each(|i| s.i64(3 * (i as i64 + 1)))?;
-                (0..nl).try_for_each(|i| s.i64(3 * nt as i64 + 2 * (i as i64 + 1)))
+                let (tn, ln) = (tn as i64, ln as i64);
+                (0..nt).try_for_each(|i| s.i64(tn * (i as i64 + 1)))?;
+                (0..nl).try_for_each(|i| s.i64(tn * nt as i64 + ln * (i as i64 + 1)))
             }),
         },
         Array {
@@ -521,8 +551,8 @@ fn arrays<'a>(
             components: 1,
             values: nc,
             fill: Box::new(move |s| {
-                (0..nt).try_for_each(|_| s.u8(VTK_TRIANGLE))?;
-                (0..nl).try_for_each(|_| s.u8(VTK_LINE))
+                (0..nt).try_for_each(|_| s.u8(tt))?;
+                (0..nl).try_for_each(|_| s.u8(lt))
             }),
         },
     ];

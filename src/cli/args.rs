@@ -167,6 +167,10 @@ pub struct ModelArgs {
     /// on the finished mesh; model vertices never move) [default when given: 0.3].
     #[arg(long, value_name = "Q_T", num_args = 0..=1, default_missing_value = "0.3", help_heading = "Quality")]
     pub cleanup: Option<f64>,
+    /// Element order: 1 (linear) or 2 (6-node triangles and 3-node lines, mid-edge nodes
+    /// on the exact curves; .obj and glTF stay linear).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2), help_heading = "Quality")]
+    pub order: u8,
     /// Check the mesh with the invariant checker before writing it (conformity, curve
     /// chains, areas, face topology); a failure is an internal error.
     #[arg(long, help_heading = "Quality")]

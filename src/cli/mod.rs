@@ -179,6 +179,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         mesh.cleanup = Some(q);
     }
     mesh.check = m.check;
+    mesh.second_order = m.order == 2;
     if let Some(a) = m.min_angle {
         mesh.refine.min_angle = a;
         if a == 0.0 {

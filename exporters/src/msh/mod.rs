@@ -5,7 +5,9 @@
 //! bounding entities from [`Mesh::curves`]/[`Mesh::surfaces`]), `$Nodes` in one block per
 //! entity (each node in the block of the entity it is classified on, [`Mesh::node_entity`])
 //! and `$Elements` grouped per entity: a point element (type 15) per model vertex, lines
-//! (type 1) per curve, triangles (type 2) per surface.
+//! (type 1) per curve, triangles (type 2) per surface; a second-order mesh has 3-node lines
+//! (type 8) and 6-node triangles (type 9: corners, then the mid-edge nodes of sides 0-1,
+//! 1-2, 2-0), in both versions, and is not written partitioned.
 //!
 //! When [`Mesh::num_partitions`] > 1 the 4.1 file is partitioned the way Gmsh writes a
 //! partitioned mesh into one file (`Mesh.PartitionSplitMeshFiles = 0`, topology created):
@@ -71,6 +73,11 @@ fn write_indexed(
     w: &mut dyn Write,
 ) -> Result<(), ExportError> {
     let binary = encoding == Encoding::Binary;
+    if index.mesh.is_quadratic() && index.mesh.num_partitions > 1 {
+        return Err(ExportError::BadOptions(
+            "second-order elements are not written partitioned: write them unpartitioned, or partition a first-order mesh".into(),
+        ));
+    }
     let physical_only = !opts.msh_save_all && !index.mesh.physical_groups.is_empty();
     let mut out = Out::new(w);
     match opts.msh_version {

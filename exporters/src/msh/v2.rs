@@ -8,11 +8,21 @@ use crate::mesh::EntityRef;
 use crate::out::Out;
 
 /// One element record before encoding.
-struct Record<'a> {
+struct Record {
     kind: i32,
     entity: EntityRef,
     partition: u32,
-    nodes: &'a [u32],
+    /// Node indices, the first `len` of them used (corners, then mid-edge nodes).
+    nodes: [u32; 6],
+    len: usize,
+}
+
+/// The node list of an element: its corners, then (second order) its mid-edge nodes.
+fn node_list(corners: &[u32], mids: &[u32]) -> ([u32; 6], usize) {
+    let mut a = [0u32; 6];
+    a[..corners.len()].copy_from_slice(corners);
+    a[corners.len()..corners.len() + mids.len()].copy_from_slice(mids);
+    (a, corners.len() + mids.len())
 }
 
 /// Writes a complete MSH 2.2 file.
@@ -80,6 +90,7 @@ pub(super) fn write(
         }
     };
     let ntags: i32 = if partitioned { 4 } else { 2 };
+    let quadratic = m.is_quadratic();
 
     let lines = index.lines_by_curve()?;
     let tris = index.triangles_by_surface()?;
@@ -144,7 +155,7 @@ pub(super) fn write(
                         out.i32_le(1)?;
                         out.i32_le(rec.partition as i32)?;
                     }
-                    for &v in rec.nodes {
+                    for &v in &rec.nodes[..rec.len] {
                         out.i32_le(v as i32 + 1)?;
                     }
                 } else {
@@ -161,7 +172,7 @@ pub(super) fn write(
                         out.s(" 1 ")?;
                         out.int(rec.partition)?;
                     }
-                    for &v in rec.nodes {
+                    for &v in &rec.nodes[..rec.len] {
                         out.byte(b' ')?;
                         out.int(v + 1)?;
                     }
@@ -179,12 +190,13 @@ pub(super) fn write(
         } else {
             0
         };
-        let nodes = std::slice::from_ref(&p.node);
+        let (nodes, len) = node_list(&[p.node], &[]);
         let mut it = std::iter::once(Record {
             kind: 15,
             entity: e,
             partition,
             nodes,
+            len,
         });
         block(out, &mut it, 1, 15, e).map_err(io)?;
     }
@@ -194,16 +206,24 @@ pub(super) fn write(
             tag: index.curves.tags[r],
         };
         let g = lines.group(r);
-        let mut it = g.iter().map(|&l| {
-            let l = &m.lines[l as usize];
+        let line_kind = if quadratic { 8 } else { 1 };
+        let mut it = g.iter().map(|&k| {
+            let l = &m.lines[k as usize];
+            let mid = if quadratic {
+                std::slice::from_ref(&m.line_mid[k as usize])
+            } else {
+                &[]
+            };
+            let (nodes, len) = node_list(l, mid);
             Record {
-                kind: 1,
+                kind: line_kind,
                 entity: e,
                 partition: part_of_line(l),
-                nodes: l,
+                nodes,
+                len,
             }
         });
-        block(out, &mut it, g.len(), 1, e).map_err(io)?;
+        block(out, &mut it, g.len(), line_kind, e).map_err(io)?;
     }
     for r in 0..index.surfaces.len() {
         let e = EntityRef {
@@ -211,17 +231,27 @@ pub(super) fn write(
             tag: index.surfaces.tags[r],
         };
         let g = tris.group(r);
-        let mut it = g.iter().map(|&t| Record {
-            kind: 2,
-            entity: e,
-            partition: if partitioned {
-                m.triangle_partition[t as usize] + 1
+        let tri_kind = if quadratic { 9 } else { 2 };
+        let mut it = g.iter().map(|&t| {
+            let mid: &[u32] = if quadratic {
+                &m.triangle_mid[t as usize]
             } else {
-                0
-            },
-            nodes: &m.triangles[t as usize],
+                &[]
+            };
+            let (nodes, len) = node_list(&m.triangles[t as usize], mid);
+            Record {
+                kind: tri_kind,
+                entity: e,
+                partition: if partitioned {
+                    m.triangle_partition[t as usize] + 1
+                } else {
+                    0
+                },
+                nodes,
+                len,
+            }
         });
-        block(out, &mut it, g.len(), 2, e).map_err(io)?;
+        block(out, &mut it, g.len(), tri_kind, e).map_err(io)?;
     }
     if binary {
         out.byte(b'\n').map_err(io)?;

@@ -447,10 +447,11 @@ fn elements(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
             e.nl()?;
         }
     }
+    let quadratic = m.is_quadratic();
     for (ent, group) in line_blocks {
         e.int(1)?;
         e.int(i64::from(ent))?;
-        e.int(1)?;
+        e.int(if quadratic { 8 } else { 1 })?;
         e.size(group.len())?;
         e.nl()?;
         for &l in group {
@@ -459,13 +460,16 @@ fn elements(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
             for v in m.lines[l as usize] {
                 e.size(v as usize + 1)?;
             }
+            if quadratic {
+                e.size(m.line_mid[l as usize] as usize + 1)?;
+            }
             e.nl()?;
         }
     }
     for (ent, group) in triangle_blocks {
         e.int(2)?;
         e.int(i64::from(ent))?;
-        e.int(2)?;
+        e.int(if quadratic { 9 } else { 2 })?;
         e.size(group.len())?;
         e.nl()?;
         for &t in group {
@@ -473,6 +477,11 @@ fn elements(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
             e.size(tag)?;
             for v in m.triangles[t as usize] {
                 e.size(v as usize + 1)?;
+            }
+            if quadratic {
+                for v in m.triangle_mid[t as usize] {
+                    e.size(v as usize + 1)?;
+                }
             }
             e.nl()?;
         }
