@@ -1,0 +1,102 @@
+//! A finite-element solver on qdconvert meshes read through meshio: scikit-fem (PyPI,
+//! installed into the reference venv) solves -Δu = 4 on the unit disk drawn as one DXF
+//! circle, u = 0 on the circle (exact u = 1 - r²), at three MCPs and both element orders.
+//! Requirement (issue "solver-ready output"): the L2 error falls at the expected rate as
+//! the cells halve — about h² with linear triangles (at least 1.7 per halving, in log2) and
+//! about h³ with `--order 2`, whose curved boundary elements follow the circle (at least
+//! 2.8) — and the second-order error is far below the first-order one on the same mesh.
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const DISK_DXF: &str =
+    "0\nSECTION\n2\nENTITIES\n0\nCIRCLE\n8\nDISK\n10\n0.0\n20\n0.0\n40\n1.0\n0\nENDSEC\n0\nEOF\n";
+
+fn python() -> PathBuf {
+    match std::env::var_os("QDCONVERT_PYTHON").filter(|p| !p.is_empty()) {
+        Some(p) => PathBuf::from(p),
+        None => PathBuf::from(std::env::var_os("HOME").expect("HOME is not set"))
+            .join(".cache/qdconvert-venv/bin/python"),
+    }
+}
+
+#[test]
+fn poisson_error_falls_at_the_order_of_the_elements() {
+    let py = python();
+    assert!(
+        py.exists(),
+        "reference Python {} is missing (run scripts/setup-reference-tools.sh)",
+        py.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let dxf = dir.path().join("disk.dxf");
+    std::fs::write(&dxf, DISK_DXF).unwrap();
+    let mut files = Vec::new();
+    for order in [1, 2] {
+        for depth in [3, 4, 5] {
+            let out = dir.path().join(format!("d{depth}_o{order}.msh"));
+            Command::cargo_bin("qdconvert")
+                .unwrap()
+                .arg(&dxf)
+                .args([
+                    "--mcp",
+                    &depth.to_string(),
+                    "--order",
+                    &order.to_string(),
+                    "-q",
+                ])
+                .arg("-o")
+                .arg(&out)
+                .assert()
+                .success();
+            files.push(out);
+        }
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/skfem_poisson.py");
+    let r = std::process::Command::new(&py)
+        .arg(&script)
+        .args(&files)
+        .output()
+        .expect("run the reference Python");
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "scikit-fem failed: {}{}",
+        stdout,
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with('['))
+        .unwrap_or_else(|| panic!("no result in {stdout}"));
+    let got: Vec<Value> = serde_json::from_str(line).unwrap();
+    let l2: Vec<f64> = got.iter().map(|v| v["l2"].as_f64().unwrap()).collect();
+    let quadratic: Vec<bool> = got
+        .iter()
+        .map(|v| v["quadratic"].as_bool().unwrap())
+        .collect();
+    eprintln!(
+        "L2 errors, order 1: {:?}, order 2: {:?}",
+        &l2[..3],
+        &l2[3..]
+    );
+    assert_eq!(quadratic, [false, false, false, true, true, true]);
+    for (order, errs, min_rate) in [(1, &l2[..3], 1.7), (2, &l2[3..], 2.8)] {
+        for w in errs.windows(2) {
+            let rate = (w[0] / w[1]).log2();
+            assert!(
+                rate >= min_rate,
+                "order {order}: L2 error {} -> {}, rate {rate:.2} below {min_rate}",
+                w[0],
+                w[1]
+            );
+        }
+    }
+    for k in 0..3 {
+        assert!(
+            l2[3 + k] < 0.05 * l2[k],
+            "second order is not far better: {l2:?}"
+        );
+    }
+}
