@@ -710,6 +710,48 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
             format!("{:.2}°", s.quality.min_angle_deg),
         ),
     ];
+    let c = &s.certificate;
+    if c.leaves > 0 {
+        t.push((
+            "certificate".to_string(),
+            format!(
+                "{} of {} leaves certified (Condition 2.1.1, m_t {:.2}, q_t {:.4}); Q min {:.4} in them, {:.4} in the others",
+                c.certified, c.leaves, c.m_t, c.q_t, c.q_min_certified, c.q_min_other
+            ),
+        ));
+    }
+    if !c.worst.is_empty() {
+        let places: Vec<String> = c
+            .worst
+            .iter()
+            .take(3)
+            .map(|w| format!("({:.6}, {:.6}) Q {:.4}: {}", w.x, w.y, w.q_min, w.why))
+            .collect();
+        t.push(("weakest places".to_string(), places.join("; ")));
+    }
+    t.push((
+        "merging / refinement".to_string(),
+        format!(
+            "{} merged, {} refused, {} short pieces collapsed, {} vertices onto sides; {} Steiner points in {} leaves, {} side and {} chord splits, {} rounds{}",
+            s.merge.merged,
+            s.merge.refused,
+            s.merge.collapsed,
+            s.merge.onto_sides,
+            s.refine.steiner,
+            s.refine.leaves,
+            s.refine.side_splits,
+            s.refine.chord_splits,
+            s.refine.rounds,
+            if s.refine.rolled_back { ", rolled back" } else { "" }
+        ),
+    ));
+    t.push((
+        "geometric error".to_string(),
+        format!(
+            "area {:.3e} of the meshed area, Hausdorff {:.3e}",
+            s.geometric_error.relative_area, s.geometric_error.hausdorff
+        ),
+    ));
     for sf in &s.surfaces {
         t.push((
             format!("surface {} ({})", sf.tag, sf.physical.join(", ")),
