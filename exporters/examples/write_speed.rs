@@ -1,12 +1,14 @@
 //! Times every writer on a large structured mesh.
 //!
 //! ```text
-//! cargo run --release -p qdconvert-exporters --example write_speed -- [TRIANGLES] [DIR]
+//! cargo run --release -p qdconvert-exporters --example write_speed -- [TRIANGLES] [DIR] [PARTITIONS]
 //! ```
 //!
 //! Builds an `n` × `n` grid of squares, two triangles each (default 10 million triangles),
-//! in two surfaces and four partitions, writes it in every format into `DIR` (default: a
-//! temporary directory, removed afterwards) and prints the time and size of each file.
+//! in two surfaces and four partitions (or 1, as `benches/write.py` asks, to compare with
+//! meshio, which writes no partitions), writes it in every format into `DIR` (default: a
+//! temporary directory) and prints the time and size of each file; the files are removed
+//! after they are measured.
 
 use std::time::Instant;
 
@@ -18,11 +20,11 @@ use qdconvert_exporters::{
 /// A grid mesh of about `triangles` triangles: boundary curves on the four sides, the left
 /// and right halves as surfaces 1 and 2 (without a model curve between them: the split is
 /// only in the classification, enough for timing), four partitions by quadrant.
-fn grid(triangles: usize) -> Mesh {
+fn grid(triangles: usize, partitions: u32) -> Mesh {
     let n = ((triangles as f64 / 2.0).sqrt().ceil() as u32).max(1);
     let id = |i: u32, j: u32| j * (n + 1) + i;
     let mut m = Mesh {
-        num_partitions: 4,
+        num_partitions: partitions,
         unit: "mm".into(),
         ..Mesh::default()
     };
@@ -69,8 +71,11 @@ fn grid(triangles: usize) -> Mesh {
                 m.triangle_surface.push(1 + u32::from(i >= n / 2));
                 m.triangle_quality.push(0.866);
                 m.triangle_depth.push(12);
-                m.triangle_partition
-                    .push(u32::from(i >= n / 2) + 2 * u32::from(j >= n / 2));
+                m.triangle_partition.push(if partitions == 4 {
+                    u32::from(i >= n / 2) + 2 * u32::from(j >= n / 2)
+                } else {
+                    0
+                });
             }
         }
     }
@@ -136,10 +141,15 @@ fn main() {
         a.parse().expect("TRIANGLES must be a number")
     });
     let keep = args.next();
+    let partitions: u32 = args.next().map_or(4, |a| {
+        let p = a.parse().expect("PARTITIONS must be 1 or 4");
+        assert!(p == 1 || p == 4, "PARTITIONS must be 1 or 4");
+        p
+    });
     let tmp = tempfile::tempdir().expect("temp dir");
     let dir = keep.map_or_else(|| tmp.path().to_path_buf(), std::path::PathBuf::from);
     let t0 = Instant::now();
-    let mesh = grid(triangles);
+    let mesh = grid(triangles, partitions);
     println!(
         "mesh: {} nodes, {} triangles, {} lines, built in {:.2?}",
         mesh.nodes.len(),
