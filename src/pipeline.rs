@@ -422,6 +422,67 @@ pub fn apply_auto_sizes(model: &mut Model) {
             .max(AUTO_FACE_DEPTH);
         e.attrs.mcp = Some(Mcp::Depth(d));
     }
+    grade_singular_vertices(model);
+}
+
+/// Levels finer than their edges that the automatic sizes give the vertices where a field
+/// is singular; the 2:1 balance of the partition grades the cells back out from them.
+pub const AUTO_SINGULAR_GRADE: u8 = 2;
+
+/// Automatic sizes, last step: the vertices where solutions of elliptic problems (and
+/// electromagnetic fields) are singular — re-entrant corners of kept faces (an interior
+/// angle above 190°) and the free ends of curves (the ends of an embedded strip conductor)
+/// — get [`AUTO_SINGULAR_GRADE`] levels more than the deepest edge at them, unless they have
+/// an MCP of their own.
+fn grade_singular_vertices(model: &mut Model) {
+    let mut singular = vec![false; model.vertices.len()];
+    let mut degree = vec![0u32; model.vertices.len()];
+    for e in &model.edges {
+        degree[e.start.0 as usize] += 1;
+        degree[e.end.0 as usize] += 1;
+    }
+    for (v, &d) in degree.iter().enumerate() {
+        singular[v] |= d == 1;
+    }
+    // tangent leaving the use's start, and arriving at its end, in the loop's direction
+    let tangents = |u: &crate::model::Use| {
+        let e = &model.edges[u.edge.0 as usize];
+        let c = &model.curves[e.curve.0 as usize];
+        let (d0, d1) = (c.deriv(e.t0), c.deriv(e.t1));
+        if u.forward {
+            (d0, d1, e.end)
+        } else {
+            (P2::new(-d1.x, -d1.y), P2::new(-d0.x, -d0.y), e.start)
+        }
+    };
+    for f in model.faces.iter().filter(|f| !f.attrs.remove) {
+        for lp in std::iter::once(&f.outer).chain(&f.holes) {
+            let n = lp.uses.len();
+            for k in 0..n {
+                let (_, arrive, v) = tangents(&lp.uses[k]);
+                let (leave, _, _) = tangents(&lp.uses[(k + 1) % n]);
+                // the face is on the left of its loops: a right turn is a re-entrant corner
+                let turn = arrive.cross(leave).atan2(arrive.dot(leave));
+                if turn < -(10f64).to_radians() {
+                    singular[v.0 as usize] = true;
+                }
+            }
+        }
+    }
+    let mut edge_depth = vec![0u8; model.vertices.len()];
+    for e in &model.edges {
+        if let Some(Mcp::Depth(d)) = e.attrs.mcp {
+            for v in [e.start, e.end] {
+                edge_depth[v.0 as usize] = edge_depth[v.0 as usize].max(d);
+            }
+        }
+    }
+    for (i, v) in model.vertices.iter_mut().enumerate() {
+        if singular[i] && v.attrs.mcp.is_none() {
+            let d = (edge_depth[i].max(AUTO_FACE_DEPTH) + AUTO_SINGULAR_GRADE).min(AUTO_MAX_DEPTH);
+            v.attrs.mcp = Some(Mcp::Depth(d));
+        }
+    }
 }
 
 fn root_side(model: &Model) -> f64 {
@@ -509,4 +570,42 @@ pub fn peak_memory() -> u64 {
                 .and_then(|v| v.parse::<u64>().ok())
         })
         .map_or(0, |kib| kib * 1024)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ModelBuilder;
+
+    #[test]
+    fn automatic_sizes_grade_toward_the_reentrant_corner_only() {
+        let mut b = ModelBuilder::new();
+        let pts = [
+            (-1.0, -1.0),
+            (1.0, -1.0),
+            (1.0, 0.0),
+            (0.0, 0.0),
+            (0.0, 1.0),
+            (-1.0, 1.0),
+        ]
+        .map(|(x, y)| P2::new(x, y));
+        let (outer, vs) = b.polygon(&pts);
+        b.face(outer, vec![]);
+        let mut model = b.build().unwrap();
+        apply_auto_sizes(&mut model);
+        let depth = |v: crate::model::VertexId| match model.vertices[v.0 as usize].attrs.mcp {
+            Some(Mcp::Depth(d)) => Some(d),
+            _ => None,
+        };
+        // the corner at the origin (index 3) is re-entrant; the convex ones get nothing
+        let edge = model.edges.iter().filter_map(|e| match e.attrs.mcp {
+            Some(Mcp::Depth(d)) => Some(d),
+            _ => None,
+        });
+        let deepest = edge.max().unwrap();
+        assert_eq!(depth(vs[3]), Some(deepest + AUTO_SINGULAR_GRADE));
+        for k in [0, 1, 2, 4, 5] {
+            assert_eq!(depth(vs[k]), None, "convex corner {k}");
+        }
+    }
 }

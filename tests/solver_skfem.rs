@@ -21,6 +21,29 @@ fn python() -> PathBuf {
     }
 }
 
+/// Runs `tests/reference/<script>` on `files` with the reference Python; its JSON list.
+fn run_reference(script: &str, files: &[PathBuf]) -> Vec<Value> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/reference")
+        .join(script);
+    let r = std::process::Command::new(python())
+        .arg(&script)
+        .args(files)
+        .output()
+        .expect("run the reference Python");
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "scikit-fem failed: {stdout}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with('['))
+        .unwrap_or_else(|| panic!("no result in {stdout}"));
+    serde_json::from_str(line).unwrap()
+}
+
 #[test]
 fn poisson_error_falls_at_the_order_of_the_elements() {
     let py = python();
@@ -53,24 +76,7 @@ fn poisson_error_falls_at_the_order_of_the_elements() {
             files.push(out);
         }
     }
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/skfem_poisson.py");
-    let r = std::process::Command::new(&py)
-        .arg(&script)
-        .args(&files)
-        .output()
-        .expect("run the reference Python");
-    let stdout = String::from_utf8_lossy(&r.stdout);
-    assert!(
-        r.status.success(),
-        "scikit-fem failed: {}{}",
-        stdout,
-        String::from_utf8_lossy(&r.stderr)
-    );
-    let line = stdout
-        .lines()
-        .find(|l| l.starts_with('['))
-        .unwrap_or_else(|| panic!("no result in {stdout}"));
-    let got: Vec<Value> = serde_json::from_str(line).unwrap();
+    let got = run_reference("skfem_poisson.py", &files);
     let l2: Vec<f64> = got.iter().map(|v| v["l2"].as_f64().unwrap()).collect();
     let quadratic: Vec<bool> = got
         .iter()
@@ -99,4 +105,72 @@ fn poisson_error_falls_at_the_order_of_the_elements() {
             "second order is not far better: {l2:?}"
         );
     }
+}
+
+const L_DXF: &str = "0\nSECTION\n2\nENTITIES\n\
+0\nLINE\n8\nL\n10\n-1\n20\n-1\n11\n1\n21\n-1\n\
+0\nLINE\n8\nL\n10\n1\n20\n-1\n11\n1\n21\n0\n\
+0\nLINE\n8\nL\n10\n1\n20\n0\n11\n0\n21\n0\n\
+0\nLINE\n8\nL\n10\n0\n20\n0\n11\n0\n21\n1\n\
+0\nLINE\n8\nL\n10\n0\n20\n1\n11\n-1\n21\n1\n\
+0\nLINE\n8\nL\n10\n-1\n20\n1\n11\n-1\n21\n-1\n\
+0\nENDSEC\n0\nEOF\n";
+
+/// The automatic sizes grade toward the re-entrant corner of an L-shaped domain, where the
+/// solution of Laplace's equation is singular (u = r^(2/3) sin(2θ/3)). Requirement (issue
+/// "solver-ready output"): at about the triangle count of the uniform depth-4 mesh (at most
+/// 20 % more), the graded mesh's H1 error is at most 0.75 of the uniform one's, and below
+/// that of the uniform depth-5 mesh, which has four times the triangles.
+#[test]
+fn automatic_grading_toward_a_reentrant_corner_lowers_the_error() {
+    let py = python();
+    assert!(py.exists(), "reference Python {} is missing", py.display());
+    let dir = tempfile::tempdir().unwrap();
+    let dxf = dir.path().join("l.dxf");
+    std::fs::write(&dxf, L_DXF).unwrap();
+    let mut files = Vec::new();
+    for (name, args) in [
+        ("auto.msh", &[][..]),
+        ("u4.msh", &["--mcp", "4"][..]),
+        ("u5.msh", &["--mcp", "5"][..]),
+    ] {
+        let out = dir.path().join(name);
+        Command::cargo_bin("qdconvert")
+            .unwrap()
+            .arg(&dxf)
+            .args(args)
+            .args(["-q", "-o"])
+            .arg(&out)
+            .assert()
+            .success();
+        files.push(out);
+    }
+    let got = run_reference("skfem_lshape.py", &files);
+    let n: Vec<f64> = got
+        .iter()
+        .map(|v| v["elements"].as_f64().unwrap())
+        .collect();
+    let e: Vec<f64> = got.iter().map(|v| v["h1"].as_f64().unwrap()).collect();
+    eprintln!(
+        "graded {} triangles H1 {}; uniform 4: {} / {}; uniform 5: {} / {}",
+        n[0], e[0], n[1], e[1], n[2], e[2]
+    );
+    assert!(
+        n[0] <= 1.2 * n[1],
+        "graded mesh has {} triangles, uniform {}",
+        n[0],
+        n[1]
+    );
+    assert!(
+        e[0] <= 0.75 * e[1],
+        "graded H1 error {} vs uniform {}",
+        e[0],
+        e[1]
+    );
+    assert!(
+        e[0] < e[2],
+        "graded H1 error {} vs uniform depth 5 {}",
+        e[0],
+        e[2]
+    );
 }
