@@ -431,9 +431,9 @@ pub const AUTO_SINGULAR_GRADE: u8 = 2;
 
 /// Automatic sizes, last step: the vertices where solutions of elliptic problems (and
 /// electromagnetic fields) are singular — re-entrant corners of kept faces (an interior
-/// angle above 190°) and the free ends of curves (the ends of an embedded strip conductor)
-/// — get [`AUTO_SINGULAR_GRADE`] levels more than the deepest edge at them, unless they have
-/// an MCP of their own.
+/// angle α of at least 225°, where the singularity r^(π/α) is strong) and the free ends of
+/// curves (the ends of an embedded strip conductor) — get [`AUTO_SINGULAR_GRADE`] levels more
+/// than the deepest edge at them, unless they have an MCP of their own.
 fn grade_singular_vertices(model: &mut Model) {
     let mut singular = vec![false; model.vertices.len()];
     let mut degree = vec![0u32; model.vertices.len()];
@@ -463,7 +463,7 @@ fn grade_singular_vertices(model: &mut Model) {
                 let (leave, _, _) = tangents(&lp.uses[(k + 1) % n]);
                 // the face is on the left of its loops: a right turn is a re-entrant corner
                 let turn = arrive.cross(leave).atan2(arrive.dot(leave));
-                if turn < -(10f64).to_radians() {
+                if turn < -(45f64).to_radians() {
                     singular[v.0 as usize] = true;
                 }
             }
