@@ -90,7 +90,8 @@ pub(crate) fn elevate(model: &Model, mesh: &mut Mesh, exterior: bool) -> Order2R
             let id = mesh.nodes.len() as u32;
             mesh.nodes.push([p.x, p.y]);
             mesh.node_entity.push(EntityRef { dim: 1, tag: *c });
-            if p != chord {
+            // a straight edge's parameter midpoint differs from the chord's by rounding only
+            if p.dist(chord) > 1e-9 * pa.dist(pb) {
                 report.curved += 1;
                 chord_mid.insert(id, [chord.x, chord.y]);
             }

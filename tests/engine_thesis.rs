@@ -1,6 +1,7 @@
 //! Reproductions of the thesis's chapter 3 figures, and the engine's global properties:
 //! determinism across thread counts, transform invariance, every 2:1 template.
 
+mod common;
 use qdconvert::check::sanity_check;
 use qdconvert::model::{Loop, Use};
 use qdconvert::model::{Mcp, Model, ModelBuilder};
@@ -190,23 +191,12 @@ fn plate(map: &Affine2) -> Model {
     b.build().unwrap()
 }
 
-fn signature(r: &Meshed) -> (usize, usize, Vec<i64>) {
-    let mut q: Vec<i64> = r
-        .mesh
-        .triangle_quality
-        .iter()
-        .map(|&x| (x * 1e6).round() as i64)
-        .collect();
-    q.sort_unstable();
-    (r.mesh.nodes.len(), r.mesh.triangles.len(), q)
-}
-
 #[test]
 fn transform_invariance() {
     let o = uniform(5);
     let id = Affine2::IDENTITY;
     let base = run(&plate(&id), &o);
-    let sig = signature(&base);
+    let sig = common::signature(&base);
     let area0: f64 = sanity_check(&plate(&id), &base.mesh).unwrap().surface_area[&1];
     let cases = [
         ("translate", Affine2::translate(1234.5, -678.25), 1.0),
@@ -223,7 +213,7 @@ fn transform_invariance() {
     for (name, map, s) in cases {
         let m = plate(&map);
         let r = run(&m, &o);
-        let sg = signature(&r);
+        let sg = common::signature(&r);
         assert_eq!((sg.0, sg.1), (sig.0, sig.1), "{name}: node/triangle counts");
         let diff =
             sg.2.iter()

@@ -2,6 +2,7 @@
 //! bound, its geometric error, the quality refinement of the leaves, and the guarantees of
 //! the default mesh (conformity, determinism, scale invariance).
 
+mod common;
 use qdconvert::check::sanity_check;
 use qdconvert::model::{Mcp, Model, ModelBuilder};
 use qdconvert::quadtree::{MergeMode, MergeOptions};
@@ -289,17 +290,7 @@ fn default_mesh_is_identical_for_any_thread_count() {
 #[test]
 fn default_mesh_is_invariant_under_translation_and_scale() {
     let o = opts(6, MergeOptions::default(), RefineOptions::default());
-    let sig = |map: &Affine2| {
-        let r = run(&disk_in_box(map), &o);
-        let mut q: Vec<i64> = r
-            .mesh
-            .triangle_quality
-            .iter()
-            .map(|&x| (x * 1e6).round() as i64)
-            .collect();
-        q.sort_unstable();
-        (r.mesh.nodes.len(), r.mesh.triangles.len(), q)
-    };
+    let sig = |map: &Affine2| common::signature(&run(&disk_in_box(map), &o));
     let base = sig(&Affine2::IDENTITY);
     for (name, map) in [
         ("translate", Affine2::translate(1234.5, -678.25)),

@@ -5,9 +5,10 @@
 //! groups named after the layers, and triangles and lines in the counts qdconvert reports,
 //! at element order 1 and 2 (meshio's `triangle6` and `line3`).
 
+mod common;
+
 use assert_cmd::Command;
 use serde_json::Value;
-use std::path::PathBuf;
 
 const PLATE_DXF: &str = "0\nSECTION\n2\nENTITIES\n\
 0\nLINE\n8\nPLATE\n10\n0\n20\n0\n11\n4\n21\n0\n\
@@ -17,14 +18,6 @@ const PLATE_DXF: &str = "0\nSECTION\n2\nENTITIES\n\
 0\nCIRCLE\n8\nHOLE\n10\n1.2\n20\n1.5\n40\n0.5\n\
 0\nLINE\n8\nSTRIP\n10\n2.5\n20\n1.0\n11\n3.5\n21\n2.0\n\
 0\nENDSEC\n0\nEOF\n";
-
-fn python() -> PathBuf {
-    match std::env::var_os("QDCONVERT_PYTHON").filter(|p| !p.is_empty()) {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(std::env::var_os("HOME").expect("HOME is not set"))
-            .join(".cache/qdconvert-venv/bin/python"),
-    }
-}
 
 const READ: &str = r#"
 import json, sys, meshio
@@ -41,12 +34,7 @@ print(json.dumps(out))
 
 #[test]
 fn meshio_reads_every_default_output_with_its_groups() {
-    let py = python();
-    assert!(
-        py.exists(),
-        "reference Python {} is missing (run scripts/setup-reference-tools.sh)",
-        py.display()
-    );
+    let py = common::python();
     let dir = tempfile::tempdir().unwrap();
     let dxf = dir.path().join("plate.dxf");
     std::fs::write(&dxf, PLATE_DXF).unwrap();

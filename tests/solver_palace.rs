@@ -11,33 +11,16 @@
 //! 1e-6, and no warning in Palace's log. (The eigensolver's target is set off
 //! the exact n_eff: shift-and-invert at an exact eigenvalue is singular.)
 
+mod common;
+
 use assert_cmd::Command;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const COAX_DXF: &str = "0\nSECTION\n2\nENTITIES\n\
 0\nCIRCLE\n8\nINNER\n10\n0.0\n20\n0.0\n30\n0.0\n40\n1.0\n\
 0\nCIRCLE\n8\nOUTER\n10\n0.0\n20\n0.0\n30\n0.0\n40\n2.3\n\
 0\nENDSEC\n0\nEOF\n";
-
-/// The `palace` launcher of the reference venv (env `QDCONVERT_PALACE` overrides).
-fn palace() -> PathBuf {
-    if let Some(p) = std::env::var_os("QDCONVERT_PALACE").filter(|p| !p.is_empty()) {
-        return PathBuf::from(p);
-    }
-    let python = match std::env::var_os("QDCONVERT_PYTHON").filter(|p| !p.is_empty()) {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(std::env::var_os("HOME").expect("HOME is not set"))
-            .join(".cache/qdconvert-venv/bin/python"),
-    };
-    let p = python.with_file_name("palace");
-    assert!(
-        p.is_file(),
-        "Palace is missing at {} (run scripts/setup-reference-tools.sh)",
-        p.display()
-    );
-    p
-}
 
 /// `$PhysicalNames` of a Gmsh 2.2 ASCII file: (dim, name) -> tag.
 fn physical_names(msh: &Path) -> BTreeMap<(u8, String), u32> {
@@ -102,7 +85,7 @@ fn palace_solves_the_coax_cross_section_of_a_second_order_mesh() {
 /// Meshes the coax at element order `order`, solves it with Palace at that order, checks
 /// n_eff and the log, and returns the relative error of Z0.
 fn coax_z0_error(order: u8) -> f64 {
-    let palace = palace();
+    let palace = common::palace();
     let dir = tempfile::tempdir().unwrap();
     let dxf = dir.path().join("coax.dxf");
     std::fs::write(&dxf, COAX_DXF).unwrap();

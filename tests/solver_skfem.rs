@@ -6,6 +6,8 @@
 //! about h³ with `--order 2`, whose curved boundary elements follow the circle (at least
 //! 2.8) — and the second-order error is far below the first-order one on the same mesh.
 
+mod common;
+
 use assert_cmd::Command;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -13,20 +15,12 @@ use std::path::{Path, PathBuf};
 const DISK_DXF: &str =
     "0\nSECTION\n2\nENTITIES\n0\nCIRCLE\n8\nDISK\n10\n0.0\n20\n0.0\n40\n1.0\n0\nENDSEC\n0\nEOF\n";
 
-fn python() -> PathBuf {
-    match std::env::var_os("QDCONVERT_PYTHON").filter(|p| !p.is_empty()) {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(std::env::var_os("HOME").expect("HOME is not set"))
-            .join(".cache/qdconvert-venv/bin/python"),
-    }
-}
-
 /// Runs `tests/reference/<script>` on `files` with the reference Python; its JSON list.
 fn run_reference(script: &str, files: &[PathBuf]) -> Vec<Value> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/reference")
         .join(script);
-    let r = std::process::Command::new(python())
+    let r = std::process::Command::new(common::python())
         .arg(&script)
         .args(files)
         .output()
@@ -46,12 +40,6 @@ fn run_reference(script: &str, files: &[PathBuf]) -> Vec<Value> {
 
 #[test]
 fn poisson_error_falls_at_the_order_of_the_elements() {
-    let py = python();
-    assert!(
-        py.exists(),
-        "reference Python {} is missing (run scripts/setup-reference-tools.sh)",
-        py.display()
-    );
     let dir = tempfile::tempdir().unwrap();
     let dxf = dir.path().join("disk.dxf");
     std::fs::write(&dxf, DISK_DXF).unwrap();
@@ -123,8 +111,6 @@ const L_DXF: &str = "0\nSECTION\n2\nENTITIES\n\
 /// that of the uniform depth-5 mesh, which has four times the triangles.
 #[test]
 fn automatic_grading_toward_a_reentrant_corner_lowers_the_error() {
-    let py = python();
-    assert!(py.exists(), "reference Python {} is missing", py.display());
     let dir = tempfile::tempdir().unwrap();
     let dxf = dir.path().join("l.dxf");
     std::fs::write(&dxf, L_DXF).unwrap();

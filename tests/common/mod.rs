@@ -1,0 +1,53 @@
+//! Helpers shared by the engine's integration tests: the reference-tool venv (the tests
+//! fail, never skip, when a tool is missing) and the signature of a mesh that survives
+//! translation, scaling and thread count.
+
+#![allow(dead_code)]
+
+use qdconvert::Meshed;
+use std::path::PathBuf;
+
+const SETUP: &str = "run scripts/setup-reference-tools.sh";
+
+/// The interpreter of the reference venv (env `QDCONVERT_PYTHON`, default
+/// `$HOME/.cache/qdconvert-venv/bin/python`); fails when it is missing.
+pub fn python() -> PathBuf {
+    let p = match std::env::var_os("QDCONVERT_PYTHON").filter(|p| !p.is_empty()) {
+        Some(p) => PathBuf::from(p),
+        None => PathBuf::from(std::env::var_os("HOME").expect("HOME is not set"))
+            .join(".cache/qdconvert-venv/bin/python"),
+    };
+    assert!(
+        p.exists(),
+        "reference Python {} is missing ({SETUP})",
+        p.display()
+    );
+    p
+}
+
+/// The `palace` launcher beside the reference interpreter (env `QDCONVERT_PALACE`
+/// overrides); fails when it is missing.
+pub fn palace() -> PathBuf {
+    if let Some(p) = std::env::var_os("QDCONVERT_PALACE").filter(|p| !p.is_empty()) {
+        return PathBuf::from(p);
+    }
+    let p = python().with_file_name("palace");
+    assert!(
+        p.is_file(),
+        "Palace is missing at {} ({SETUP})",
+        p.display()
+    );
+    p
+}
+
+/// Node count, triangle count and the sorted triangle qualities (to 1e-6) of a mesh.
+pub fn signature(r: &Meshed) -> (usize, usize, Vec<i64>) {
+    let mut q: Vec<i64> = r
+        .mesh
+        .triangle_quality
+        .iter()
+        .map(|&x| (x * 1e6).round() as i64)
+        .collect();
+    q.sort_unstable();
+    (r.mesh.nodes.len(), r.mesh.triangles.len(), q)
+}
