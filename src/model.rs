@@ -702,7 +702,7 @@ fn use_ends(e: &Edge, forward: bool) -> (VertexId, VertexId) {
 }
 
 /// Signed area of a loop, from its curves flattened finely (positive counter-clockwise).
-fn loop_area(curves: &[Curve], edges: &[Edge], lp: &Loop) -> f64 {
+pub(crate) fn loop_area(curves: &[Curve], edges: &[Edge], lp: &Loop) -> f64 {
     let mut pts = Vec::new();
     for u in &lp.uses {
         let e = &edges[u.edge.0 as usize];

@@ -7,9 +7,10 @@
 use crate::attrs::AttrsFile;
 use crate::engine::{mesh_model, EngineError, MeshOptions, MeshStats};
 use crate::heal::{heal, HealError, HealOptions, HealReport};
-use crate::model::{Mcp, Model};
+use crate::model::{Mcp, Model, RefinePoint};
 use crate::quality::QualityStats;
 use qdconvert_exporters::{ExportError, Mesh, WriteOptions};
+use qdconvert_geom::Curve;
 use qdconvert_geom::P2;
 use qdconvert_importers::{Drawing, ImportError, ImportOptions, LengthUnit};
 use serde::Serialize;
@@ -26,7 +27,9 @@ pub enum Sizing {
     /// its length and its gap to the nearest edge it does not meet ([`crate::sizing`]):
     /// cells about half the smaller of the two, at most [`AUTO_MAX_DEPTH`], so the smallest
     /// features (short edges, thin strips, narrow necks) are resolved and large faces stay
-    /// coarse inside.
+    /// coarse inside; a curved edge gets cells no larger than its bend radius times
+    /// [`crate::sizing::CURVE_CELL_TURN`], and the vertices where fields are singular two
+    /// levels more ([`AUTO_SINGULAR_GRADE`]).
     Auto,
 }
 
@@ -411,17 +414,46 @@ pub fn apply_auto_sizes(model: &mut Model) {
     // gaps wider than this ask for no finer cells than the faces get anyway
     let limit = root / f64::from(1u32 << (AUTO_FACE_DEPTH - 1));
     let gaps = crate::sizing::edge_gaps(model, limit);
-    for (e, gap) in model.edges.iter_mut().zip(gaps) {
+    let turn = crate::sizing::CURVE_CELL_TURN;
+    let mut bend_points = Vec::new();
+    for (i, gap) in gaps.into_iter().enumerate() {
+        let e = &model.edges[i];
         if e.attrs.mcp.is_some() {
             continue;
         }
         let len = model.curves[e.curve.0 as usize].length(e.t0, e.t1);
         let feature = gap.map_or(len, |g| g.min(len));
-        let d = Mcp::Length(0.5 * feature)
+        let mut d = Mcp::Length(0.5 * feature)
             .depth(root, AUTO_MAX_DEPTH)
             .max(AUTO_FACE_DEPTH);
-        e.attrs.mcp = Some(Mcp::Depth(d));
+        let bends = crate::sizing::bend_samples(model, i, root);
+        if let Curve::Arc(a) = &model.curves[e.curve.0 as usize] {
+            d = d.max(Mcp::Length(a.radius * turn).depth(root, AUTO_MAX_DEPTH));
+        } else {
+            // where the curve bends more than its depth resolves, a refinement point; one
+            // per cell of the depth it asks for
+            let mut last: Option<(P2, u8)> = None;
+            for (p, r) in bends {
+                let dr = Mcp::Length(r * turn).depth(root, AUTO_MAX_DEPTH);
+                if dr <= d {
+                    continue;
+                }
+                let cell = root / f64::from(1u32 << dr);
+                if let Some((q, dq)) = last {
+                    if dq >= dr && q.dist(p) < 0.5 * cell {
+                        continue;
+                    }
+                }
+                last = Some((p, dr));
+                bend_points.push(RefinePoint {
+                    at: p,
+                    mcp: Mcp::Depth(dr),
+                });
+            }
+        }
+        model.edges[i].attrs.mcp = Some(Mcp::Depth(d));
     }
+    model.refine_points.extend(bend_points);
     grade_singular_vertices(model);
 }
 
@@ -505,7 +537,7 @@ fn sizing_words(opts: &ConvertOptions, model: &Model) -> String {
             if hi == 0 {
                 format!("automatic: faces depth {AUTO_FACE_DEPTH}")
             } else {
-                format!("automatic: faces depth {AUTO_FACE_DEPTH}, edges depth {lo}-{hi} from their lengths and gaps")
+                format!("automatic: faces depth {AUTO_FACE_DEPTH}, edges depth {lo}-{hi} from their lengths, gaps and curvature, {} refinement points", model.refine_points.len())
             }
         }
     }

@@ -12,13 +12,25 @@
 //! hierarchy of grids (see [`edge_gaps`]); each edge asks only for gaps below `limit`
 //! (beyond it the gap asks for no more than the face depth does) and below its own length,
 //! so the cost is about linear in the number of chord pieces.
+//!
+//! An edge's *bend radius* ([`bend_samples`]) is its smallest radius of curvature: the
+//! radius of an arc, and for other curves the smallest `ℓ / θ` over the points of its
+//! flattening (polylines: their own points), `ℓ` the mean length of the two chords at a
+//! point and `θ` the turn between them — for a tessellated circle that is its radius, for a
+//! chain of short segments the curve they stand for. Turns above
+//! [`crate::heal::chains::CHAIN_TURN_DEG`] are corners, not curvature, and count not. The
+//! automatic size gives a curved edge cells no larger than its bend radius times
+//! [`CURVE_CELL_TURN`], so a circle gets at least about 16 cells around, whatever its length:
+//! an arc through its own MCP, other curves (a polyline, a spline, an ellipse), whose
+//! curvature varies, through refinement points where they bend more than their MCP
+//! resolves, so one tight bend does not refine a whole coastline.
 
 use crate::model::Model;
-use qdconvert_geom::{dist_to_segment as point_seg, P2};
-use std::collections::HashMap;
+use crate::quadtree::FastMap;
+use qdconvert_geom::{dist2_to_segment as point_seg2, P2};
 
-/// Distance between segments `ab` and `cd`.
-fn seg_seg(a: P2, b: P2, c: P2, d: P2) -> f64 {
+/// Squared distance between segments `ab` and `cd` (0 when they cross).
+fn seg_seg2(a: P2, b: P2, c: P2, d: P2) -> f64 {
     let cross = |o: P2, p: P2, q: P2| (p - o).cross(q - o);
     let (d1, d2, d3, d4) = (
         cross(a, b, c),
@@ -31,10 +43,48 @@ fn seg_seg(a: P2, b: P2, c: P2, d: P2) -> f64 {
     {
         return 0.0;
     }
-    point_seg(a, c, d)
-        .min(point_seg(b, c, d))
-        .min(point_seg(c, a, b))
-        .min(point_seg(d, a, b))
+    point_seg2(a, c, d)
+        .min(point_seg2(b, c, d))
+        .min(point_seg2(c, a, b))
+        .min(point_seg2(d, a, b))
+}
+
+/// Distance between segments `ab` and `cd`.
+#[cfg(test)]
+fn seg_seg(a: P2, b: P2, c: P2, d: P2) -> f64 {
+    seg_seg2(a, b, c, d).sqrt()
+}
+
+/// Turn of a curve, in radians, across one automatic cell on it: π/8, so a circle is
+/// resolved by at least 16 cells and its chords stay within 2 % of a cell from it.
+pub const CURVE_CELL_TURN: f64 = std::f64::consts::PI / 8.0;
+
+/// Points of edge `e` of `model` with the local radius of curvature there (module
+/// documentation): the points of its flattening within `1e-4 × size` (the model's size)
+/// where it turns, corners left out. An arc gives its radius at its midpoint; a line
+/// nothing.
+pub fn bend_samples(model: &Model, e: usize, size: f64) -> Vec<(P2, f64)> {
+    let corner = crate::heal::chains::CHAIN_TURN_DEG.to_radians();
+    let ed = &model.edges[e];
+    let c = &model.curves[ed.curve.0 as usize];
+    match c {
+        qdconvert_geom::Curve::Line(_) => return Vec::new(),
+        qdconvert_geom::Curve::Arc(a) => return vec![(c.eval(0.5 * (ed.t0 + ed.t1)), a.radius)],
+        _ => {}
+    }
+    let pts = c.flatten(ed.t0, ed.t1, size * 1e-4);
+    let mut out = Vec::new();
+    for w in pts.windows(3) {
+        let (a, b, d) = (w[0].1, w[1].1, w[2].1);
+        let (u, v) = (b - a, d - b);
+        let (lu, lv) = (u.norm(), v.norm());
+        let turn = u.cross(v).atan2(u.dot(v)).abs();
+        if lu == 0.0 || lv == 0.0 || turn <= 1e-12 || turn > corner {
+            continue;
+        }
+        out.push((b, 0.5 * (lu + lv) / turn));
+    }
+    out
 }
 
 /// Finest grid cell, as a fraction of the model's size.
@@ -90,7 +140,7 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<Option<f64>> {
                 pieces.push((e, a.lerp(b, s), a.lerp(b, t)));
             }
         }
-        let mut grid: HashMap<(i64, i64), Vec<u32>> = HashMap::new();
+        let mut grid: FastMap<(i64, i64), Vec<u32>> = FastMap::default();
         for (k, &(_, a, b)) in pieces.iter().enumerate() {
             grid.entry(cell_of(a.lerp(b, 0.5), bb.min, c))
                 .or_default()
@@ -102,18 +152,18 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<Option<f64>> {
                 continue;
             }
             let (gx, gy) = cell_of(a.lerp(b, 0.5), bb.min, c);
-            let mut m = best[e as usize];
+            let mut m2 = best[e as usize] * best[e as usize];
             for x in gx - 2..=gx + 2 {
                 for y in gy - 2..=gy + 2 {
                     for &k in grid.get(&(x, y)).map_or(&[][..], |v| v.as_slice()) {
                         let (f, p, q) = pieces[k as usize];
                         if !meets(e, f) {
-                            m = m.min(seg_seg(a, b, p, q));
+                            m2 = m2.min(seg_seg2(a, b, p, q));
                         }
                     }
                 }
             }
-            best[e as usize] = m;
+            best[e as usize] = m2.sqrt();
         }
         for e in 0..model.edges.len() {
             if !open[e] {

@@ -609,6 +609,20 @@ pub fn dist_to_segment(p: P2, a: P2, b: P2) -> f64 {
     (a + ab * s).dist(p)
 }
 
+/// Squared distance from `p` to the closed segment `ab` (a point when `a == b`): for
+/// comparisons in inner loops, without a square root.
+pub fn dist2_to_segment(p: P2, a: P2, b: P2) -> f64 {
+    let ab = b - a;
+    let l2 = ab.dot(ab);
+    let s = if l2 == 0.0 {
+        0.0
+    } else {
+        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
+    };
+    let q = a + ab * s - p;
+    q.dot(q)
+}
+
 /// Rounds a cosine a few ulps beyond ±1 (a tangent line computed in floating point) to ±1.
 fn snap_unit(k: f64) -> f64 {
     if k.abs() > 1.0 && k.abs() <= 1.0 + 1e-14 {

@@ -26,7 +26,9 @@ mod point;
 mod roots;
 
 pub use affine::Affine2;
-pub use curve::{dist_to_segment, Arc, Axis, Curve, EllipticArc, GeomError, Line};
+pub use curve::{
+    dist2_to_segment, dist_to_segment, Arc, Axis, Curve, EllipticArc, GeomError, Line,
+};
 pub use nurbs::Nurbs;
 pub use point::{BBox, P2};
 pub use roots::bracketed_root;

@@ -242,6 +242,11 @@ pub struct ModelArgs {
         help_heading = "Input"
     )]
     pub ignore_layers: Vec<String>,
+    /// Keep every vertex of chains of short straight segments (by default a run of at least
+    /// 4 segments turning at most 25 degrees at each vertex becomes one polyline edge, so
+    /// the mesh follows the curve's shape, not its segment lengths).
+    #[arg(long, help_heading = "Input")]
+    pub keep_vertices: bool,
     /// Split the mesh into N subdomains along quadtree cell sides (flat interfaces).
     #[arg(long, value_name = "N", default_value_t = 1, help_heading = "Output")]
     pub partitions: u32,

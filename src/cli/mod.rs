@@ -245,6 +245,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         hole_layers: m.hole_layers.clone(),
         remove_layers: m.remove_layers.clone(),
         ignore_layers: m.ignore_layers.clone(),
+        join_chains: !m.keep_vertices,
         ..HealOptions::default()
     };
     let mut write = WriteOptions::default();

@@ -31,6 +31,10 @@
 //!    (winding numbers by fill rule), by nesting ([`RegionMode::EvenOdd`]) or all of them
 //!    ([`RegionMode::All`]), with hole and remove layers; dangling chains become embedded
 //!    edges of the face they lie in, isolated points embedded vertices.
+//! 6. **Chains** ([`chains`]) — a run of short straight segments meeting where it hardly
+//!    turns (a tessellated arc, gear flanks as LINEs) becomes one polyline edge, so that the
+//!    mesh follows its shape and not its segment lengths (off with
+//!    [`HealOptions::join_chains`]).
 //!
 //! # Guarantees
 //!
@@ -49,6 +53,7 @@
 //!   [`HealError::Internal`].
 
 mod arrange;
+pub mod chains;
 mod curves;
 mod faces;
 mod index;
@@ -103,6 +108,9 @@ pub struct HealOptions {
     pub remove_layers: Vec<String>,
     /// Layers left out entirely. Default none.
     pub ignore_layers: Vec<String>,
+    /// Join smooth chains of short straight segments into one polyline edge each
+    /// ([`chains`]). Default true.
+    pub join_chains: bool,
 }
 
 impl Default for HealOptions {
@@ -116,6 +124,7 @@ impl Default for HealOptions {
             hole_layers: Vec::new(),
             remove_layers: Vec::new(),
             ignore_layers: Vec::new(),
+            join_chains: true,
         }
     }
 }
@@ -259,7 +268,18 @@ fn run(drawing: &Drawing, opts: &HealOptions) -> Result<Healed, HealError> {
     snap::relax(&mut w);
     split::merge_coincident_vertices(&mut w);
     let edges = split::split(&mut w);
-    let model = faces::build_model(&mut w, drawing, opts, &edges, &intake.entity_curve)?;
+    let mut model = faces::build_model(&mut w, drawing, opts, &edges, &intake.entity_curve)?;
+    if opts.join_chains {
+        model = chains::join_smooth_chains(model, &mut w.report).map_err(|source| {
+            HealError::Invalid {
+                file: file.clone(),
+                source,
+            }
+        })?;
+        w.report.counts.vertices = model.vertices.len();
+        w.report.counts.edges = model.edges.len();
+        w.report.counts.embedded_edges = model.faces.iter().map(|f| f.embedded_edges.len()).sum();
+    }
     w.report.count_actions();
     Ok(Healed {
         model,

@@ -22,6 +22,8 @@ pub enum ActionKind {
     Merge,
     /// Geometry was removed.
     Drop,
+    /// Edges of a smooth chain became one polyline edge ([`super::chains`]).
+    Join,
 }
 
 /// Why an action was taken.
@@ -66,6 +68,9 @@ pub enum Cause {
     OpenRegionLoop,
     /// A loop that encloses no area.
     DegenerateLoop,
+    /// Straight segments meeting at vertices where the chain hardly turns: a curve drawn
+    /// as a chain of short segments.
+    SmoothChain,
 }
 
 /// One healing action.
@@ -104,6 +109,8 @@ pub struct HealCounts {
     pub merges: usize,
     /// Drop actions.
     pub drops: usize,
+    /// Join actions: smooth chains that became one edge.
+    pub joins: usize,
     /// Model vertices.
     pub vertices: usize,
     /// Model edges.
@@ -177,6 +184,7 @@ impl HealReport {
         c.splits = 0;
         c.merges = 0;
         c.drops = 0;
+        c.joins = 0;
         for a in &self.actions {
             match a.kind {
                 ActionKind::Snap => c.snaps += 1,
@@ -184,6 +192,7 @@ impl HealReport {
                 ActionKind::Split => c.splits += 1,
                 ActionKind::Merge => c.merges += 1,
                 ActionKind::Drop => c.drops += 1,
+                ActionKind::Join => c.joins += 1,
             }
         }
     }
@@ -206,7 +215,7 @@ impl HealReport {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| self.source.clone());
         format!(
-            "heal {name}: tol {:.3e} (gap {:.3e}); {} snaps, {} closures, {} splits, {} merges, {} drops; \
+            "heal {name}: tol {:.3e} (gap {:.3e}); {} snaps, {} closures, {} splits, {} merges, {} drops, {} joins; \
              {} faces ({} holes, {} removed), {} edges ({} embedded), {} vertices ({} embedded); {} warnings",
             self.tolerance,
             self.gap_tolerance,
@@ -215,6 +224,7 @@ impl HealReport {
             c.splits,
             c.merges,
             c.drops,
+            c.joins,
             c.faces,
             c.holes,
             c.removed_faces,
