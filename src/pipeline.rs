@@ -55,6 +55,10 @@ pub struct ConvertOptions {
     pub attrs: Option<AttrsFile>,
     /// Units of the written coordinates ([`OutputUnits`]).
     pub units: OutputUnits,
+    /// Close cracks between faces narrower than the merge distance of their cells into
+    /// shared edges ([`crate::quadtree::cracks`], thesis §3.7) by healing again with a
+    /// larger snap tolerance. Off by default: two conductors a hair apart stay apart.
+    pub close_cracks: bool,
 }
 
 /// What the written coordinates are in. The engine meshes in the drawing's own units (mm
@@ -271,7 +275,60 @@ pub fn prepare(
     import_secs: f64,
 ) -> Result<Prepared, ConvertError> {
     let t0 = Instant::now();
-    let healed = heal(&drawing, &opts.heal)?;
+    let (mut model, mut report, mut attr_warnings) = heal_and_size(&drawing, opts, &opts.heal)?;
+    // cracks narrower than the merge distance: closed into shared edges on request (thesis
+    // §3.7), else named when they are narrower than the healing gap tolerance too
+    if let Some(c) =
+        crate::quadtree::cracks::crack_width(&model, &opts.mesh.partition, opts.mesh.exterior)
+    {
+        let need = c.width * (1.0 + 1e-6) + f64::EPSILON * model.bbox().diagonal();
+        if opts.close_cracks && need <= c.limit {
+            let heal_opts = HealOptions {
+                tolerance: Some(report.tolerance.max(need)),
+                gap: Some(report.gap_tolerance.max(need)),
+                ..opts.heal.clone()
+            };
+            let before = report.tolerance;
+            (model, report, attr_warnings) = heal_and_size(&drawing, opts, &heal_opts)?;
+            report.warnings.push(format!(
+                "closed {} crack(s) up to {:.3e} wide between faces, closer than the merge \
+                 distance (m_t x cell side) of their edges (thesis 3.7): snap tolerance raised \
+                 from {before:.3e} to {need:.3e}",
+                c.pairs, c.width
+            ));
+        } else if opts.close_cracks {
+            report.warnings.push(format!(
+                "kept {} crack(s) up to {:.3e} wide between faces: closing them needs a snap \
+                 tolerance above the merge distance of the finest edge ({:.3e})",
+                c.pairs, c.width, c.limit
+            ));
+        } else if c.width <= report.gap_tolerance {
+            report.warnings.push(format!(
+                "{} pair(s) of edges of different faces are only {:.3e} apart, closer than the \
+                 merge distance of their cells: a crack the mesh keeps (--close-cracks makes \
+                 the faces share an edge there, thesis 3.7)",
+                c.pairs, c.width
+            ));
+        }
+    }
+    let heal_secs = t0.elapsed().as_secs_f64();
+    Ok(Prepared {
+        drawing,
+        model,
+        heal_report: report,
+        attr_warnings,
+        times: (import_secs, heal_secs),
+    })
+}
+
+/// Heals `drawing` with `heal_opts`, then applies the attribute file and the automatic
+/// sizes of `opts`.
+fn heal_and_size(
+    drawing: &Drawing,
+    opts: &ConvertOptions,
+    heal_opts: &HealOptions,
+) -> Result<(Model, HealReport, Vec<String>), ConvertError> {
+    let healed = heal(drawing, heal_opts)?;
     let mut model = healed.model;
     let attr_warnings = match &opts.attrs {
         Some(a) => a.apply(&mut model),
@@ -280,14 +337,7 @@ pub fn prepare(
     if opts.sizing == Sizing::Auto {
         apply_auto_sizes(&mut model);
     }
-    let heal_secs = t0.elapsed().as_secs_f64();
-    Ok(Prepared {
-        drawing,
-        model,
-        heal_report: healed.report,
-        attr_warnings,
-        times: (import_secs, heal_secs),
-    })
+    Ok((model, healed.report, attr_warnings))
 }
 
 /// Reads a file with the reader its extension names (in process).

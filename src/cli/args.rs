@@ -242,6 +242,11 @@ pub struct ModelArgs {
         help_heading = "Input"
     )]
     pub ignore_layers: Vec<String>,
+    /// Close cracks between faces narrower than the merge distance of their cells (two
+    /// squares drawn a hair apart become faces sharing an edge, thesis 3.7) by healing again
+    /// with the snap tolerance raised to the crack's width.
+    #[arg(long, help_heading = "Input")]
+    pub close_cracks: bool,
     /// Keep every vertex of chains of short straight segments (by default a run of at least
     /// 4 segments turning at most 25 degrees at each vertex becomes one polyline edge, so
     /// the mesh follows the curve's shape, not its segment lengths).

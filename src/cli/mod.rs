@@ -294,6 +294,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         sizing,
         attrs,
         units,
+        close_cracks: m.close_cracks,
     })
 }
 

@@ -230,16 +230,63 @@ impl Tree {
             return;
         }
         self.merge_report.mode = Some(mode);
-        let mut cands = self.merge_candidates(mode);
-        cands.sort_by(|a, b| {
-            a.r.total_cmp(&b.r)
-                .then((a.i, a.j).cmp(&(b.i, b.j)))
-                .then(a.node.cmp(&b.node))
-        });
-        self.merge_report.candidates = cands.len();
         // the smallest quality of each leaf in its current state, kept up to date as merges
         // are accepted (a refused merge restores the leaves, so their values stand)
         let mut qc = QualityCache::default();
+        let first = self.sorted_candidates(mode);
+        self.merge_report.candidates = first.len();
+        let mut refused = self.merge_lattice(first, mode, &mut qc);
+        if mode == MergeMode::Warp {
+            let (collapsed, r0) = (self.merge_report.collapsed, self.merge_report.refused);
+            self.collapse_short_pieces(&mut qc);
+            let collapse_refused = self.merge_report.refused - r0;
+            if self.merge_report.collapsed > collapsed && !refused.is_empty() {
+                // a collapse can be what a refused lattice merge was waiting for: the
+                // crossing beside a vertex went into it, so the lattice node may now follow;
+                // each refused merge and collapse is tried once more, and counted once
+                let (tried, r1) = (refused.len(), self.merge_report.refused);
+                refused = self.merge_lattice(refused, mode, &mut qc);
+                self.merge_report.refused = r1 - tried + refused.len();
+                let r2 = self.merge_report.refused;
+                self.collapse_short_pieces(&mut qc);
+                let again = self.merge_report.refused - r2;
+                self.merge_report.refused = r2 - collapse_refused + again;
+            }
+            self.vertices_onto_sides(&mut qc);
+        }
+    }
+
+    /// The merge candidates in the order they are tried: in warp mode model vertices before
+    /// crossings (a vertex is a point of the model; a crossing near it is where its own
+    /// edges leave the cell, and collapses into it as a short piece), then by distance
+    /// relative to the side, lattice key and node index.
+    fn sorted_candidates(&self, mode: MergeMode) -> Vec<Candidate> {
+        let mut cands = self.merge_candidates(mode);
+        let rank = |c: &Candidate| {
+            u8::from(
+                mode == MergeMode::Warp
+                    && !matches!(self.kinds[c.node as usize], NodeKind::Vertex(_)),
+            )
+        };
+        cands.sort_by(|a, b| {
+            rank(a)
+                .cmp(&rank(b))
+                .then(a.r.total_cmp(&b.r))
+                .then((a.i, a.j).cmp(&(b.i, b.j)))
+                .then(a.node.cmp(&b.node))
+        });
+        cands
+    }
+
+    /// Tries the lattice merges `cands` in order (module doc, "How a merge is decided");
+    /// returns the ones refused while both their nodes were free.
+    fn merge_lattice(
+        &mut self,
+        cands: Vec<Candidate>,
+        mode: MergeMode,
+        qc: &mut QualityCache,
+    ) -> Vec<Candidate> {
+        let mut refused = Vec::new();
         for cd in cands {
             let key = corner_key(cd.i, cd.j);
             if self.merged.contains_key(&key) || self.merge_target.contains_key(&cd.node) {
@@ -250,7 +297,7 @@ impl Tree {
             cells.sort_unstable();
             cells.dedup();
             let before = if mode == MergeMode::Warp {
-                self.cached_min_quality(&cells, &mut qc)
+                self.cached_min_quality(&cells, qc)
             } else {
                 0.0
             };
@@ -286,7 +333,7 @@ impl Tree {
             // snap merges are made whenever they keep the cells valid (its bound, eq. 2.4,
             // is a property of the result)
             let okv = cells.iter().all(|&c| self.cell_valid(c, Check::of(mode)))
-                && (mode == MergeMode::Snap || self.improves(&cells, before, &mut qc));
+                && (mode == MergeMode::Snap || self.improves(&cells, before, qc));
             if okv && mode == MergeMode::Snap {
                 qc.forget(&cells);
             }
@@ -303,12 +350,10 @@ impl Tree {
                     self.cells[c as usize].content = content;
                 }
                 self.merge_report.refused += 1;
+                refused.push(cd);
             }
         }
-        if mode == MergeMode::Warp {
-            self.collapse_short_pieces(&mut qc);
-            self.vertices_onto_sides(&mut qc);
-        }
+        refused
     }
 
     /// Expands uniform blocks until the leaf holding `p` is an ordinary leaf.
@@ -865,12 +910,13 @@ impl Tree {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// True when the smallest quality over `cells` now is at least `before`; the new values
-    /// go into the cache when it is (the change is then kept), and stay out when it is not
-    /// (the change is then undone).
+    /// True when the smallest quality over `cells` now is at least `before` (less a
+    /// thousandth of it: a merge that moves a node by a hair beside a sliver another merge
+    /// removes does not count as lowering it); the new values go into the cache when it is
+    /// (the change is then kept), and stay out when it is not (the change is then undone).
     fn improves(&self, cells: &[u32], before: f64, qc: &mut QualityCache) -> bool {
         let now: Vec<f64> = cells.iter().map(|&c| self.leaf_quality(c)).collect();
-        let ok = now.iter().copied().fold(f64::INFINITY, f64::min) >= before;
+        let ok = now.iter().copied().fold(f64::INFINITY, f64::min) >= before * (1.0 - 1e-3);
         if ok {
             for (&c, q) in cells.iter().zip(now) {
                 qc.0.insert(c, q);

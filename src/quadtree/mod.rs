@@ -80,6 +80,7 @@
 //! hold no geometry at all: every implicit leaf is empty and lies in the block's face.
 
 mod cell;
+pub mod cracks;
 mod frame;
 mod inherit;
 mod key;

@@ -1,0 +1,188 @@
+//! Cracks below the merge distance (thesis §3.7, Fig. 3.21, and future work 3): two faces
+//! drawn to touch but left a hair apart — two squares with a 1e-3 gap — are two faces
+//! sharing an edge once the partition's merging sees them, since every node within
+//! `d_m = m_t × side` (eq. 2.3) of another goes to it. Merging node by node cannot give the
+//! faces a shared *edge* (the crack's two sides stay two curves with an empty strip between
+//! them), so the decision is taken on the model: [`crack_width`] finds the pairs of
+//! boundary edges of *different* faces, each with the exterior on one side, closer than the
+//! merge distance of both their cells, and the pipeline heals the drawing again with the
+//! snap tolerance raised to the widest of them, so that their vertices snap and the two
+//! edges merge into one shared edge (reported by healing as snaps and merges, and as a
+//! warning naming the width).
+//!
+//! The closing is refused (and said so) when the tolerance it needs is larger than the
+//! merge distance of the deepest edge in the model: there a finer cell asks for detail the
+//! raised tolerance would erase. A thin strip of material (a trace narrower than d_m) is
+//! never closed: its two sides bound the same face.
+
+use super::frame::root_frame;
+use super::inherit::{merge_tolerances, Effective};
+use super::PartitionOptions;
+use crate::model::{Model, Side};
+use qdconvert_geom::{dist2_to_segment, P2};
+use std::collections::BTreeMap;
+
+/// What [`crack_width`] found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cracks {
+    /// Pairs of edges closer than their merge distance.
+    pub pairs: usize,
+    /// The widest of those gaps, model units.
+    pub width: f64,
+    /// The smallest merge distance `m_t × side` over the model's edges: the largest snap
+    /// tolerance that erases nothing a cell resolves.
+    pub limit: f64,
+}
+
+/// Squared distance between segments `ab` and `cd` (they do not cross: the model is valid).
+fn seg2(a: P2, b: P2, c: P2, d: P2) -> f64 {
+    dist2_to_segment(a, c, d)
+        .min(dist2_to_segment(b, c, d))
+        .min(dist2_to_segment(c, a, b))
+        .min(dist2_to_segment(d, a, b))
+}
+
+/// The cracks of `model` under the partition options `opts` (module documentation), or
+/// `None` when there are none.
+pub fn crack_width(model: &Model, opts: &PartitionOptions, exterior: bool) -> Option<Cracks> {
+    let frame = root_frame(&model.bbox(), opts.margin);
+    let eff = Effective::of(model, opts, frame.side, exterior);
+    let (mt, _) = merge_tolerances(model, &opts.merge);
+    let dm: Vec<f64> = (0..model.edges.len())
+        .map(|e| mt[e] * frame.side / f64::from(1u32 << eff.edge[e].min(30)))
+        .collect();
+    let limit = dm.iter().copied().fold(f64::INFINITY, f64::min);
+    // boundary edges between one face and the exterior
+    let face_of = |e: usize| match model.sides[e] {
+        [Side::Face(f), Side::Exterior] | [Side::Exterior, Side::Face(f)] => Some(f),
+        _ => None,
+    };
+    let reach = dm
+        .iter()
+        .enumerate()
+        .filter(|&(e, _)| face_of(e).is_some())
+        .map(|(_, &d)| d)
+        .fold(0.0f64, f64::max);
+    if !(reach > 0.0 && reach.is_finite()) {
+        return None;
+    }
+    let tol = frame.side * 1e-4;
+    let mut segs: Vec<(u32, P2, P2)> = Vec::new();
+    for (e, ed) in model.edges.iter().enumerate() {
+        if face_of(e).is_none() || dm[e] <= 0.0 {
+            continue;
+        }
+        let pts = model.curves[ed.curve.0 as usize].flatten(ed.t0, ed.t1, tol);
+        segs.extend(pts.windows(2).map(|w| (e as u32, w[0].1, w[1].1)));
+    }
+    // a grid of cell `reach`: a segment is entered in every cell its box (grown by
+    // `reach`) covers, and compared with the segments entered before it there
+    let cell = |p: P2| {
+        (
+            ((p.x - frame.origin.x) / reach).floor() as i64,
+            ((p.y - frame.origin.y) / reach).floor() as i64,
+        )
+    };
+    let mut grid: BTreeMap<(i64, i64), Vec<u32>> = BTreeMap::new();
+    let mut best: BTreeMap<(u32, u32), f64> = BTreeMap::new();
+    let budget = 50_000_000usize;
+    let mut work = 0usize;
+    for (i, &(e, a, b)) in segs.iter().enumerate() {
+        let lo = cell(P2::new(a.x.min(b.x) - reach, a.y.min(b.y) - reach));
+        let hi = cell(P2::new(a.x.max(b.x) + reach, a.y.max(b.y) + reach));
+        if (hi.0 - lo.0 + 1).saturating_mul(hi.1 - lo.1 + 1) > 4096 {
+            continue; // a segment much longer than the reach: its neighbours find it
+        }
+        let (ve, fe) = (&model.edges[e as usize], face_of(e as usize));
+        for gx in lo.0..=hi.0 {
+            for gy in lo.1..=hi.1 {
+                let list = grid.entry((gx, gy)).or_default();
+                for &j in list.iter() {
+                    work += 1;
+                    let (f, c, d) = segs[j as usize];
+                    let vf = &model.edges[f as usize];
+                    if f == e
+                        || face_of(f as usize) == fe
+                        || ve.start == vf.start
+                        || ve.start == vf.end
+                        || ve.end == vf.start
+                        || ve.end == vf.end
+                    {
+                        continue;
+                    }
+                    let d2 = seg2(a, b, c, d);
+                    let m = dm[e as usize].min(dm[f as usize]);
+                    if d2 <= m * m {
+                        let k = (e.min(f), e.max(f));
+                        let g = d2.sqrt();
+                        best.entry(k).and_modify(|x| *x = x.min(g)).or_insert(g);
+                    }
+                }
+                list.push(i as u32);
+            }
+        }
+        if work > budget {
+            return None;
+        }
+    }
+    if best.is_empty() {
+        return None;
+    }
+    Some(Cracks {
+        pairs: best.len(),
+        width: best.values().copied().fold(0.0, f64::max),
+        limit,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ModelBuilder;
+
+    fn opts(depth: u8) -> PartitionOptions {
+        PartitionOptions {
+            default_face_mcp: Some(crate::model::Mcp::Depth(depth)),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn two_faces_a_hair_apart_are_a_crack_a_slot_in_one_face_is_not() {
+        let mut b = ModelBuilder::new();
+        let sq = |b: &mut ModelBuilder, x: f64| {
+            b.polygon(&[
+                P2::new(x, 0.0),
+                P2::new(x + 1.0, 0.0),
+                P2::new(x + 1.0, 1.0),
+                P2::new(x, 1.0),
+            ])
+            .0
+        };
+        let l = sq(&mut b, 0.0);
+        b.face(l, vec![]);
+        let r = sq(&mut b, 1.001);
+        b.face(r, vec![]);
+        let m = b.build().unwrap();
+        let c = crack_width(&m, &opts(4), false).expect("a crack");
+        assert!((c.width - 1e-3).abs() < 1e-12, "{c:?}");
+        // finer cells: the crack is wider than their merge distance
+        assert_eq!(crack_width(&m, &opts(10), false), None);
+
+        // a U of one face whose arms are 1e-3 apart: a slot, not a crack
+        let mut b = ModelBuilder::new();
+        let (u, _) = b.polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(2.001, 0.0),
+            P2::new(2.001, 1.0),
+            P2::new(1.001, 1.0),
+            P2::new(1.001, 0.5),
+            P2::new(1.0, 0.5),
+            P2::new(1.0, 1.0),
+            P2::new(0.0, 1.0),
+        ]);
+        b.face(u, vec![]);
+        let m = b.build().unwrap();
+        assert_eq!(crack_width(&m, &opts(4), false), None);
+    }
+}
