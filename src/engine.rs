@@ -43,6 +43,34 @@ pub struct MeshOptions {
     /// Second-order elements, mid-edge nodes on the exact curves ([`crate::order2`])
     /// [off: linear].
     pub second_order: bool,
+    /// Largest number of triangles a run may make; the partition's prediction is checked
+    /// against it before any triangle is allocated [`None`: [`default_max_elements`]].
+    pub max_elements: Option<usize>,
+}
+
+/// Bytes of memory a triangle of the mesh costs at the peak of a run, with its share of
+/// nodes, line elements, the per-leaf triangulations and the writer's buffers (measured:
+/// 46 bytes per triangle for the mesh alone at 8.4 M triangles; the rest is margin).
+pub const BYTES_PER_TRIANGLE: usize = 160;
+
+/// The default of [`MeshOptions::max_elements`]: the memory available now (Linux
+/// `MemAvailable`, else 16 GiB assumed) over [`BYTES_PER_TRIANGLE`], and never more than
+/// 2³¹ (node and element numbers are 32-bit in the mesh arrays).
+pub fn default_max_elements() -> usize {
+    let avail = proc_kib("/proc/meminfo", "MemAvailable:")
+        .map_or(16usize << 30, |kb| (kb as usize).saturating_mul(1024));
+    (avail / BYTES_PER_TRIANGLE).min(1usize << 31)
+}
+
+/// The value in kiB of the line starting with `key` in a Linux `/proc` file (`None` where
+/// there is none).
+pub(crate) fn proc_kib(path: &str, key: &str) -> Option<u64> {
+    std::fs::read_to_string(path).ok().and_then(|s| {
+        s.lines()
+            .find(|l| l.starts_with(key))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse::<u64>().ok())
+    })
 }
 
 /// Wall time of each phase, seconds.
@@ -110,9 +138,45 @@ pub enum EngineError {
     /// Invalid options.
     #[error("invalid mesh option: {0}")]
     Options(String),
+    /// The predicted mesh is larger than the budget.
+    #[error("the mesh would have about {triangles} triangles ({nodes} nodes, depth {depth}), more than the limit of {limit} (--max-elements; by default the memory available over 160 bytes): ask for a coarser mesh (a smaller --mcp, a larger --mcp-size) or raise --max-elements")]
+    TooLarge {
+        /// Predicted triangles.
+        triangles: usize,
+        /// Predicted nodes.
+        nodes: usize,
+        /// Deepest leaf of the partition.
+        depth: u8,
+        /// The budget.
+        limit: usize,
+    },
     /// The mesh fails the invariant checker (a bug; please report it with the input).
     #[error("internal error: the mesh fails the invariant checker: {0}; please report this with the input")]
     Check(String),
+}
+
+/// Refuses a partition whose predicted mesh exceeds [`MeshOptions::max_elements`].
+fn check_budget(model: &Model, tree: &Tree, opts: &MeshOptions) -> Result<(), EngineError> {
+    let limit = opts
+        .max_elements
+        .unwrap_or_else(default_max_elements)
+        .min(1usize << 31);
+    let (triangles, nodes, _) = crate::classify::predict_counts(model, tree, opts.exterior);
+    // second order adds a node per edge: about 1.5 per triangle
+    let nodes = if opts.second_order {
+        nodes + triangles * 3 / 2
+    } else {
+        nodes
+    };
+    if triangles > limit || nodes > limit {
+        return Err(EngineError::TooLarge {
+            triangles,
+            nodes,
+            depth: tree.depth(),
+            limit,
+        });
+    }
+    Ok(())
 }
 
 /// Meshes a model.
@@ -120,6 +184,7 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     let t0 = Instant::now();
     opts.refine.validate().map_err(EngineError::Options)?;
     let mut tree = Tree::build(model, &opts.partition, opts.exterior)?;
+    check_budget(model, &tree, opts)?;
     let t1 = Instant::now();
     let copts = ClassifyOptions {
         exterior: opts.exterior,

@@ -594,6 +594,12 @@ fn sizing_words(opts: &ConvertOptions, model: &Model) -> String {
 }
 
 fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
+    let group_name: std::collections::HashMap<u32, &str> = mesh
+        .physical_groups
+        .iter()
+        .filter(|g| g.dim == 2)
+        .map(|g| (g.tag, g.name.as_str()))
+        .collect();
     let mut out: Vec<SurfaceStats> = mesh
         .surfaces
         .iter()
@@ -602,16 +608,16 @@ fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
             physical: s
                 .physicals
                 .iter()
-                .filter_map(|t| {
-                    mesh.physical_groups
-                        .iter()
-                        .find(|g| g.dim == 2 && g.tag == *t)
-                        .map(|g| g.name.clone())
-                })
+                .filter_map(|t| group_name.get(t).map(|n| n.to_string()))
                 .collect(),
             ..Default::default()
         })
         .collect();
+    // line elements per curve, counted once
+    let mut lines_of: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for &c in &mesh.line_curve {
+        *lines_of.entry(c).or_default() += 1;
+    }
     let index: std::collections::HashMap<u32, usize> =
         out.iter().enumerate().map(|(i, s)| (s.tag, i)).collect();
     let pos = |tag: u32| index.get(&tag).copied();
@@ -627,31 +633,22 @@ fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
     }
     for (i, s) in out.iter_mut().enumerate() {
         s.nodes = nodes[i].len();
-        let curves: std::collections::HashSet<u32> = mesh.surfaces[i]
+        let curves: std::collections::BTreeSet<u32> = mesh.surfaces[i]
             .boundary
             .iter()
             .map(|b| b.unsigned_abs() as u32)
             .collect();
-        s.lines = mesh
-            .line_curve
+        s.lines = curves
             .iter()
-            .filter(|c| curves.contains(c))
-            .count();
+            .map(|c| lines_of.get(c).copied().unwrap_or(0))
+            .sum();
     }
     out
 }
 
 /// Peak resident memory of this process, bytes (`VmHWM` on Linux; 0 elsewhere).
 pub fn peak_memory() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|v| v.parse::<u64>().ok())
-        })
-        .map_or(0, |kib| kib * 1024)
+    crate::engine::proc_kib("/proc/self/status", "VmHWM:").map_or(0, |kib| kib * 1024)
 }
 
 #[cfg(test)]

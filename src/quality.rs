@@ -11,8 +11,11 @@ use serde::{Deserialize, Serialize};
 
 /// Quality of a triangle (eq. 3.1); signed like its area.
 pub fn quality(a: P2, b: P2, c: P2) -> f64 {
-    let area = 0.5 * (b - a).cross(c - a);
-    let h = (b - a).dot(b - a) + (c - b).dot(c - b) + (a - c).dot(a - c);
+    // scaled to unit size first: the products of coordinates beyond 1e154 would overflow
+    let k = unit_scale(b - a, c - a);
+    let (u, v, w) = ((b - a) * k, (c - b) * k, (a - c) * k);
+    let area = 0.5 * u.cross(w * -1.0);
+    let h = u.dot(u) + v.dot(v) + w.dot(w);
     if h == 0.0 {
         return 0.0;
     }
@@ -21,8 +24,9 @@ pub fn quality(a: P2, b: P2, c: P2) -> f64 {
 
 /// Smallest interior angle of a triangle, degrees.
 pub fn min_angle(a: P2, b: P2, c: P2) -> f64 {
+    let k = unit_scale(b - a, c - a);
     let ang = |p: P2, q: P2, r: P2| {
-        let (u, v) = (q - p, r - p);
+        let (u, v) = ((q - p) * k, (r - p) * k);
         u.cross(v).abs().atan2(u.dot(v)).to_degrees()
     };
     ang(a, b, c).min(ang(b, c, a)).min(ang(c, a, b))
@@ -149,7 +153,8 @@ impl QualityStats {
 /// A cheap quantity increasing with a triangle's smallest angle: the squared sine of the
 /// angle opposite its shortest side (that angle is at most 60°).
 fn min_angle_key(a: P2, b: P2, c: P2) -> f64 {
-    let (ab, bc, ca) = (b - a, c - b, a - c);
+    let k = unit_scale(b - a, a - c);
+    let (ab, bc, ca) = ((b - a) * k, (c - b) * k, (a - c) * k);
     let (lab, lbc, lca) = (ab.dot(ab), bc.dot(bc), ca.dot(ca));
     // the vertex opposite the shortest side, with its two sides
     let (u, w) = if lbc <= lab && lbc <= lca {
@@ -165,6 +170,17 @@ fn min_angle_key(a: P2, b: P2, c: P2) -> f64 {
         return 0.0;
     }
     cr * cr / d
+}
+
+/// The power of two that brings the largest component of `u` and `w` near 1 when it lies
+/// outside [1e-60, 1e60] (1 inside), so that products of the scaled vectors neither
+/// overflow nor underflow; exact, only exponents change.
+fn unit_scale(u: P2, w: P2) -> f64 {
+    let m = u.x.abs().max(u.y.abs()).max(w.x.abs()).max(w.y.abs());
+    if !(m > 0.0 && m.is_finite()) || (1e-60..1e60).contains(&m) {
+        return 1.0;
+    }
+    2f64.powi(-(m.log2().round() as i32))
 }
 
 /// The quality cut-off q_t guaranteed by merge tolerance m_t under Condition 2.1.1 (eq. 2.4).

@@ -336,6 +336,22 @@ fn with_block(member: &[(i32, &str)], insert: &[(i32, &str)]) -> Vec<u8> {
     ascii(&p)
 }
 
+/// A MINSERT of block `B`, `n` x `n` copies spaced 1.
+fn minsert(n: &'static str) -> [(i32, &'static str); 10] {
+    [
+        (0, "INSERT"),
+        (8, "0"),
+        (2, "B"),
+        (10, "0"),
+        (20, "0"),
+        (30, "0"),
+        (70, n),
+        (71, n),
+        (44, "1"),
+        (45, "1"),
+    ]
+}
+
 #[test]
 fn block_bombs_and_cycles() {
     let line = [
@@ -348,20 +364,8 @@ fn block_bombs_and_cycles() {
         (21, "1"),
         (31, "0"),
     ];
-    let minsert = [
-        (0, "INSERT"),
-        (8, "0"),
-        (2, "B"),
-        (10, "0"),
-        (20, "0"),
-        (30, "0"),
-        (70, "30000"),
-        (71, "30000"),
-        (44, "1"),
-        (45, "1"),
-    ];
     let t = std::time::Instant::now();
-    let e = check("minsert_bomb.dxf", &with_block(&line, &minsert))
+    let e = check("minsert_bomb.dxf", &with_block(&line, &minsert("30000")))
         .unwrap_err()
         .to_string();
     assert!(e.contains("exceed the limit"), "{e}");
@@ -452,6 +456,83 @@ fn block_bombs_and_cycles() {
         "{:?}",
         d.report.warnings
     );
+}
+
+#[test]
+fn expansion_budgets_count_output_not_records() {
+    // an empty block MINSERTed 32767 x 32767 times: a billion copies of nothing
+    let t = std::time::Instant::now();
+    let e = check("minsert_empty.dxf", &with_block(&[], &minsert("32767")))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("exceed the limit"), "{e}");
+    assert!(t.elapsed().as_secs() < 5, "{:?}", t.elapsed());
+    // blocks that each insert the next twice, 30 levels: 2^30 lines
+    let mut p = vec![
+        (0, "SECTION".to_string()),
+        (2, "HEADER".into()),
+        (9, "$ACADVER".into()),
+        (1, "AC1009".into()),
+        (0, "ENDSEC".into()),
+        (0, "SECTION".into()),
+        (2, "BLOCKS".into()),
+    ];
+    for k in 0..=30 {
+        p.extend([
+            (0, "BLOCK".to_string()),
+            (8, "0".into()),
+            (2, format!("B{k}")),
+            (70, "0".into()),
+            (10, "0".into()),
+            (20, "0".into()),
+            (30, "0".into()),
+            (3, format!("B{k}")),
+        ]);
+        if k == 0 {
+            p.extend([
+                (0, "LINE".to_string()),
+                (8, "0".into()),
+                (10, "0".into()),
+                (20, "0".into()),
+                (30, "0".into()),
+                (11, "1".into()),
+                (21, "0".into()),
+                (31, "0".into()),
+            ]);
+        } else {
+            for x in ["0", "0.5"] {
+                p.extend([
+                    (0, "INSERT".to_string()),
+                    (8, "0".into()),
+                    (2, format!("B{}", k - 1)),
+                    (10, x.into()),
+                    (20, x.into()),
+                    (30, "0".into()),
+                ]);
+            }
+        }
+        p.extend([(0, "ENDBLK".to_string()), (8, "0".into())]);
+    }
+    p.extend([
+        (0, "ENDSEC".to_string()),
+        (0, "SECTION".into()),
+        (2, "ENTITIES".into()),
+        (0, "INSERT".into()),
+        (8, "0".into()),
+        (2, "B30".into()),
+        (10, "0".into()),
+        (20, "0".into()),
+        (30, "0".into()),
+        (0, "ENDSEC".into()),
+        (0, "EOF".into()),
+    ]);
+    let pairs: Vec<(i32, &str)> = p.iter().map(|(c, v)| (*c, v.as_str())).collect();
+    let t = std::time::Instant::now();
+    let e = check("insert_doubling.dxf", &ascii(&pairs))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expands into") && e.contains("B30"), "{e}");
+    assert!(t.elapsed().as_secs() < 5, "{:?}", t.elapsed());
 }
 
 #[test]

@@ -295,3 +295,32 @@ fn entity_expansion_is_bounded() {
     let _ = run(&text);
     assert!(t.elapsed() < Duration::from_secs(30));
 }
+
+#[test]
+fn wide_entities_and_dense_dashes_are_refused_before_expansion() {
+    // one 100 kB entity referenced 40 000 times: 4 GB of text
+    let text = format!(
+        r#"<!DOCTYPE svg [<!ENTITY a "{}">]><svg xmlns="http://www.w3.org/2000/svg"><title>{}</title><rect width="1" height="1"/></svg>"#,
+        "x".repeat(100_000),
+        "&a;".repeat(40_000)
+    );
+    let t = Instant::now();
+    expect_err(&text, "XML entities expand into about");
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    // a dash pattern of 0.002 along a path 1e6 long: 1e9 dashes
+    let text = svg(
+        r#"<path d="M0 5 L1000000 5" stroke="black" stroke-width="1" stroke-dasharray="0.001 0.001"/>"#,
+    );
+    let t = Instant::now();
+    let r = std::panic::catch_unwind(|| {
+        parse_svg(&text, Path::new(SOURCE), &opts(StrokeMode::Outline))
+    })
+    .expect("no panic");
+    let e = r.expect_err("refused").to_string();
+    assert!(
+        e.contains("dashes") && e.contains("more than the limit"),
+        "{e}"
+    );
+    assert!(!e.contains("internal error"), "{e}");
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+}

@@ -135,6 +135,10 @@ pub struct ModelArgs {
     /// Deepest quadtree level [default: 24].
     #[arg(long, value_name = "N", help_heading = "Mesh size")]
     pub max_depth: Option<u8>,
+    /// Refuse a mesh predicted to have more than N triangles (or nodes), before it is made
+    /// [default: the memory available / 160 bytes].
+    #[arg(long, value_name = "N", help_heading = "Mesh size")]
+    pub max_elements: Option<usize>,
     /// Per-entity attributes (MCP, merge tolerance, physical name, remove) from a TOML file.
     #[arg(long, value_name = "FILE.toml", help_heading = "Mesh size")]
     pub attrs: Option<PathBuf>,

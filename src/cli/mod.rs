@@ -130,6 +130,11 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         }
         p.max_depth = d;
     }
+    if m.max_elements == Some(0) {
+        return Err(usage("--max-elements 0: at least 1"));
+    }
+    mesh.max_elements = m.max_elements;
+    let p = &mut mesh.partition;
     if let Some(s) = m.mcp_size {
         if !(s > 0.0 && s.is_finite()) {
             return Err(usage(format!("--mcp-size {s}: not a positive length")));
@@ -521,7 +526,21 @@ fn convert_all(a: &ConvertArgs) -> Result<bool> {
                     .unwrap_or_else(|_| ProgressStyle::default_spinner()),
             );
             spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-            let result = convert_one(job, a, &opts, &spinner);
+            // a panic on one file (a bug) fails that file, never the batch
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                convert_one(job, a, &opts, &spinner)
+            }))
+            .unwrap_or_else(|payload| {
+                let what = payload
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown failure".into());
+                Err(anyhow::anyhow!(
+                    "{}: internal error ({what}); please report this with the input file",
+                    job.input.display()
+                ))
+            });
             spinner.finish_and_clear();
             multi.remove(&spinner);
             if let Some(o) = &overall {

@@ -190,6 +190,22 @@ pub enum HealError {
         /// The validation error, naming the edges.
         source: ModelError,
     },
+    /// The drawing's coordinates are outside what the mesher computes with exactly.
+    #[error("{file}: {what}: outside what qdconvert computes with exactly (coordinates up to {max:e}, extents down to {min:e} drawing units); rescale the drawing", max = tolerance::MAX_COORD, min = tolerance::MIN_EXTENT)]
+    OutOfRange {
+        /// The drawing's file.
+        file: String,
+        /// The coordinates found, in words.
+        what: String,
+    },
+    /// The drawing is beyond what healing takes on (a budget of [`split`]).
+    #[error("{file}: {what}: refused as too large to heal")]
+    TooLarge {
+        /// The drawing's file.
+        file: String,
+        /// Which budget, in words.
+        what: String,
+    },
     /// A failure inside the healing builder; please report it with the input file.
     #[error("{file}: internal error in the healing builder ({message}); please report this with the input file")]
     Internal {
@@ -245,6 +261,17 @@ fn run(drawing: &Drawing, opts: &HealOptions) -> Result<Healed, HealError> {
             reason: "the drawing has no valid curve or point".into(),
         });
     }
+    let st = &intake.stats;
+    if st.max_coord > tolerance::MAX_COORD || (st.extent > 0.0 && st.extent < tolerance::MIN_EXTENT)
+    {
+        return Err(HealError::OutOfRange {
+            file,
+            what: format!(
+                "coordinates up to {:.3e} over an extent of {:.3e}",
+                st.max_coord, st.extent
+            ),
+        });
+    }
     let tol = tolerance::derive(&intake.stats, opts.tolerance, opts.gap)?;
     report.tolerance = tol.snap;
     report.gap_tolerance = tol.gap;
@@ -267,7 +294,10 @@ fn run(drawing: &Drawing, opts: &HealOptions) -> Result<Healed, HealError> {
     drop(idx);
     snap::relax(&mut w);
     split::merge_coincident_vertices(&mut w);
-    let edges = split::split(&mut w);
+    let edges = split::split(&mut w).map_err(|split::TooMany(what)| HealError::TooLarge {
+        file: file.clone(),
+        what,
+    })?;
     let mut model = faces::build_model(&mut w, drawing, opts, &edges, &intake.entity_curve)?;
     if opts.join_chains {
         model = chains::join_smooth_chains(model, &mut w.report).map_err(|source| {

@@ -97,7 +97,16 @@ pub(crate) fn merge_coincident_vertices(w: &mut Work) {
 
 /// Splits every live curve at its crossings, touches and holds, merges duplicate pieces and
 /// trims overshoots.
-pub(crate) fn split(w: &mut Work) -> Edges {
+/// Most crossings, touches and holds healing cuts curves at; beyond this the drawing is
+/// refused (a grid of 3 000 × 3 000 crossing lines has 9 million).
+pub const MAX_CROSSINGS: usize = 5_000_000;
+/// Most pairs of curve pieces whose boxes overlap that healing intersects.
+pub const MAX_PAIR_TESTS: usize = 200_000_000;
+
+/// Why [`split`] refused a drawing: which budget, at what count.
+pub(crate) struct TooMany(pub String);
+
+pub(crate) fn split(w: &mut Work) -> Result<Edges, TooMany> {
     let exact = w.tol.exact;
     let snap = w.tol.snap;
     // pieces of live curves
@@ -118,8 +127,20 @@ pub(crate) fn split(w: &mut Work) -> Edges {
     // crossings in the interior of both curves, positioned, to be given vertices
     let mut inner: Vec<(usize, f64, usize, f64, P2, bool)> = Vec::new();
     let mut hits = Vec::new();
+    let mut tests = 0usize;
     for (pi, &(ci, a0, a1)) in ps.iter().enumerate() {
         tree.query(boxes[pi].0, &mut hits);
+        tests += hits.len();
+        if tests > MAX_PAIR_TESTS {
+            return Err(TooMany(format!(
+                "more than {MAX_PAIR_TESTS} pairs of overlapping curve pieces to intersect"
+            )));
+        }
+        if inner.len() + events.len() > MAX_CROSSINGS {
+            return Err(TooMany(format!(
+                "more than {MAX_CROSSINGS} crossings and junctions of curves"
+            )));
+        }
         for &h in &hits {
             let pj = h as usize;
             if pj <= pi {
@@ -328,7 +349,7 @@ pub(crate) fn split(w: &mut Work) -> Edges {
         w.report
             .act(ActionKind::Split, cause, w.verts[v].pos, 0.0, src);
     }
-    dedupe(w, raw)
+    Ok(dedupe(w, raw))
 }
 
 /// Merges pieces that run between the same vertices within the snap tolerance; builds the

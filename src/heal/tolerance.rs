@@ -10,8 +10,12 @@
 //!     curves the engine could not tell apart are always one for the healer, and still far
 //!     below what CAD tools mean as a feature (the world map's 1e-6 gaps on a 27-unit
 //!     extent heal; a 65 mm board snaps at 0.7 µm);
-//!   - the file's stated tolerance (STEP uncertainty, IGES resolution), when it states one;
+//!   - the file's stated tolerance (STEP uncertainty, IGES resolution), when it states one,
+//!     at most [`MAX_REL_STATED_FILE`] (1e-3) of the extent, so that a file claiming 1e30
+//!     cannot collapse the drawing;
 //!   - for millimetre drawings, 1 nm (`1e-6` mm): no manufacturing process resolves less;
+//!     also at most 1e-4 of the extent, so that a drawing of any size heals as its scaled
+//!     copy does;
 //!   - the floating-point floor, `2^-40 ×` the largest coordinate magnitude, so that
 //!     coordinates far from the origin still snap what their last bits scatter.
 //!
@@ -31,6 +35,17 @@
 //!   magnitude + extent): intersection points and vertices closer than this are one point.
 
 use super::HealError;
+
+/// Largest coordinate magnitude a drawing may have: areas and squared lengths of the
+/// drawing (and the fourth powers in quality measures) stay far from overflow.
+pub const MAX_COORD: f64 = 1e60;
+/// Smallest extent a drawing may have, for the same reason towards underflow.
+pub const MIN_EXTENT: f64 = 1e-60;
+
+/// Largest millimetre floor of the snap tolerance, relative to the extent.
+pub const MAX_REL_STATED: f64 = 1e-4;
+/// Largest tolerance a file may state, relative to the extent (the gap tolerance's share).
+pub const MAX_REL_STATED_FILE: f64 = 1e-3;
 
 /// Relative snap tolerance (of the extent).
 pub const REL_SNAP: f64 = 1e-5;
@@ -127,15 +142,22 @@ pub(crate) fn derive(
         None => {
             let mut t = REL_SNAP * extent;
             let mut why = format!("snap = {REL_SNAP:e} x extent {extent:e}");
+            let cap = MAX_REL_STATED * extent;
             if let Some(st) = stated {
+                let st = st.min(MAX_REL_STATED_FILE * extent);
                 if st > t {
                     t = st;
-                    why = format!("snap = the file's stated tolerance {st:e}");
+                    why = if st == MAX_REL_STATED_FILE * extent {
+                        format!("snap = the file's stated tolerance, clamped to {MAX_REL_STATED_FILE:e} x extent {extent:e}")
+                    } else {
+                        format!("snap = the file's stated tolerance {st:e}")
+                    };
                 }
             }
-            if s.millimetre && MM_FLOOR > t {
-                t = MM_FLOOR;
-                why = format!("snap = the millimetre floor {MM_FLOOR:e} mm");
+            let floor = MM_FLOOR.min(cap);
+            if s.millimetre && floor > t {
+                t = floor;
+                why = format!("snap = the millimetre floor {floor:e} mm");
             }
             if float_floor > t {
                 t = float_floor;
@@ -219,9 +241,17 @@ mod tests {
         let mut s = stats(1.0, &[0.5]);
         s.stated = Some(1e-3);
         assert_eq!(derive(&s, None, None).unwrap().snap, 1e-3);
-        let mut s = stats(0.001, &[0.0005]);
+        let mut s = stats(0.05, &[0.02]);
         s.millimetre = true;
         assert_eq!(derive(&s, None, None).unwrap().snap, MM_FLOOR);
+        // a drawing smaller than the floor allows: the floor is held to 1e-4 of its extent
+        let mut s = stats(0.001, &[0.0005]);
+        s.millimetre = true;
+        assert!((derive(&s, None, None).unwrap().snap - 1e-7).abs() < 1e-20);
+        // a file claiming a tolerance as large as its drawing: clamped to 1e-3 of it
+        let mut s = stats(1.0, &[0.5]);
+        s.stated = Some(1e30);
+        assert_eq!(derive(&s, None, None).unwrap().snap, 1e-3);
         // far from the origin the floating-point floor wins
         let mut s = stats(1.0, &[0.5]);
         s.max_coord = 1e9;

@@ -24,9 +24,13 @@ use std::path::Path;
 
 /// INSERTs nested deeper than this are not expanded (reported as skipped).
 pub const MAX_INSERT_DEPTH: usize = 32;
-/// Entities visited, counting every copy made by INSERT expansion; beyond this the read
-/// fails rather than exhaust memory on a block bomb.
+/// Entities visited, counting every copy made by INSERT expansion (a copy of an empty
+/// block counts one); beyond this the read fails rather than exhaust time or memory on a
+/// block bomb.
 pub const MAX_VISITED: usize = 20_000_000;
+/// Curves the drawing may receive (every segment of an exploded polyline counts, and
+/// every copy INSERT expansion makes); beyond this the read fails.
+pub const MAX_CURVES: usize = 10_000_000;
 
 /// Where the document came from; DWG and DXF store hatch arc angles differently once
 /// acadrust has read them.
@@ -79,6 +83,8 @@ pub(crate) struct Converter<'a> {
     /// The drawing being built.
     pub drawing: Drawing,
     visited: usize,
+    /// Entities one copy of each block makes when expanded ([`Converter::expansion`]).
+    expansions: BTreeMap<String, usize>,
     /// Distinct Z values of read entities (first few).
     elevations: Vec<f64>,
     /// Entities skipped as 3D and as unsupported, kind → count.
@@ -146,6 +152,7 @@ impl<'a> Converter<'a> {
             source,
             drawing,
             visited: 0,
+            expansions: BTreeMap::new(),
             elevations: Vec::new(),
             skipped_3d: BTreeMap::new(),
             skipped_other: BTreeMap::new(),
@@ -311,6 +318,16 @@ impl<'a> Converter<'a> {
         } else {
             self.dispatch(e, sc, &meta)?
         };
+        if self.drawing.curves.len() > MAX_CURVES {
+            return Err(ImportError::invalid(
+                self.path,
+                Some(meta.label()),
+                format!(
+                    "the drawing makes more than {MAX_CURVES} curves (exploded polylines and \
+                     INSERT copies counted); refusing to read further"
+                ),
+            ));
+        }
         match step {
             Ok(()) => self.drawing.report.count_read(&kind),
             Err(skip) => {
@@ -769,8 +786,58 @@ impl<'a> Converter<'a> {
         Ok(())
     }
 
+    /// Entities one copy of block `name` makes when fully expanded (its members, and for
+    /// each member INSERT its copies times its block's expansion plus one), memoised by
+    /// block; saturating, cycles and nesting past [`MAX_INSERT_DEPTH`] count nothing more
+    /// (they are skipped when expanded).
+    fn expansion(&mut self, name: &str, depth: usize) -> usize {
+        if let Some(&n) = self.expansions.get(name) {
+            return n;
+        }
+        if depth >= MAX_INSERT_DEPTH {
+            return 0;
+        }
+        // provisional value: a block reached again while being counted contains itself
+        self.expansions.insert(name.to_string(), 0);
+        let Some(br) = self.doc.block_records.get(name) else {
+            return 0;
+        };
+        let members: Vec<(usize, Option<String>)> = br
+            .entity_handles
+            .iter()
+            .filter_map(|h| self.doc.get_entity(*h))
+            .map(|e| match e {
+                EntityType::Insert(i) => (
+                    (i.row_count.max(1) as usize).saturating_mul(i.column_count.max(1) as usize),
+                    Some(i.block_name.clone()),
+                ),
+                _ => (1, None),
+            })
+            .collect();
+        let mut n = 0usize;
+        for (copies, child) in members {
+            let per = match child {
+                Some(c) => self.expansion(&c, depth + 1).saturating_add(1),
+                None => 1,
+            };
+            n = n.saturating_add(copies.saturating_mul(per));
+        }
+        self.expansions.insert(name.to_string(), n);
+        n
+    }
+
     fn insert(&mut self, sc: &Scope, ins: &Insert) -> Result<Step, ImportError> {
         let name = &ins.block_name;
+        let whole = (ins.row_count.max(1) as usize)
+            .saturating_mul(ins.column_count.max(1) as usize)
+            .saturating_mul(self.expansion(name, sc.stack.len()).saturating_add(1));
+        if self.visited.saturating_add(whole) > MAX_VISITED {
+            return Err(ImportError::invalid(
+                self.path,
+                Some(format!("INSERT #{:X}", ins.common.handle.value())),
+                format!("block '{name}' expands into {whole} entities with its nested INSERTs, which exceed the limit of {MAX_VISITED} entities"),
+            ));
+        }
         let Some(br) = self.doc.block_records.get(name) else {
             return Ok(Err(Skip::Invalid(format!("block '{name}' is not defined"))));
         };
@@ -840,7 +907,9 @@ impl<'a> Converter<'a> {
             ins.row_count.max(1) as usize,
             ins.column_count.max(1) as usize,
         );
-        let copies = rows.saturating_mul(cols).saturating_mul(members.len());
+        let copies = rows
+            .saturating_mul(cols)
+            .saturating_mul(members.len().saturating_add(1));
         if self.visited.saturating_add(copies) > MAX_VISITED {
             return Err(ImportError::invalid(
                 self.path,
@@ -875,6 +944,7 @@ impl<'a> Converter<'a> {
                     prefix: prefix.clone(),
                     stack: stack.clone(),
                 };
+                self.visited += 1;
                 for e in &members {
                     self.entity(e, &child)?;
                 }

@@ -81,7 +81,7 @@ mod ocs;
 mod spline;
 mod units;
 
-pub use convert::{MAX_INSERT_DEPTH, MAX_VISITED};
+pub use convert::{MAX_CURVES, MAX_INSERT_DEPTH, MAX_VISITED};
 
 use crate::{Drawing, ImportError, ImportOptions, LengthUnit};
 use acadrust::io::read::ReadOutcome;

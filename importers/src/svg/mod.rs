@@ -253,10 +253,15 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
         if let Some(st) = &shape.stroke {
             match opts.strokes {
                 StrokeMode::Outline => {
-                    let loops = stroke::outline(shape, st).map_err(|m| ImportError::Internal {
-                        path: source.to_path_buf(),
-                        reader: "SVG",
-                        message: format!("{}: {m}", shape.meta.kind),
+                    let loops = stroke::outline(shape, st).map_err(|e| match e {
+                        stroke::StrokeError::Invalid(m) => {
+                            ImportError::invalid(source, Some(entity(&shape.meta)), m)
+                        }
+                        stroke::StrokeError::Internal(m) => ImportError::Internal {
+                            path: source.to_path_buf(),
+                            reader: "SVG",
+                            message: format!("{}: {m}", shape.meta.kind),
+                        },
                     })?;
                     for c in loops.iter().flatten() {
                         c.validate().map_err(|e| {

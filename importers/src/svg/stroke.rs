@@ -27,8 +27,19 @@ const TOLERANCE: f64 = 1e-4;
 /// A subpath end within this fraction of the width from its start is snapped to it.
 const SNAP: f64 = 1e-9;
 
+/// Most dashes one stroke may make.
+pub(crate) const MAX_DASHES: usize = 200_000;
+
+/// Why a stroke has no outline.
+pub(crate) enum StrokeError {
+    /// The stroke asks for what cannot be made (non-finite parameters, too many dashes).
+    Invalid(String),
+    /// The stroker failed (a bug).
+    Internal(String),
+}
+
 /// The outline loops of a shape's stroke, in drawing coordinates.
-pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>>, String> {
+pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>>, StrokeError> {
     // Stroke at a scale where the width is about 1: kurbo squares lengths and would
     // underflow or overflow on widths far from it. A power of two keeps the scaling exact.
     let e = st.width.log2().floor().clamp(-1000.0, 1000.0) as i32;
@@ -55,19 +66,41 @@ pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>
         .with_miter_limit(st.miter_limit)
         .with_caps(cap(st.cap));
     if let Some((pattern, offset)) = &st.dashes {
+        // every period makes a dash or more: bounded before kurbo makes them (the control
+        // polygon is at least as long as the path)
+        let period: f64 = pattern.iter().map(|d| d * s).sum();
+        let length: f64 = bp
+            .segments()
+            .map(|sg| match sg {
+                kurbo::PathSeg::Line(l) => l.p0.distance(l.p1),
+                kurbo::PathSeg::Quad(q) => q.p0.distance(q.p1) + q.p1.distance(q.p2),
+                kurbo::PathSeg::Cubic(c) => {
+                    c.p0.distance(c.p1) + c.p1.distance(c.p2) + c.p2.distance(c.p3)
+                }
+            })
+            .sum();
+        let dashes = length / period * pattern.len() as f64;
+        if dashes.is_nan() || dashes > MAX_DASHES as f64 {
+            return Err(StrokeError::Invalid(format!(
+                "its dash pattern (period {:.3e}) makes about {dashes:.3e} dashes on a path \
+                 {:.3e} long, more than the limit of {MAX_DASHES}",
+                period / s,
+                length / s
+            )));
+        }
         style = style.with_dashes(*offset * s, pattern.iter().map(|d| d * s));
     }
     if !style.is_finite() {
-        return Err(format!(
+        return Err(StrokeError::Invalid(format!(
             "stroke parameters are not finite: width {}",
             st.width
-        ));
+        )));
     }
     let tol = width * TOLERANCE;
     let expanded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         kurbo::stroke(bp.iter(), &style, &kurbo::StrokeOpts::default(), tol)
     }))
-    .map_err(|_| "stroke expansion failed".to_string())?;
+    .map_err(|_| StrokeError::Internal("stroke expansion failed".to_string()))?;
     let mut loops = convert(&expanded, &back, width);
     // zero-length subpaths: dots
     for sp in shape.user.iter().filter(|sp| sp.is_zero_length()) {

@@ -29,6 +29,51 @@ const INKSCAPE_NS: &str = "http://www.inkscape.org/namespaces/inkscape";
 
 /// XML nodes accepted by the parser.
 pub(crate) const MAX_XML_NODES: u32 = 4_000_000;
+/// Most bytes the internal entities of a document may expand into.
+pub(crate) const MAX_ENTITY_BYTES: usize = 16 << 20;
+
+/// Bytes the references to internal entities declared in `text`'s DOCTYPE expand into, with
+/// nested references counted (saturating); `None` without entity declarations. Computed
+/// from the text before parsing, so an entity bomb is refused before it is expanded.
+fn entity_expansion(text: &str) -> Option<usize> {
+    let mut decls: Vec<(&str, &str)> = Vec::new();
+    let mut rest = text;
+    while let Some(k) = rest.find("<!ENTITY") {
+        rest = &rest[k + 8..];
+        let body = rest.trim_start();
+        if body.starts_with('%') {
+            continue; // parameter entities: roxmltree does not expand them in content
+        }
+        let name_end = body.find(|c: char| c.is_whitespace()).unwrap_or(body.len());
+        let name = &body[..name_end];
+        let after = body[name_end..].trim_start();
+        let Some(q) = after.chars().next().filter(|c| *c == '"' || *c == '\'') else {
+            continue;
+        };
+        let value = &after[1..];
+        let end = value.find(q).unwrap_or(value.len());
+        decls.push((name, &value[..end]));
+    }
+    if decls.is_empty() {
+        return None;
+    }
+    // expanded length of each entity, nested references resolved in declaration order
+    // (a reference to a later or unknown entity counts its literal text)
+    let refs = |hay: &str, name: &str| hay.matches(&format!("&{name};")).count();
+    let mut len: Vec<usize> = Vec::with_capacity(decls.len());
+    for (i, (_, v)) in decls.iter().enumerate() {
+        let mut n = v.len();
+        for (j, (name, _)) in decls.iter().enumerate().take(i) {
+            n = n.saturating_add(refs(v, name).saturating_mul(len[j]));
+        }
+        len.push(n);
+    }
+    let mut total = 0usize;
+    for (j, (name, _)) in decls.iter().enumerate() {
+        total = total.saturating_add(refs(text, name).saturating_mul(len[j]));
+    }
+    Some(total)
+}
 /// Element renderings (counting every `<use>` instance) before the file is refused.
 pub(crate) const MAX_RENDERED: usize = 1_000_000;
 /// Path segments (after `<use>` expansion) before the file is refused.
@@ -129,6 +174,18 @@ pub(crate) fn scene(
         ));
     }
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    if let Some(n) = entity_expansion(text) {
+        if n > MAX_ENTITY_BYTES {
+            return Err(ImportError::invalid(
+                path,
+                None,
+                format!(
+                    "XML entities expand into about {n} bytes, more than the limit of \
+                     {MAX_ENTITY_BYTES} bytes"
+                ),
+            ));
+        }
+    }
     let xml_opts = roxmltree::ParsingOptions {
         allow_dtd: true,
         nodes_limit: MAX_XML_NODES,

@@ -1,0 +1,127 @@
+//! Hostile sizes fail fast with an error naming the limit (issue "robustness"): a grid of
+//! crossing lines past the healing budget, a mesh request past `max_elements`, coordinates
+//! beyond what the arithmetic holds; and a drawing meshes the same at any scale it accepts.
+
+use qdconvert::engine::EngineError;
+use qdconvert::heal::{heal, HealError, HealOptions};
+use qdconvert::model::Mcp;
+use qdconvert::pipeline::{self, ConvertOptions};
+use qdconvert_geom::{Curve, P2};
+use qdconvert_importers::{Drawing, LengthUnit, Meta};
+use std::time::{Duration, Instant};
+
+fn add(d: &mut Drawing, c: Curve) {
+    let m = Meta::new("LINE", Some(format!("{:X}", d.curves.len() + 1)));
+    d.add_curve(c, m);
+}
+
+/// A square of side `s` with a circle inside, unitless.
+fn plate(s: f64) -> Drawing {
+    let mut d = Drawing::new("plate.dxf", LengthUnit::Unitless);
+    let c = [(0.0, 0.0), (s, 0.0), (s, s), (0.0, s)].map(|(x, y)| P2::new(x, y));
+    for i in 0..4 {
+        add(&mut d, Curve::line(c[i], c[(i + 1) % 4]));
+    }
+    add(&mut d, Curve::circle(P2::new(0.5 * s, 0.5 * s), 0.25 * s));
+    d
+}
+
+#[test]
+fn a_grid_of_crossings_past_the_budget_is_refused_quickly() {
+    // 3 000 x 3 000 crossing lines: 9 million crossings
+    let mut d = Drawing::new("grid.dxf", LengthUnit::Millimetre);
+    let n = 3000;
+    for i in 0..n {
+        let x = i as f64;
+        add(&mut d, Curve::line(P2::new(x, -1.0), P2::new(x, n as f64)));
+        add(&mut d, Curve::line(P2::new(-1.0, x), P2::new(n as f64, x)));
+    }
+    let t = Instant::now();
+    match heal(&d, &HealOptions::default()) {
+        Err(HealError::TooLarge { file, what }) => {
+            assert_eq!(file, "grid.dxf");
+            assert!(what.contains("crossings"), "{what}");
+        }
+        other => panic!(
+            "expected a refusal, got {:?}",
+            other.map(|h| h.report.summary())
+        ),
+    }
+    assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
+}
+
+#[test]
+fn a_mesh_past_max_elements_is_refused_before_it_is_made() {
+    let mut opts = ConvertOptions::default();
+    let p = pipeline::prepare(plate(1.0), &opts, 0.0).unwrap();
+    // depth 16 over the whole square: about 8.6e9 triangles, more than 2^31 nodes
+    opts.mesh.partition.default_face_mcp = Some(Mcp::Depth(16));
+    let t = Instant::now();
+    let e = pipeline::mesh_and_write(&p, None, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--max-elements") && e.contains("triangles"),
+        "{e}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(20), "{:?}", t.elapsed());
+    // an explicit budget
+    opts.mesh.partition.default_face_mcp = Some(Mcp::Depth(6));
+    opts.mesh.max_elements = Some(1000);
+    let e = qdconvert::mesh_model(&p.model, &opts.mesh).unwrap_err();
+    match e {
+        EngineError::TooLarge {
+            triangles, limit, ..
+        } => {
+            assert_eq!(limit, 1000);
+            assert!(triangles > 1000);
+        }
+        other => panic!("{other}"),
+    }
+    opts.mesh.max_elements = Some(100_000);
+    assert!(qdconvert::mesh_model(&p.model, &opts.mesh).is_ok());
+}
+
+#[test]
+fn the_same_mesh_at_any_accepted_scale_and_a_clear_error_beyond() {
+    let opts = ConvertOptions {
+        sizing: pipeline::Sizing::Auto,
+        ..Default::default()
+    };
+    let run = |s: f64| {
+        let p = pipeline::prepare(plate(s), &opts, 0.0).unwrap();
+        let c = pipeline::mesh_and_write(&p, None, &opts).unwrap();
+        (
+            c.stats.triangles,
+            c.stats.nodes,
+            c.stats.quality.q_min,
+            c.stats.quality.min_angle_deg,
+        )
+    };
+    let unit = run(1.0);
+    for s in [1e-57, 1e-20, 1e-3, 1e3, 1e20, 1e57] {
+        let r = run(s);
+        assert_eq!((r.0, r.1), (unit.0, unit.1), "scale {s}");
+        assert!(
+            (r.2 - unit.2).abs() < 1e-9,
+            "scale {s}: Q min {} vs {}",
+            r.2,
+            unit.2
+        );
+        assert!(
+            (r.3 - unit.3).abs() < 1e-9,
+            "scale {s}: min angle {} vs {}",
+            r.3,
+            unit.3
+        );
+    }
+    for s in [1e-200, 1e200] {
+        let e = pipeline::prepare(plate(s), &opts, 0.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("outside what qdconvert computes with exactly"),
+            "{e}"
+        );
+    }
+}
