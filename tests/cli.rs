@@ -20,6 +20,32 @@ fn qd() -> Command {
     Command::cargo_bin("qdconvert").unwrap()
 }
 
+/// Runs a batch over `inputs` into `out` as `.vtu` at `--mcp mcp` (plus `extra`), expecting
+/// exit code 1 (a file fails); returns stderr.
+fn batch_failing(inputs: &Path, out: &Path, mcp: &str, extra: &[&str]) -> String {
+    let o = qd()
+        .arg(inputs)
+        .arg("--recursive")
+        .args(extra)
+        .arg("--out-dir")
+        .arg(out)
+        .args(["--format", "vtu", "--mcp", mcp])
+        .assert()
+        .code(1);
+    String::from_utf8_lossy(&o.get_output().stderr).to_string()
+}
+
+/// Sets the modification time of `path` two minutes back: a file a killed run left.
+fn make_stale(path: &Path) {
+    let old = std::time::SystemTime::now() - std::time::Duration::from_secs(120);
+    std::fs::File::options()
+        .write(true)
+        .open(path)
+        .unwrap()
+        .set_modified(old)
+        .unwrap();
+}
+
 fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
@@ -209,15 +235,7 @@ fn batch_reports_failures_and_goes_on() {
     std::fs::create_dir(&sub).unwrap();
     std::fs::copy(corpus("svg/ezdxf_gear.svg"), sub.join("gear.svg")).unwrap();
     let out = d.path().join("out");
-    let o = qd()
-        .arg(&inputs)
-        .arg("--recursive")
-        .arg("--out-dir")
-        .arg(&out)
-        .args(["--format", "vtu", "--mcp", "4"])
-        .assert()
-        .code(1);
-    let err = String::from_utf8_lossy(&o.get_output().stderr).to_string();
+    let err = batch_failing(&inputs, &out, "4", &[]);
     assert!(err.contains("broken.dxf"), "{err}");
     assert!(err.contains("3 converted, 1 failed"), "{err}");
     for f in ["a.vtu", "b.vtu", "sub/gear.vtu"] {
@@ -233,6 +251,156 @@ fn batch_reports_failures_and_goes_on() {
         .assert()
         .code(1);
     assert!(!out2.join("sub/gear.msh").exists() && out2.join("a.msh").exists());
+}
+
+/// Directory walks skip symbolic links (a link back to a parent would loop) unless asked,
+/// and name them; a failed file whose output exists from an earlier run says so; outputs
+/// never collide with each other or with the attribute file; written files get the umask's
+/// permissions, and a temporary file a killed run left behind is cleaned up.
+#[cfg(unix)]
+#[test]
+fn batch_walks_links_and_outputs_safely() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = tmp();
+    let inputs = d.path().join("in");
+    let sub = inputs.join("sub");
+    std::fs::create_dir_all(&sub).unwrap();
+    std::fs::copy(board(), inputs.join("a.dxf")).unwrap();
+    std::os::unix::fs::symlink("..", sub.join("loop")).unwrap();
+    std::os::unix::fs::symlink(inputs.join("a.dxf"), inputs.join("link.dxf")).unwrap();
+    std::fs::write(
+        inputs.join("broken.dxf"),
+        b"0\nSECTION\n2\nENTITIES\n0\nLINE\n10\nx\n",
+    )
+    .unwrap();
+    let out = d.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("broken.vtu"), b"old").unwrap();
+    // a temporary file of a run killed two minutes ago
+    let stale = out.join(".a.vtu.killed.tmp");
+    std::fs::write(&stale, b"partial").unwrap();
+    make_stale(&stale);
+    let err = batch_failing(&inputs, &out, "3", &[]);
+    assert!(err.contains("loop: a symbolic link, skipped"), "{err}");
+    assert!(err.contains("link.dxf: a symbolic link, skipped"), "{err}");
+    assert!(err.contains("1 converted, 1 failed"), "{err}");
+    assert!(
+        err.contains("broken.vtu is left from an earlier run"),
+        "{err}"
+    );
+    assert!(
+        !stale.exists(),
+        "the killed run's temporary file is removed"
+    );
+    let mode = std::fs::metadata(out.join("a.vtu"))
+        .unwrap()
+        .permissions()
+        .mode();
+    let umask = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("Umask:"))
+                .and_then(|l| u32::from_str_radix(l.split_whitespace().nth(1)?, 8).ok())
+        })
+        .unwrap_or(0o022);
+    assert_eq!(
+        mode & 0o777,
+        0o666 & !umask,
+        "mode {mode:o}, umask {umask:o}"
+    );
+    // following links: the link is converted, the loop walked once
+    let out2 = d.path().join("out2");
+    batch_failing(&inputs, &out2, "3", &["--follow-symlinks"]);
+    assert!(out2.join("link.vtu").exists());
+    // one file named as two outputs, or as the attribute file
+    let a = inputs.join("a.dxf");
+    let x = d.path().join("x.vtu");
+    let attrs = d.path().join("sizes.toml");
+    std::fs::write(&attrs, "").unwrap();
+    for (stats, extra, says) in [
+        (&x, vec![], "named as two outputs"),
+        (
+            &attrs,
+            vec!["--attrs", attrs.to_str().unwrap()],
+            "refusing to overwrite it",
+        ),
+    ] {
+        let e = qd()
+            .arg(&a)
+            .args(&extra)
+            .arg("-o")
+            .arg(&x)
+            .arg("--stats")
+            .arg(stats)
+            .assert()
+            .code(2);
+        assert!(String::from_utf8_lossy(&e.get_output().stderr).contains(says));
+    }
+}
+
+/// A run killed while writing a large mesh leaves the previous output as it was; the
+/// temporary file it leaves is removed by the next run that writes the same output.
+#[cfg(unix)]
+#[test]
+fn a_killed_write_leaves_the_previous_output() {
+    let d = tmp();
+    let out = d.path().join("m.vtu");
+    let small = || {
+        qd().arg(board())
+            .arg("-o")
+            .arg(&out)
+            .args(["--mcp", "3"])
+            .assert()
+            .success();
+    };
+    small();
+    let before = std::fs::read(&out).unwrap();
+    let bin = assert_cmd::cargo::cargo_bin("qdconvert");
+    let mut child = std::process::Command::new(bin)
+        .arg(board())
+        .arg("-o")
+        .arg(&out)
+        .args(["--mcp", "11", "-q", "-j", "1"])
+        .spawn()
+        .unwrap();
+    // kill it once its temporary file is there: mid-write
+    let tmp_of = |dir: &Path| {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| {
+                let n = p.file_name().unwrap().to_string_lossy().to_string();
+                n.starts_with(".m.vtu.") && n.ends_with(".tmp")
+            })
+    };
+    let t0 = std::time::Instant::now();
+    let mut tmp_file = None;
+    while t0.elapsed() < std::time::Duration::from_secs(120) {
+        if let Some(p) = tmp_of(d.path()) {
+            tmp_file = Some(p);
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().ok();
+    child.wait().unwrap();
+    let tmp_file = tmp_file.expect("the run wrote through a temporary file");
+    let now = std::fs::read(&out).unwrap();
+    assert!(
+        now == before,
+        "the previous output changed under a killed run"
+    );
+    // the next run cleans up what the killed one left, once it is stale
+    if tmp_file.exists() {
+        make_stale(&tmp_file);
+    }
+    small();
+    assert!(tmp_of(d.path()).is_none(), "a temporary file is left");
 }
 
 /// A batch over a tree keeps the tree below `--out-dir`, and inputs that differ only in

@@ -17,6 +17,48 @@ use crate::error::ExportError;
 /// Size of the write buffer of each output file.
 const BUFFER_BYTES: usize = 1 << 20;
 
+/// Temporary files older than this, left by a run that was killed while writing, are
+/// removed when the same output is written again.
+const STALE_SECS: u64 = 60;
+
+/// Removes `dir/<prefix>*.tmp` files not modified for [`STALE_SECS`]: the temporary files
+/// of a run killed while writing this output (a run writing it now keeps its file fresh).
+fn remove_stale(dir: &Path, prefix: &std::ffi::OsStr) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let prefix = prefix.to_string_lossy();
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with(&*prefix) && name.ends_with(".tmp")) {
+            continue;
+        }
+        let old = e
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age.as_secs() >= STALE_SECS);
+        if old {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Writes `bytes` to `path` atomically (module documentation): a small file such as the
+/// statistics or the heal report.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
+    let mut set = FileSet::new();
+    set.write_file(path, |w| {
+        w.write_all(bytes).map_err(|e| ExportError::Io {
+            path: None,
+            source: e,
+        })
+    })?;
+    set.commit().map(|_| ())
+}
+
 /// A set of files written together and committed (renamed into place) in creation order.
 pub(crate) struct FileSet {
     pending: Vec<(PathBuf, tempfile::NamedTempFile)>,
@@ -46,11 +88,16 @@ impl FileSet {
         let mut prefix = std::ffi::OsString::from(".");
         prefix.push(name);
         prefix.push(".");
-        let mut tmp = tempfile::Builder::new()
-            .prefix(&prefix)
-            .suffix(".tmp")
-            .tempfile_in(&dir)
-            .map_err(|e| ExportError::io(path, e))?;
+        remove_stale(&dir, &prefix);
+        let mut b = tempfile::Builder::new();
+        b.prefix(&prefix).suffix(".tmp");
+        // created like any new file, so the umask applies (tempfile's default is 0600)
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            b.permissions(std::fs::Permissions::from_mode(0o666));
+        }
+        let mut tmp = b.tempfile_in(&dir).map_err(|e| ExportError::io(path, e))?;
         {
             let mut w = BufWriter::with_capacity(BUFFER_BYTES, tmp.as_file_mut());
             fill(&mut w).map_err(|e| match e {

@@ -41,6 +41,7 @@ pub mod vtu;
 
 use std::path::{Path, PathBuf};
 
+pub use atomic::write_atomic;
 pub use error::ExportError;
 pub use mesh::{
     CurveEntity, EntityRef, Mesh, MeshError, PhysicalGroup, Plane, PointEntity, SurfaceEntity,

@@ -87,6 +87,10 @@ pub struct ConvertArgs {
     /// Descend into directories given as inputs.
     #[arg(short, long)]
     pub recursive: bool,
+    /// Follow symbolic links met while walking input directories (by default they are
+    /// skipped and named on stderr).
+    #[arg(long)]
+    pub follow_symlinks: bool,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]

@@ -344,16 +344,43 @@ fn is_input(p: &Path) -> bool {
 /// argument its name.
 fn collect_inputs(a: &ConvertArgs) -> Result<Vec<(PathBuf, PathBuf)>> {
     let mut out = Vec::new();
+    // directories walked, by their canonical path: a link cycle is walked once
+    let mut walked: std::collections::HashSet<PathBuf> = std::collections::HashSet::new();
     for i in &a.inputs {
         if i.is_dir() {
             let mut stack = vec![i.clone()];
             while let Some(d) = stack.pop() {
-                let mut entries: Vec<PathBuf> = std::fs::read_dir(&d)
+                if !walked.insert(std::fs::canonicalize(&d).unwrap_or_else(|_| d.clone())) {
+                    continue;
+                }
+                let mut entries: Vec<PathBuf> = Vec::new();
+                for e in std::fs::read_dir(&d)
                     .with_context(|| format!("reading directory {}", d.display()))?
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-                    .collect();
+                {
+                    match e {
+                        Ok(e) => entries.push(e.path()),
+                        Err(err) => {
+                            eprintln!(
+                                "warning: {}: an entry could not be read: {err}",
+                                d.display()
+                            )
+                        }
+                    }
+                }
                 entries.sort();
                 for p in entries {
+                    let link = std::fs::symlink_metadata(&p)
+                        .map(|m| m.file_type().is_symlink())
+                        .unwrap_or(false);
+                    if link && !a.follow_symlinks {
+                        if p.is_dir() || is_input(&p) {
+                            eprintln!(
+                                "warning: {}: a symbolic link, skipped (--follow-symlinks follows it)",
+                                p.display()
+                            );
+                        }
+                        continue;
+                    }
                     if p.is_dir() {
                         if a.recursive {
                             stack.push(p);
@@ -448,11 +475,17 @@ fn plan(a: &ConvertArgs, inputs: Vec<(PathBuf, PathBuf)>) -> Result<Vec<Job>> {
         }
         jobs.push(Job { input, output });
     }
-    // Never overwrite an input.
-    let inputs: Vec<PathBuf> = jobs
+    // Never overwrite an input or the attribute file, and never write one file twice.
+    let mut inputs: Vec<PathBuf> = jobs
         .iter()
         .filter_map(|j| std::fs::canonicalize(&j.input).ok())
         .collect();
+    inputs.extend(
+        a.model
+            .attrs
+            .iter()
+            .filter_map(|p| std::fs::canonicalize(p).ok()),
+    );
     let mut outs: Vec<&Path> = jobs.iter().filter_map(|j| j.output.as_deref()).collect();
     outs.extend(
         [
@@ -463,11 +496,21 @@ fn plan(a: &ConvertArgs, inputs: Vec<(PathBuf, PathBuf)>) -> Result<Vec<Job>> {
         .into_iter()
         .flatten(),
     );
+    let mut targets = std::collections::HashSet::new();
+    for o in &outs {
+        let abs = std::path::absolute(o).unwrap_or_else(|_| o.to_path_buf());
+        if !targets.insert(abs) {
+            return Err(usage(format!(
+                "{} is named as two outputs of this run",
+                o.display()
+            )));
+        }
+    }
     for o in outs {
         if let Ok(c) = std::fs::canonicalize(o) {
             if inputs.contains(&c) {
                 return Err(usage(format!(
-                    "{} is an input; refusing to overwrite it",
+                    "{} is an input (or the attribute file); refusing to overwrite it",
                     o.display()
                 )));
             }
@@ -548,7 +591,16 @@ fn convert_all(a: &ConvertArgs) -> Result<bool> {
             }
             let out = Outcome {
                 input: job.input.clone(),
-                result: result.map_err(|e| chain(&e)),
+                result: result.map_err(|e| {
+                    let mut m = chain(&e);
+                    if let Some(o) = job.output.as_deref().filter(|o| o.exists()) {
+                        m.push_str(&format!(
+                            " ({} is left from an earlier run, not written by this one)",
+                            o.display()
+                        ));
+                    }
+                    m
+                }),
                 seconds: t0.elapsed().as_secs_f64(),
             };
             let _g = printed.lock();
@@ -661,22 +713,10 @@ pub(crate) fn read_input(
     Ok(pipeline::import(path, opts)?)
 }
 
-/// Writes a small file atomically (temporary file beside it, then rename).
+/// Writes a small file atomically ([`qdconvert_exporters::write_atomic`]).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
-    use std::io::Write;
-    tmp.write_all(bytes)
-        .with_context(|| format!("writing {}", path.display()))?;
-    tmp.as_file().sync_all().ok();
-    tmp.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("replacing {}", path.display()))?;
-    Ok(())
+    qdconvert_exporters::write_atomic(path, bytes)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 fn summary_line(s: &pipeline::Stats) -> String {
