@@ -59,6 +59,9 @@ pub struct ConvertOptions {
     /// shared edges ([`crate::quadtree::cracks`], thesis §3.7) by healing again with a
     /// larger snap tolerance. Off by default: two conductors a hair apart stay apart.
     pub close_cracks: bool,
+    /// STEP/IGES read in a worker process: its time limit (`None`: 600 s) and its
+    /// address-space limit in bytes (`None`: none).
+    pub occt_limits: (Option<std::time::Duration>, Option<u64>),
 }
 
 /// What the written coordinates are in. The engine meshes in the drawing's own units (mm

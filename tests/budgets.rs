@@ -15,14 +15,16 @@ fn add(d: &mut Drawing, c: Curve) {
     d.add_curve(c, m);
 }
 
-/// A square of side `s` with a circle inside, unitless.
+/// A square of side `s` with a circle of radius 0.3 s inside, unitless. (A radius of 0.25 s
+/// makes the circle touch the grid lines x, y = 0.25 s, 0.75 s: slivers whose quality,
+/// about 1e-7, moves by percents with the rounding of the scaled input.)
 fn plate(s: f64) -> Drawing {
     let mut d = Drawing::new("plate.dxf", LengthUnit::Unitless);
     let c = [(0.0, 0.0), (s, 0.0), (s, s), (0.0, s)].map(|(x, y)| P2::new(x, y));
     for i in 0..4 {
         add(&mut d, Curve::line(c[i], c[(i + 1) % 4]));
     }
-    add(&mut d, Curve::circle(P2::new(0.5 * s, 0.5 * s), 0.25 * s));
+    add(&mut d, Curve::circle(P2::new(0.5 * s, 0.5 * s), 0.3 * s));
     d
 }
 

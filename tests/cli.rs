@@ -770,3 +770,38 @@ fn output_units_convert_the_coordinates_or_refuse() {
         .assert()
         .code(2);
 }
+
+/// The Open CASCADE worker's limits: a read past `--occt-timeout` is stopped, a read that
+/// needs more than `--occt-memory` fails; both for that file only, with a clear error.
+#[cfg(feature = "occt")]
+#[test]
+fn occt_worker_limits_stop_the_read_cleanly() {
+    let d = tmp();
+    let step = corpus("step/occt_bug30149_comb_bug.step");
+    let e = qd()
+        .arg(&step)
+        .args(["--occt-timeout", "0.001", "-o"])
+        .arg(d.path().join("t.vtu"))
+        .assert()
+        .code(1);
+    let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
+    assert!(err.contains("took longer than 0.001 s"), "{err}");
+    let e = qd()
+        .arg(&step)
+        .args(["--occt-memory", "16", "-o"])
+        .arg(d.path().join("m.vtu"))
+        .assert()
+        .code(1);
+    let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
+    assert!(
+        err.contains("memory limit of 16 MiB") && err.contains("--occt-memory"),
+        "{err}"
+    );
+    assert!(!d.path().join("t.vtu").exists() && !d.path().join("m.vtu").exists());
+    // a generous limit reads it
+    qd().arg(&step)
+        .args(["--occt-memory", "8192", "--occt-timeout", "600", "-q", "-o"])
+        .arg(d.path().join("ok.vtu"))
+        .assert()
+        .success();
+}

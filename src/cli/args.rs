@@ -250,6 +250,14 @@ pub struct ModelArgs {
         help_heading = "Input"
     )]
     pub ignore_layers: Vec<String>,
+    /// STEP/IGES: stop the Open CASCADE worker reading a file after this many seconds
+    /// [default: 600].
+    #[arg(long, value_name = "SECONDS", help_heading = "Input")]
+    pub occt_timeout: Option<f64>,
+    /// STEP/IGES: limit the Open CASCADE worker's address space to this many MiB (a read
+    /// that needs more fails for that file only) [default: no limit].
+    #[arg(long, value_name = "MIB", help_heading = "Input")]
+    pub occt_memory: Option<u64>,
     /// Close cracks between faces narrower than the merge distance of their cells (two
     /// squares drawn a hair apart become faces sharing an edge, thesis 3.7) by healing again
     /// with the snap tolerance raised to the crack's width.

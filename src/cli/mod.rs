@@ -130,6 +130,16 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         }
         p.max_depth = d;
     }
+    if let Some(t) = m.occt_timeout {
+        if !(t > 0.0 && t.is_finite() && t < 1e9) {
+            return Err(usage(format!(
+                "--occt-timeout {t}: not a positive number of seconds"
+            )));
+        }
+    }
+    if m.occt_memory == Some(0) {
+        return Err(usage("--occt-memory 0: at least 1 MiB"));
+    }
     if m.max_elements == Some(0) {
         return Err(usage("--max-elements 0: at least 1"));
     }
@@ -300,6 +310,10 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         attrs,
         units,
         close_cracks: m.close_cracks,
+        occt_limits: (
+            m.occt_timeout.map(std::time::Duration::from_secs_f64),
+            m.occt_memory.map(|mib| mib.saturating_mul(1 << 20)),
+        ),
     })
 }
 
@@ -706,7 +720,14 @@ pub(crate) fn read_input(
                 .context("locating the qdconvert executable for the STEP/IGES worker")?;
             let mut cmd = std::process::Command::new(exe);
             cmd.arg(OCCT_WORKER);
-            let d = qdconvert_importers::occt::read_isolated(path, &opts.import, cmd)?;
+            let (timeout, memory) = opts.occt_limits;
+            let d = qdconvert_importers::occt::read_isolated_limited(
+                path,
+                &opts.import,
+                cmd,
+                timeout.unwrap_or(qdconvert_importers::occt::DEFAULT_TIMEOUT),
+                memory,
+            )?;
             return Ok((d, t0.elapsed().as_secs_f64()));
         }
     }

@@ -70,7 +70,12 @@ impl Tree {
             if (sa == 0 && at.dist(pa) <= snap) || (sb == 0 && at.dist(pb) <= snap) {
                 continue;
             }
-            let q = clamp_to(at.with_coord(k, c), cell);
+            // a crossing within the lattice snap of a grid point is that grid point: a
+            // hair beside a corner it would make a triangle without area in model units
+            let q = clamp_to(
+                super::snap_to_lattice(at.with_coord(k, c), self.opts.max_depth),
+                cell,
+            );
             let n = self.node(q, NodeKind::OnEdge(p.edge, t));
             if n == p.a || n == p.b || stops.last().is_some_and(|s| s.1 == n) {
                 continue;

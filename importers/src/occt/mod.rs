@@ -73,8 +73,8 @@ mod iges_header;
 mod worker;
 
 pub use worker::{
-    read_isolated, read_isolated_timeout, worker_main, WorkerAnswer, WorkerError, WorkerOptions,
-    WorkerPlane, DEFAULT_TIMEOUT,
+    read_isolated, read_isolated_limited, read_isolated_timeout, worker_main, WorkerAnswer,
+    WorkerError, WorkerOptions, WorkerPlane, DEFAULT_TIMEOUT, MAX_ANSWER,
 };
 
 use crate::{Drawing, Format, ImportError, ImportOptions, OcctRun, PlaneChoice};

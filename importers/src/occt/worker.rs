@@ -180,9 +180,69 @@ pub fn read_isolated(
 pub fn read_isolated_timeout(
     path: &Path,
     opts: &ImportOptions,
-    mut worker: Command,
+    worker: Command,
     timeout: Duration,
 ) -> Result<Drawing, ImportError> {
+    read_isolated_limited(path, opts, worker, timeout, None)
+}
+
+/// Most bytes of the worker's answer read (its standard output); a larger answer is an
+/// error.
+pub const MAX_ANSWER: u64 = 4 << 30;
+
+/// Puts the worker in a process group of its own (so a timeout kills whatever it started),
+/// has the kernel kill it when this process dies (Linux), and limits its address space to
+/// `memory` bytes when given. Runs in the child between fork and exec.
+#[cfg(unix)]
+fn limit_child(worker: &mut Command, memory: Option<u64>) {
+    use std::os::unix::process::CommandExt;
+    worker.process_group(0);
+    // SAFETY: only async-signal-safe calls (setrlimit, prctl) between fork and exec.
+    unsafe {
+        worker.pre_exec(move || {
+            if let Some(m) = memory {
+                let lim = libc::rlimit {
+                    rlim_cur: m as libc::rlim_t,
+                    rlim_max: m as libc::rlim_t,
+                };
+                if libc::setrlimit(libc::RLIMIT_AS, &lim) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+            }
+            #[cfg(target_os = "linux")]
+            {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            }
+            Ok(())
+        });
+    }
+}
+
+/// Kills the worker and its process group.
+fn kill_all(child: &mut std::process::Child) {
+    #[cfg(unix)]
+    {
+        // SAFETY: signals the group the worker leads (its pid), which it alone started.
+        unsafe {
+            libc::kill(-(child.id() as libc::pid_t), libc::SIGKILL);
+        }
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// [`read_isolated`] with a time limit and, when given, a limit on the worker's address
+/// space in bytes (an import that needs more fails as a crash of the reader, and says
+/// which limit it met).
+pub fn read_isolated_limited(
+    path: &Path,
+    opts: &ImportOptions,
+    mut worker: Command,
+    timeout: Duration,
+    memory: Option<u64>,
+) -> Result<Drawing, ImportError> {
+    #[cfg(unix)]
+    limit_child(&mut worker, memory);
     // The file's own I/O errors come from here, with their kind.
     std::fs::metadata(path).map_err(|source| ImportError::Io {
         path: path.to_path_buf(),
@@ -213,7 +273,9 @@ pub fn read_isolated_timeout(
     if let Some(mut o) = child.stdout.take() {
         std::thread::spawn(move || {
             let mut buf = Vec::new();
-            let _ = o.read_to_end(&mut buf);
+            let _ = (&mut o).take(MAX_ANSWER + 1).read_to_end(&mut buf);
+            // keep draining, so that the worker is not blocked on a full pipe
+            let _ = std::io::copy(&mut o, &mut std::io::sink());
             let _ = out_tx.send(buf);
         });
     }
@@ -243,8 +305,7 @@ pub fn read_isolated_timeout(
         match child.try_wait() {
             Ok(Some(status)) => break Some(status),
             Ok(None) if start.elapsed() >= timeout => {
-                let _ = child.kill();
-                let _ = child.wait();
+                kill_all(&mut child);
                 break None;
             }
             Ok(None) => {
@@ -252,8 +313,7 @@ pub fn read_isolated_timeout(
                 nap = (nap * 2).min(Duration::from_millis(50));
             }
             Err(e) => {
-                let _ = child.kill();
-                let _ = child.wait();
+                kill_all(&mut child);
                 return Err(internal(
                     path,
                     format!("waiting for the import worker: {e}"),
@@ -286,6 +346,20 @@ pub fn read_isolated_timeout(
             )),
         ));
     };
+    if stdout.len() as u64 > MAX_ANSWER {
+        return Err(ImportError::invalid(
+            path,
+            None,
+            format!("the import worker's answer is larger than {MAX_ANSWER} bytes"),
+        ));
+    }
+    let memory_hint = |msg: String| match memory {
+        Some(m) => format!(
+            "{msg} (the reader may have met its memory limit of {} MiB: --occt-memory raises it)",
+            m >> 20
+        ),
+        None => msg,
+    };
     match status.code() {
         Some(0) | Some(1) => {
             let text = String::from_utf8_lossy(&stdout);
@@ -305,16 +379,18 @@ pub fn read_isolated_timeout(
         }
         Some(code) => Err(internal(
             path,
-            with_stderr(format!("the import worker exited with code {code}")),
+            with_stderr(memory_hint(format!(
+                "the import worker exited with code {code}"
+            ))),
         )),
         None => Err(ImportError::invalid(
             path,
             None,
-            with_stderr(format!(
+            with_stderr(memory_hint(format!(
                 "Open CASCADE crashed reading this file ({}); the read ran in a separate \
                  process, so only this file is affected",
                 signal_text(&status)
-            )),
+            ))),
         )),
     }
 }
