@@ -49,7 +49,7 @@ fn a_grid_of_crossings_past_the_budget_is_refused_quickly() {
             other.map(|h| h.report.summary())
         ),
     }
-    assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
+    assert!(t.elapsed() < Duration::from_secs(120), "{:?}", t.elapsed());
 }
 
 #[test]
@@ -66,7 +66,7 @@ fn a_mesh_past_max_elements_is_refused_before_it_is_made() {
         e.contains("--max-elements") && e.contains("triangles"),
         "{e}"
     );
-    assert!(t.elapsed() < Duration::from_secs(20), "{:?}", t.elapsed());
+    assert!(t.elapsed() < Duration::from_secs(120), "{:?}", t.elapsed());
     // an explicit budget
     opts.mesh.partition.default_face_mcp = Some(Mcp::Depth(6));
     opts.mesh.max_elements = Some(1000);

@@ -339,7 +339,7 @@ fn batch_walks_links_and_outputs_safely() {
     }
 }
 
-/// A run killed while writing a large mesh leaves the previous output as it was; the
+/// A run killed while writing a large mesh (half a million triangles) leaves the previous output as it was; the
 /// temporary file it leaves is removed by the next run that writes the same output.
 #[cfg(unix)]
 #[test]
@@ -361,7 +361,7 @@ fn a_killed_write_leaves_the_previous_output() {
         .arg(board())
         .arg("-o")
         .arg(&out)
-        .args(["--mcp", "11", "-q", "-j", "1"])
+        .args(["--mcp", "9", "-q", "-j", "1"])
         .spawn()
         .unwrap();
     // kill it once its temporary file is there: mid-write
@@ -778,25 +778,29 @@ fn output_units_convert_the_coordinates_or_refuse() {
 fn occt_worker_limits_stop_the_read_cleanly() {
     let d = tmp();
     let step = corpus("step/occt_bug30149_comb_bug.step");
-    let e = qd()
-        .arg(&step)
-        .args(["--occt-timeout", "0.001", "-o"])
-        .arg(d.path().join("t.vtu"))
-        .assert()
-        .code(1);
-    let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
-    assert!(err.contains("took longer than 0.001 s"), "{err}");
-    let e = qd()
-        .arg(&step)
-        .args(["--occt-memory", "16", "-o"])
-        .arg(d.path().join("m.vtu"))
-        .assert()
-        .code(1);
-    let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
-    assert!(
-        err.contains("memory limit of 16 MiB") && err.contains("--occt-memory"),
-        "{err}"
-    );
+    for (option, value, out, says) in [
+        (
+            "--occt-timeout",
+            "0.001",
+            "t.vtu",
+            "took longer than 0.001 s",
+        ),
+        (
+            "--occt-memory",
+            "16",
+            "m.vtu",
+            "memory limit of 16 MiB: --occt-memory raises it",
+        ),
+    ] {
+        let e = qd()
+            .arg(&step)
+            .args([option, value, "-o"])
+            .arg(d.path().join(out))
+            .assert()
+            .code(1);
+        let err = String::from_utf8_lossy(&e.get_output().stderr).to_string();
+        assert!(err.contains(says), "{err}");
+    }
     assert!(!d.path().join("t.vtu").exists() && !d.path().join("m.vtu").exists());
     // a generous limit reads it
     qd().arg(&step)

@@ -120,6 +120,31 @@ fn run(c: &Case) -> Result<(usize, usize, Vec<u64>), String> {
     Ok((m.mesh.triangles.len(), m.mesh.nodes.len(), bits))
 }
 
+/// Asserts that the soup of lattice segments `segs` (no jitter but `jitter` on segment
+/// `k`), with `circles`, at scale 10^`exp`, face MCP `mcp` and merge tolerance `merge`,
+/// meshes.
+fn assert_meshes(
+    segs: &[[i8; 4]],
+    jitter: Option<(usize, [f64; 4])>,
+    circles: &[(i8, i8, u8)],
+    (exp, mcp, merge): (i32, Option<u8>, f64),
+) {
+    let mut segs: Vec<([i8; 4], [f64; 4])> = segs.iter().map(|&p| (p, [0.0; 4])).collect();
+    if let Some((k, j)) = jitter {
+        segs[k].1 = j;
+    }
+    let c = Case {
+        segs,
+        circles: circles.to_vec(),
+        exp,
+        mcp,
+        merge,
+        all_regions: false,
+    };
+    let r = run(&c);
+    assert!(r.is_ok(), "{r:?}");
+}
+
 /// Found by the property test below: a soup of six lines and a circle through their
 /// crossings whose automatic mesh has a triangle with two corners at one point (the
 /// invariant checker refuses it: an internal error) at scales 1e-12 to 1e-1, and that
@@ -128,24 +153,19 @@ fn run(c: &Case) -> Result<(usize, usize, Vec<u64>), String> {
 #[test]
 #[ignore = "known bug: two nodes at one point near a circle through line crossings"]
 fn regression_soup_with_a_zero_area_triangle() {
-    let z = [0.0; 4];
-    let c = Case {
-        segs: vec![
-            ([2, 3, 6, 4], z),
-            ([0, 0, 2, 4], z),
-            ([2, 5, 5, 0], z),
-            ([7, 1, 1, 2], z),
-            ([2, 3, 0, 0], [0.0, -7.048729908947347e-10, 0.0, 0.0]),
-            ([4, 0, 2, 7], z),
+    assert_meshes(
+        &[
+            [2, 3, 6, 4],
+            [0, 0, 2, 4],
+            [2, 5, 5, 0],
+            [7, 1, 1, 2],
+            [2, 3, 0, 0],
+            [4, 0, 2, 7],
         ],
-        circles: vec![(2, 3, 5)],
-        exp: -8,
-        mcp: None,
-        merge: 0.0,
-        all_regions: false,
-    };
-    let r = run(&c);
-    assert!(r.is_ok(), "{r:?}");
+        Some((4, [0.0, -7.048729908947347e-10, 0.0, 0.0])),
+        &[(2, 3, 5)],
+        (-8, None, 0.0),
+    );
 }
 
 /// Found by the property test: lines of a lattice scaled by 1e-5 crossed a grid line within
@@ -153,47 +173,33 @@ fn regression_soup_with_a_zero_area_triangle() {
 /// units (a triangle without area); crossings within the lattice snap are the corner now.
 #[test]
 fn regression_crossing_an_ulp_from_a_corner() {
-    let z = [0.0; 4];
-    let c = Case {
-        segs: vec![
-            ([2, 3, 3, 4], z),
-            ([2, 0, 0, 0], z),
-            ([2, 5, 4, 0], z),
-            ([6, 1, 1, 5], z),
-            ([4, 0, 2, 7], z),
+    assert_meshes(
+        &[
+            [2, 3, 3, 4],
+            [2, 0, 0, 0],
+            [2, 5, 4, 0],
+            [6, 1, 1, 5],
+            [4, 0, 2, 7],
         ],
-        circles: vec![],
-        exp: -5,
-        mcp: None,
-        merge: 0.0,
-        all_regions: false,
-    };
-    let r = run(&c);
-    assert!(r.is_ok(), "{r:?}");
+        None,
+        &[],
+        (-5, None, 0.0),
+    );
 }
 
 /// Found by the property test: four lines of a lattice, one face, warp merging at m_t 0.1
-/// (the line element of a merged piece lost its triangles). A known bug, also without this
-/// session's merge order: ignored so the suite states it without failing.
+/// (the line element of a merged piece lost its triangles). A known bug, also with the merge
+/// order from before model vertices were tried first: ignored so the suite states it
+/// without failing.
 #[test]
 #[ignore = "known bug: a line element without triangles after warp merging"]
 fn regression_four_lines_warp_merge() {
-    let z = [0.0; 4];
-    let c = Case {
-        segs: vec![
-            ([5, 0, 4, 7], z),
-            ([1, 6, 7, 0], z),
-            ([5, 7, 1, 5], z),
-            ([4, 0, 4, 7], z),
-        ],
-        circles: vec![],
-        exp: 0,
-        mcp: Some(0),
-        merge: 0.1,
-        all_regions: false,
-    };
-    let r = run(&c);
-    assert!(r.is_ok(), "{r:?}");
+    assert_meshes(
+        &[[5, 0, 4, 7], [1, 6, 7, 0], [5, 7, 1, 5], [4, 0, 4, 7]],
+        None,
+        &[],
+        (0, Some(0), 0.1),
+    );
 }
 
 proptest! {
