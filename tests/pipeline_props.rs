@@ -187,12 +187,11 @@ fn regression_crossing_an_ulp_from_a_corner() {
     );
 }
 
-/// Found by the property test: four lines of a lattice, one face, warp merging at m_t 0.1
-/// (the line element of a merged piece lost its triangles). A known bug, also with the merge
-/// order from before model vertices were tried first: ignored so the suite states it
-/// without failing.
+/// Found by the property test: four lattice lines, warp merging at m_t 0.1. A vertex a
+/// hair beside the root's bisector, along which a model edge runs, was made a node of that
+/// side, so the side bent away from the edge and the thin face between lost its triangles
+/// (a line element without triangles). A side that carries an edge no longer bends.
 #[test]
-#[ignore = "known bug: a line element without triangles after warp merging"]
 fn regression_four_lines_warp_merge() {
     assert_meshes(
         &[[5, 0, 4, 7], [1, 6, 7, 0], [5, 7, 1, 5], [4, 0, 4, 7]],
@@ -202,12 +201,39 @@ fn regression_four_lines_warp_merge() {
     );
 }
 
+/// Found by the property test: three lines at 1e18 with jitters of 1e-10, `--mcp 3`, no
+/// merging: a cell side borders one triangle only ("hanging node or gap"). A known bug, not
+/// fixed yet.
+#[test]
+#[ignore = "known bug: a gap along a cell side, three jittered lines at 1e18"]
+fn regression_three_lines_gap_at_1e18() {
+    let z = 0.0;
+    let c = Case {
+        segs: vec![
+            ([1, 3, 5, 0], [z; 4]),
+            ([4, 3, 3, 0], [z, z, 2.833688245888635e-10, z]),
+            (
+                [1, 0, 7, 6],
+                [6.809743814278476e-10, z, 6.255227132251281e-10, z],
+            ),
+        ],
+        circles: vec![],
+        exp: 18,
+        mcp: Some(3),
+        merge: 0.0,
+        all_regions: false,
+    };
+    let r = run(&c);
+    assert!(r.is_ok(), "{r:?}");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
 
     /// The requirement. It still finds internal errors on segment soups within a few hundred
     /// cases (the ignored regressions above are two of them), so it runs with `--ignored`
     /// until they are fixed: `cargo test --release --test pipeline_props -- --ignored`.
+    /// Each failure it finds becomes a named regression test above.
     #[test]
     #[ignore = "finds known bugs: see the ignored regressions"]
     fn segment_soups_mesh_or_fail_cleanly(c in case()) {

@@ -54,8 +54,9 @@
 //! takes the crossing's place on its grid line, and the piece between them is dropped; an
 //! edge keeps at least two pieces, a closed one three, so no loop degenerates); and a model
 //! vertex inside a leaf within `m_t` of one of its sides becomes a node of that side, so
-//! the side bends through it (Fig. 2.20's case). Both are checked and accepted like the
-//! lattice merges.
+//! the side bends through it (Fig. 2.20's case), unless a model edge runs along the side
+//! there (the side is that edge: bent, it would leave the face between behind). Both are
+//! checked and accepted like the lattice merges.
 //!
 //! A merged pair is one node of the output: the boundary node's key (so it is classified
 //! on its vertex or curve) at the boundary node's position (warp) or the lattice node's
@@ -429,8 +430,19 @@ impl Tree {
                     }
                     let along = if axis == 0 { p.y } else { p.x };
                     let slots = self.side_slots(c, dir);
+                    // a model edge running along the side there: the side is that edge and
+                    // cannot bend through the vertex (the face between would be lost)
+                    let carried = |lo: f64, hi: f64| {
+                        ct.pieces.iter().any(|pc| {
+                            self.on_side(pc, &bb) == Some(dir) && {
+                                let (a, b) = (self.nodes[pc.a as usize], self.nodes[pc.b as usize]);
+                                let (ta, tb) = if axis == 0 { (a.y, b.y) } else { (a.x, b.x) };
+                                ta.min(tb).max(lo) < ta.max(tb).min(hi)
+                            }
+                        })
+                    };
                     for w in slots.windows(2) {
-                        if w[0].0 < along && along < w[1].0 {
+                        if w[0].0 < along && along < w[1].0 && !carried(w[0].0, w[1].0) {
                             let d = crate::geometry::dist_to_segment(p, w[0].1, w[1].1);
                             let r = d / side;
                             if r <= mt {
