@@ -207,6 +207,8 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     }
     if opts.check || cfg!(debug_assertions) {
         crate::check::sanity_check(model, &mesh).map_err(EngineError::Check)?;
+    } else {
+        crate::check::quick_check(&mesh).map_err(EngineError::Check)?;
     }
     let second_order = if opts.second_order {
         let r = crate::order2::elevate(model, &mut mesh, opts.exterior);

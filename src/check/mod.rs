@@ -15,6 +15,9 @@
 //!   boundary chords (relative 1e-9, plus the rounding of the sums);
 //! * [`check_topology`]: each face of the model is meshed as one connected piece whose
 //!   Euler characteristic gives the face's number of holes.
+//!
+//! [`quick_check`] is the part that costs a few percent of a run, and every release run
+//! makes it: no triangle without positive area, every line element a side of a triangle.
 
 mod areas;
 mod chains;
@@ -57,6 +60,41 @@ pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
     check_areas(model, mesh, &by_curve, &mut report)?;
     check_topology(model, mesh, &directed, &mut report)?;
     Ok(report)
+}
+
+/// The cheap checks every run makes (module documentation): each triangle has positive
+/// area (counter-clockwise) in the output coordinates, and each line element is a side of a
+/// triangle. Linear in the triangles, with a table of the line elements only.
+pub fn quick_check(mesh: &Mesh) -> Result<(), String> {
+    let node = |v: u32| mesh.nodes[v as usize];
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        let [a, b, c] = t.map(node);
+        let a2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+        if !(a2 > 0.0) {
+            return Err(format!(
+                "triangle {i} {t:?} at {a:?}, {b:?}, {c:?} has no positive area (2A = {a2:e})"
+            ));
+        }
+    }
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    let mut found: HashMap<(u32, u32), bool> = mesh
+        .lines
+        .iter()
+        .map(|l| (key(l[0], l[1]), false))
+        .collect();
+    if !found.is_empty() {
+        for t in &mesh.triangles {
+            for k in 0..3 {
+                if let Some(f) = found.get_mut(&key(t[k], t[(k + 1) % 3])) {
+                    *f = true;
+                }
+            }
+        }
+    }
+    if let Some(l) = mesh.lines.iter().find(|l| !found[&key(l[0], l[1])]) {
+        return Err(format!("line element {l:?} is not a side of any triangle"));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -146,3 +146,28 @@ fn topology_sees_a_face_in_two_pieces() {
         "disconnected pieces",
     );
 }
+
+#[test]
+fn quick_check_sees_a_flat_triangle_and_a_lost_line_element() {
+    let (_, mesh) = plate(true);
+    quick_check(&mesh).unwrap();
+    // a triangle squashed onto one of its sides
+    let mut flat = mesh.clone();
+    let t = flat.triangles[0];
+    flat.nodes[t[2] as usize] = flat.nodes[t[0] as usize];
+    fails(quick_check(&flat), "has no positive area");
+    // a line element joining two nodes no triangle joins
+    let mut lost = mesh.clone();
+    let a = lost.triangles[0][0];
+    let far = (0..lost.nodes.len() as u32)
+        .find(|&v| {
+            !lost
+                .triangles
+                .iter()
+                .any(|t| t.contains(&a) && t.contains(&v))
+        })
+        .unwrap();
+    lost.lines.push([a, far]);
+    lost.line_curve.push(lost.line_curve[0]);
+    fails(quick_check(&lost), "not a side of any triangle");
+}
