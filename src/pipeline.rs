@@ -280,12 +280,32 @@ pub fn prepare(
     let t0 = Instant::now();
     let (mut model, mut report, mut attr_warnings) = heal_and_size(&drawing, opts, &opts.heal)?;
     // cracks narrower than the merge distance: closed into shared edges on request (thesis
-    // §3.7), else named when they are narrower than the healing gap tolerance too
-    if let Some(c) =
-        crate::quadtree::cracks::crack_width(&model, &opts.mesh.partition, opts.mesh.exterior)
-    {
+    // §3.7), else named when they are narrower than the healing gap tolerance too (which
+    // also bounds the search)
+    let widest = if opts.close_cracks {
+        f64::INFINITY
+    } else {
+        report.gap_tolerance
+    };
+    if let Some(c) = crate::quadtree::cracks::crack_width(
+        &model,
+        &opts.mesh.partition,
+        opts.mesh.exterior,
+        widest,
+    ) {
         let need = c.width * (1.0 + 1e-6) + f64::EPSILON * model.bbox().diagonal();
-        if opts.close_cracks && need <= c.limit {
+        let partial = if c.complete {
+            ""
+        } else {
+            " (the search for cracks stopped at its budget: there may be more)"
+        };
+        if c.pairs == 0 {
+            report.warnings.push(
+                "the search for cracks between faces stopped at its budget before finding one: \
+                 there may be some"
+                    .to_string(),
+            );
+        } else if opts.close_cracks && need <= c.limit {
             let heal_opts = HealOptions {
                 tolerance: Some(report.tolerance.max(need)),
                 gap: Some(report.gap_tolerance.max(need)),
@@ -296,20 +316,20 @@ pub fn prepare(
             report.warnings.push(format!(
                 "closed {} crack(s) up to {:.3e} wide between faces, closer than the merge \
                  distance (m_t x cell side) of their edges (thesis 3.7): snap tolerance raised \
-                 from {before:.3e} to {need:.3e}",
+                 from {before:.3e} to {need:.3e}{partial}",
                 c.pairs, c.width
             ));
         } else if opts.close_cracks {
             report.warnings.push(format!(
                 "kept {} crack(s) up to {:.3e} wide between faces: closing them needs a snap \
-                 tolerance above the merge distance of the finest edge ({:.3e})",
+                 tolerance above the merge distance of the finest edge ({:.3e}){partial}",
                 c.pairs, c.width, c.limit
             ));
-        } else if c.width <= report.gap_tolerance {
+        } else {
             report.warnings.push(format!(
                 "{} pair(s) of edges of different faces are only {:.3e} apart, closer than the \
                  merge distance of their cells: a crack the mesh keeps (--close-cracks makes \
-                 the faces share an edge there, thesis 3.7)",
+                 the faces share an edge there, thesis 3.7){partial}",
                 c.pairs, c.width
             ));
         }
@@ -479,14 +499,13 @@ pub fn apply_auto_sizes(model: &mut Model) {
         let mut d = Mcp::Length(0.5 * feature)
             .depth(root, AUTO_MAX_DEPTH)
             .max(AUTO_FACE_DEPTH);
-        let bends = crate::sizing::bend_samples(model, i, root);
         if let Curve::Arc(a) = &model.curves[e.curve.0 as usize] {
             d = d.max(Mcp::Length(a.radius * turn).depth(root, AUTO_MAX_DEPTH));
         } else {
             // where the curve bends more than its depth resolves, a refinement point; one
             // per cell of the depth it asks for
             let mut last: Option<(P2, u8)> = None;
-            for (p, r) in bends {
+            for (p, r) in crate::sizing::bend_samples(model, i, root) {
                 let dr = Mcp::Length(r * turn).depth(root, AUTO_MAX_DEPTH);
                 if dr <= d {
                     continue;

@@ -13,9 +13,9 @@ use serde::{Deserialize, Serialize};
 pub fn quality(a: P2, b: P2, c: P2) -> f64 {
     // scaled to unit size first: the products of coordinates beyond 1e154 would overflow
     let k = unit_scale(b - a, c - a);
-    let (u, v, w) = ((b - a) * k, (c - b) * k, (a - c) * k);
-    let area = 0.5 * u.cross(w * -1.0);
-    let h = u.dot(u) + v.dot(v) + w.dot(w);
+    let (ab, bc, ac) = ((b - a) * k, (c - b) * k, (c - a) * k);
+    let area = 0.5 * ab.cross(ac);
+    let h = ab.dot(ab) + bc.dot(bc) + ac.dot(ac);
     if h == 0.0 {
         return 0.0;
     }

@@ -30,7 +30,7 @@ use crate::quadtree::FastMap;
 use qdconvert_geom::{dist2_to_segment as point_seg2, P2};
 
 /// Squared distance between segments `ab` and `cd` (0 when they cross).
-fn seg_seg2(a: P2, b: P2, c: P2, d: P2) -> f64 {
+pub(crate) fn seg_seg2(a: P2, b: P2, c: P2, d: P2) -> f64 {
     let cross = |o: P2, p: P2, q: P2| (p - o).cross(q - o);
     let (d1, d2, d3, d4) = (
         cross(a, b, c),
@@ -61,16 +61,13 @@ pub const CURVE_CELL_TURN: f64 = std::f64::consts::PI / 8.0;
 
 /// Points of edge `e` of `model` with the local radius of curvature there (module
 /// documentation): the points of its flattening within `1e-4 × size` (the model's size)
-/// where it turns, corners left out. An arc gives its radius at its midpoint; a line
-/// nothing.
+/// where it turns, corners left out; nothing for a line.
 pub fn bend_samples(model: &Model, e: usize, size: f64) -> Vec<(P2, f64)> {
     let corner = crate::heal::chains::CHAIN_TURN_DEG.to_radians();
     let ed = &model.edges[e];
     let c = &model.curves[ed.curve.0 as usize];
-    match c {
-        qdconvert_geom::Curve::Line(_) => return Vec::new(),
-        qdconvert_geom::Curve::Arc(a) => return vec![(c.eval(0.5 * (ed.t0 + ed.t1)), a.radius)],
-        _ => {}
+    if let qdconvert_geom::Curve::Line(_) = c {
+        return Vec::new();
     }
     let pts = c.flatten(ed.t0, ed.t1, size * 1e-4);
     let mut out = Vec::new();

@@ -7,6 +7,10 @@
 //! file — never a partial one. For multi-file outputs (`.pvtu` pieces, a glTF sidecar
 //! buffer) each file is atomic on its own and the main file is renamed last, so a reader
 //! never sees the main file refer to a missing or partial piece.
+//!
+//! New files get 0666 less the umask, a replaced file keeps its permissions. A temporary
+//! file a killed process left behind is removed the next time a process writes into its
+//! directory (once per directory and process, when it is older than a minute).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -18,20 +22,40 @@ use crate::error::ExportError;
 const BUFFER_BYTES: usize = 1 << 20;
 
 /// Temporary files older than this, left by a run that was killed while writing, are
-/// removed when the same output is written again.
+/// removed when the next run writes into their directory.
 const STALE_SECS: u64 = 60;
 
-/// Removes `dir/<prefix>*.tmp` files not modified for [`STALE_SECS`]: the temporary files
-/// of a run killed while writing this output (a run writing it now keeps its file fresh).
-fn remove_stale(dir: &Path, prefix: &std::ffi::OsStr) {
+/// Removes, once per directory and process, the temporary files of this module's naming
+/// (`.<name>.<6 random characters>.tmp`) not modified for [`STALE_SECS`]: those of a run
+/// killed while writing (a run writing now keeps its file fresh). Once per directory, so
+/// that a batch writing many files into one directory reads it once, not once per file.
+fn remove_stale(dir: &Path) {
+    type Swept = std::sync::Mutex<std::collections::HashSet<PathBuf>>;
+    static SWEPT: std::sync::OnceLock<Swept> = std::sync::OnceLock::new();
+    let first = SWEPT
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(dir.to_path_buf());
+    if !first {
+        return;
+    }
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
-    let prefix = prefix.to_string_lossy();
     for e in entries.flatten() {
         let name = e.file_name();
         let name = name.to_string_lossy();
-        if !(name.starts_with(&*prefix) && name.ends_with(".tmp")) {
+        let ours = name
+            .strip_prefix('.')
+            .and_then(|n| n.strip_suffix(".tmp"))
+            .and_then(|n| n.rsplit_once('.'))
+            .is_some_and(|(base, rand)| {
+                !base.is_empty()
+                    && rand.len() == 6
+                    && rand.bytes().all(|b| b.is_ascii_alphanumeric())
+            });
+        if !ours {
             continue;
         }
         let old = e
@@ -88,7 +112,7 @@ impl FileSet {
         let mut prefix = std::ffi::OsString::from(".");
         prefix.push(name);
         prefix.push(".");
-        remove_stale(&dir, &prefix);
+        remove_stale(&dir);
         let mut b = tempfile::Builder::new();
         b.prefix(&prefix).suffix(".tmp");
         // created like any new file, so the umask applies (tempfile's default is 0600)
@@ -98,6 +122,12 @@ impl FileSet {
             b.permissions(std::fs::Permissions::from_mode(0o666));
         }
         let mut tmp = b.tempfile_in(&dir).map_err(|e| ExportError::io(path, e))?;
+        // a file replaced keeps its permissions
+        if let Ok(meta) = std::fs::metadata(path) {
+            tmp.as_file()
+                .set_permissions(meta.permissions())
+                .map_err(|e| ExportError::io(path, e))?;
+        }
         {
             let mut w = BufWriter::with_capacity(BUFFER_BYTES, tmp.as_file_mut());
             fill(&mut w).map_err(|e| match e {
@@ -138,5 +168,46 @@ impl FileSet {
             }
         }
         Ok(done)
+    }
+}
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    #[test]
+    fn a_replaced_file_keeps_its_permissions_and_stale_temporaries_go() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("m.vtu");
+        // written by an earlier process: this one has not swept the directory yet
+        std::fs::write(&out, b"one").unwrap();
+        std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o600)).unwrap();
+        // a temporary file of a killed run, two minutes old, and a fresh one
+        let stale = d.path().join(".m.vtu.Ab12Cd.tmp");
+        let fresh = d.path().join(".m.vtu.Xy34Zw.tmp");
+        let mine = d.path().join(".notes.tmp");
+        for p in [&stale, &fresh, &mine] {
+            std::fs::write(p, b"partial").unwrap();
+        }
+        let old = std::time::SystemTime::now() - std::time::Duration::from_secs(120);
+        for p in [&stale, &mine] {
+            File::options()
+                .write(true)
+                .open(p)
+                .unwrap()
+                .set_modified(old)
+                .unwrap();
+        }
+        write_atomic(&out, b"two").unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), b"two");
+        let mode = std::fs::metadata(&out).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o600);
+        assert!(
+            !stale.exists(),
+            "the killed run's temporary file is removed"
+        );
+        assert!(fresh.exists(), "a temporary file being written now stays");
+        assert!(mine.exists(), "a file of another naming stays");
     }
 }

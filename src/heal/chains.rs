@@ -142,13 +142,13 @@ pub(crate) fn join_smooth_chains(
     // walk the chains in edge order
     let mut seen = vec![false; ne];
     let mut chains: Vec<Chain> = Vec::new();
-    let other = |e: usize, at_end: bool| -> (usize, bool) {
-        // the vertex at the far end of `e` when entered at `at_end`
+    // the vertex at the far end of `e` when entered at its end (`at_end`) or start
+    let other = |e: usize, at_end: bool| -> usize {
         let ed = &model.edges[e];
         if at_end {
-            (ed.start.0 as usize, false)
+            ed.start.0 as usize
         } else {
-            (ed.end.0 as usize, true)
+            ed.end.0 as usize
         }
     };
     for e0 in 0..ne {
@@ -176,7 +176,7 @@ pub(crate) fn join_smooth_chains(
             seen[e] = true;
             // entering e at its end means running it backward
             fwd.push((e, !at_end));
-            v = other(e, at_end).0;
+            v = other(e, at_end);
         }
         let mut back: Vec<(usize, bool)> = Vec::new();
         if !closed {
@@ -192,7 +192,7 @@ pub(crate) fn join_smooth_chains(
                 // walking backward: entering e at its start means it runs against the walk
                 back.push((e, at_end));
                 last = e;
-                v = other(e, at_end).0;
+                v = other(e, at_end);
             }
         }
         back.reverse();

@@ -17,9 +17,11 @@
 
 use super::frame::root_frame;
 use super::inherit::{merge_tolerances, Effective};
+use super::FastMap;
 use super::PartitionOptions;
 use crate::model::{Model, Side};
-use qdconvert_geom::{dist2_to_segment, P2};
+use crate::sizing::seg_seg2;
+use qdconvert_geom::P2;
 use std::collections::BTreeMap;
 
 /// What [`crack_width`] found.
@@ -32,19 +34,27 @@ pub struct Cracks {
     /// The smallest merge distance `m_t × side` over the model's edges: the largest snap
     /// tolerance that erases nothing a cell resolves.
     pub limit: f64,
+    /// False when the search stopped at its budget of [`MAX_PAIR_TESTS`] pieces or pairs:
+    /// there may be more cracks.
+    pub complete: bool,
 }
 
-/// Squared distance between segments `ab` and `cd` (they do not cross: the model is valid).
-fn seg2(a: P2, b: P2, c: P2, d: P2) -> f64 {
-    dist2_to_segment(a, c, d)
-        .min(dist2_to_segment(b, c, d))
-        .min(dist2_to_segment(c, a, b))
-        .min(dist2_to_segment(d, a, b))
-}
+/// Most pairs of pieces the search compares.
+pub const MAX_PAIR_TESTS: usize = 50_000_000;
 
-/// The cracks of `model` under the partition options `opts` (module documentation), or
-/// `None` when there are none.
-pub fn crack_width(model: &Model, opts: &PartitionOptions, exterior: bool) -> Option<Cracks> {
+/// The cracks of `model` under the partition options `opts` (module documentation) no
+/// wider than `max_width`, or `None` when a complete search found none.
+///
+/// The boundary edges are flattened and cut into pieces at most `reach` long (the largest
+/// merge distance, or `max_width` when smaller), bucketed by midpoint in a grid of cell
+/// `reach`; a piece is compared with the pieces before it in the 5 × 5 cells around its
+/// own, which hold every piece within `reach` of it.
+pub fn crack_width(
+    model: &Model,
+    opts: &PartitionOptions,
+    exterior: bool,
+    max_width: f64,
+) -> Option<Cracks> {
     let frame = root_frame(&model.bbox(), opts.margin);
     let eff = Effective::of(model, opts, frame.side, exterior);
     let (mt, _) = merge_tolerances(model, &opts.merge);
@@ -62,44 +72,49 @@ pub fn crack_width(model: &Model, opts: &PartitionOptions, exterior: bool) -> Op
         .enumerate()
         .filter(|&(e, _)| face_of(e).is_some())
         .map(|(_, &d)| d)
-        .fold(0.0f64, f64::max);
+        .fold(0.0f64, f64::max)
+        .min(max_width);
     if !(reach > 0.0 && reach.is_finite()) {
         return None;
     }
     let tol = frame.side * 1e-4;
-    let mut segs: Vec<(u32, P2, P2)> = Vec::new();
-    for (e, ed) in model.edges.iter().enumerate() {
+    let mut pieces: Vec<(u32, P2, P2)> = Vec::new();
+    let mut complete = true;
+    'edges: for (e, ed) in model.edges.iter().enumerate() {
         if face_of(e).is_none() || dm[e] <= 0.0 {
             continue;
         }
         let pts = model.curves[ed.curve.0 as usize].flatten(ed.t0, ed.t1, tol);
-        segs.extend(pts.windows(2).map(|w| (e as u32, w[0].1, w[1].1)));
+        for w in pts.windows(2) {
+            let (a, b) = (w[0].1, w[1].1);
+            let n = (a.dist(b) / reach).ceil().clamp(1.0, MAX_PAIR_TESTS as f64) as usize;
+            for k in 0..n {
+                let (s, t) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
+                pieces.push((e as u32, a.lerp(b, s), a.lerp(b, t)));
+            }
+            if pieces.len() > MAX_PAIR_TESTS {
+                complete = false;
+                break 'edges;
+            }
+        }
     }
-    // a grid of cell `reach`: a segment is entered in every cell its box (grown by
-    // `reach`) covers, and compared with the segments entered before it there
     let cell = |p: P2| {
         (
             ((p.x - frame.origin.x) / reach).floor() as i64,
             ((p.y - frame.origin.y) / reach).floor() as i64,
         )
     };
-    let mut grid: BTreeMap<(i64, i64), Vec<u32>> = BTreeMap::new();
+    let mut grid: FastMap<(i64, i64), Vec<u32>> = FastMap::default();
     let mut best: BTreeMap<(u32, u32), f64> = BTreeMap::new();
-    let budget = 50_000_000usize;
-    let mut work = 0usize;
-    for (i, &(e, a, b)) in segs.iter().enumerate() {
-        let lo = cell(P2::new(a.x.min(b.x) - reach, a.y.min(b.y) - reach));
-        let hi = cell(P2::new(a.x.max(b.x) + reach, a.y.max(b.y) + reach));
-        if (hi.0 - lo.0 + 1).saturating_mul(hi.1 - lo.1 + 1) > 4096 {
-            continue; // a segment much longer than the reach: its neighbours find it
-        }
+    let mut tests = 0usize;
+    'pieces: for (i, &(e, a, b)) in pieces.iter().enumerate() {
         let (ve, fe) = (&model.edges[e as usize], face_of(e as usize));
-        for gx in lo.0..=hi.0 {
-            for gy in lo.1..=hi.1 {
-                let list = grid.entry((gx, gy)).or_default();
-                for &j in list.iter() {
-                    work += 1;
-                    let (f, c, d) = segs[j as usize];
+        let (gx, gy) = cell(a.lerp(b, 0.5));
+        for x in gx - 2..=gx + 2 {
+            for y in gy - 2..=gy + 2 {
+                for &j in grid.get(&(x, y)).map_or(&[][..], |v| v.as_slice()) {
+                    tests += 1;
+                    let (f, c, d) = pieces[j as usize];
                     let vf = &model.edges[f as usize];
                     if f == e
                         || face_of(f as usize) == fe
@@ -110,28 +125,30 @@ pub fn crack_width(model: &Model, opts: &PartitionOptions, exterior: bool) -> Op
                     {
                         continue;
                     }
-                    let d2 = seg2(a, b, c, d);
-                    let m = dm[e as usize].min(dm[f as usize]);
+                    let d2 = seg_seg2(a, b, c, d);
+                    let m = dm[e as usize].min(dm[f as usize]).min(max_width);
                     if d2 <= m * m {
                         let k = (e.min(f), e.max(f));
                         let g = d2.sqrt();
                         best.entry(k).and_modify(|x| *x = x.min(g)).or_insert(g);
                     }
                 }
-                list.push(i as u32);
             }
         }
-        if work > budget {
-            return None;
+        grid.entry((gx, gy)).or_default().push(i as u32);
+        if tests > MAX_PAIR_TESTS {
+            complete = false;
+            break 'pieces;
         }
     }
-    if best.is_empty() {
+    if best.is_empty() && complete {
         return None;
     }
     Some(Cracks {
         pairs: best.len(),
         width: best.values().copied().fold(0.0, f64::max),
         limit,
+        complete,
     })
 }
 
@@ -164,10 +181,10 @@ mod tests {
         let r = sq(&mut b, 1.001);
         b.face(r, vec![]);
         let m = b.build().unwrap();
-        let c = crack_width(&m, &opts(4), false).expect("a crack");
+        let c = crack_width(&m, &opts(4), false, f64::INFINITY).expect("a crack");
         assert!((c.width - 1e-3).abs() < 1e-12, "{c:?}");
         // finer cells: the crack is wider than their merge distance
-        assert_eq!(crack_width(&m, &opts(10), false), None);
+        assert_eq!(crack_width(&m, &opts(10), false, f64::INFINITY), None);
 
         // a U of one face whose arms are 1e-3 apart: a slot, not a crack
         let mut b = ModelBuilder::new();
@@ -183,6 +200,6 @@ mod tests {
         ]);
         b.face(u, vec![]);
         let m = b.build().unwrap();
-        assert_eq!(crack_width(&m, &opts(4), false), None);
+        assert_eq!(crack_width(&m, &opts(4), false, f64::INFINITY), None);
     }
 }

@@ -237,22 +237,20 @@ impl Tree {
         let first = self.sorted_candidates(mode);
         self.merge_report.candidates = first.len();
         let mut refused = self.merge_lattice(first, mode, &mut qc);
+        let mut collapse_refused = 0;
         if mode == MergeMode::Warp {
-            let (collapsed, r0) = (self.merge_report.collapsed, self.merge_report.refused);
-            self.collapse_short_pieces(&mut qc);
-            let collapse_refused = self.merge_report.refused - r0;
+            let collapsed = self.merge_report.collapsed;
+            collapse_refused = self.collapse_short_pieces(&mut qc);
             if self.merge_report.collapsed > collapsed && !refused.is_empty() {
                 // a collapse can be what a refused lattice merge was waiting for: the
                 // crossing beside a vertex went into it, so the lattice node may now follow;
-                // each refused merge and collapse is tried once more, and counted once
-                let (tried, r1) = (refused.len(), self.merge_report.refused);
+                // refused merges and collapses are tried once more, and counted once
                 refused = self.merge_lattice(refused, mode, &mut qc);
-                self.merge_report.refused = r1 - tried + refused.len();
-                let r2 = self.merge_report.refused;
-                self.collapse_short_pieces(&mut qc);
-                let again = self.merge_report.refused - r2;
-                self.merge_report.refused = r2 - collapse_refused + again;
+                collapse_refused = self.collapse_short_pieces(&mut qc);
             }
+        }
+        self.merge_report.refused += refused.len() + collapse_refused;
+        if mode == MergeMode::Warp {
             self.vertices_onto_sides(&mut qc);
         }
     }
@@ -350,7 +348,6 @@ impl Tree {
                 for (c, content) in saved {
                     self.cells[c as usize].content = content;
                 }
-                self.merge_report.refused += 1;
                 refused.push(cd);
             }
         }
@@ -539,8 +536,10 @@ impl Tree {
     /// Warp mode, after the lattice nodes have moved: a crossing whose piece to the next
     /// node of its edge (a model vertex, a warped-to node or another crossing) is shorter
     /// than `m_t` of the finest cell side at it merges into that node (module doc,
-    /// "Short pieces"). Its place on its grid line is taken by that node.
-    fn collapse_short_pieces(&mut self, qc: &mut QualityCache) {
+    /// "Short pieces"). Its place on its grid line is taken by that node. Returns the collapses
+    /// refused.
+    fn collapse_short_pieces(&mut self, qc: &mut QualityCache) -> usize {
+        let mut refused = 0;
         let mut cands: Vec<(f64, u32, u32, u32)> = Vec::new(); // (r, p, q, edge)
         for &c in &self.leaves() {
             let Some(ct) = &self.cells[c as usize].content else {
@@ -667,9 +666,10 @@ impl Tree {
                         self.slot_nodes.remove(&q);
                     }
                 }
-                self.merge_report.refused += 1;
+                refused += 1;
             }
         }
+        refused
     }
 
     /// Replaces node `p` by `q` in the pieces of leaf `l`, dropping the piece between

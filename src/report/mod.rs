@@ -55,10 +55,7 @@ mod png;
 mod scene;
 mod svg;
 
-use std::fs::{File, OpenOptions};
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use qdconvert_exporters::Mesh;
 
@@ -214,57 +211,15 @@ pub fn write_report(input: &ReportInput<'_>, path: &Path) -> Result<Vec<PathBuf>
     Ok(vec![path.to_path_buf()])
 }
 
-/// Writes `bytes` to a temporary file beside `path`, syncs it and renames it over `path`.
-/// The temporary file is created like any new file (so the umask applies); when `path`
-/// exists already, its permissions carry over. On failure the temporary file is removed.
+/// Writes `bytes` to `path` with the exporters' atomic writer (a temporary file beside it,
+/// synced and renamed over it; new files get the umask's permissions, a replaced file keeps
+/// its own).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let io = |source: std::io::Error| ReportError::Io {
+    qdconvert_exporters::write_atomic(path, bytes).map_err(|e| ReportError::Io {
         path: path.to_path_buf(),
-        source,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path.file_name().ok_or_else(|| {
-        io(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "the path has no file name",
-        ))
-    })?;
-    let (tmp_path, mut file) = loop {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let mut tmp_name = std::ffi::OsString::from(".");
-        tmp_name.push(name);
-        tmp_name.push(format!(".{}.{n}.tmp", std::process::id()));
-        let tmp_path = dir.join(tmp_name);
-        match OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp_path)
-        {
-            Ok(f) => break (tmp_path, f),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < u64::MAX => continue,
-            Err(e) => return Err(io(e)),
-        }
-    };
-    let result = (|| {
-        file.write_all(bytes)?;
-        if let Ok(meta) = std::fs::metadata(path) {
-            file.set_permissions(meta.permissions())?;
-        }
-        file.sync_all()?;
-        drop(file);
-        std::fs::rename(&tmp_path, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp_path);
-        return Err(io(e));
-    }
-    // Make the rename durable where the platform lets a directory be opened.
-    if let Ok(d) = File::open(&dir) {
-        d.sync_all().map_err(io)?;
-    }
-    Ok(())
+        source: match e {
+            qdconvert_exporters::ExportError::Io { source, .. } => source,
+            other => std::io::Error::other(other.to_string()),
+        },
+    })
 }

@@ -828,8 +828,14 @@ impl<'a> Converter<'a> {
 
     fn insert(&mut self, sc: &Scope, ins: &Insert) -> Result<Step, ImportError> {
         let name = &ins.block_name;
-        let whole = (ins.row_count.max(1) as usize)
-            .saturating_mul(ins.column_count.max(1) as usize)
+        let (rows, cols) = (
+            ins.row_count.max(1) as usize,
+            ins.column_count.max(1) as usize,
+        );
+        // the whole expansion, nested INSERTs and copies of empty blocks counted, refused
+        // before one copy is made
+        let whole = rows
+            .saturating_mul(cols)
             .saturating_mul(self.expansion(name, sc.stack.len()).saturating_add(1));
         if self.visited.saturating_add(whole) > MAX_VISITED {
             return Err(ImportError::invalid(
@@ -903,20 +909,6 @@ impl<'a> Converter<'a> {
             .iter()
             .filter_map(|h| self.doc.get_entity(*h))
             .collect();
-        let (rows, cols) = (
-            ins.row_count.max(1) as usize,
-            ins.column_count.max(1) as usize,
-        );
-        let copies = rows
-            .saturating_mul(cols)
-            .saturating_mul(members.len().saturating_add(1));
-        if self.visited.saturating_add(copies) > MAX_VISITED {
-            return Err(ImportError::invalid(
-                self.path,
-                Some(format!("INSERT #{:X}", ins.common.handle.value())),
-                format!("{rows} x {cols} copies of block '{name}' ({} entities) exceed the limit of {MAX_VISITED} entities", members.len()),
-            ));
-        }
         // The INSERT's own layer and colour, inherited by layer-0 and BYBLOCK members.
         let own_meta = self.meta("INSERT", &ins.common, sc);
         let mut stack = sc.stack.clone();

@@ -57,21 +57,41 @@ fn entity_expansion(text: &str) -> Option<usize> {
     if decls.is_empty() {
         return None;
     }
+    // references per entity in a text, in one pass over it
+    let index: std::collections::HashMap<&str, usize> = decls
+        .iter()
+        .enumerate()
+        .map(|(i, (n, _))| (*n, i))
+        .collect();
+    let refs = |hay: &str| {
+        let mut count = vec![0usize; decls.len()];
+        let mut rest = hay;
+        while let Some(k) = rest.find('&') {
+            rest = &rest[k + 1..];
+            let near = &rest.as_bytes()[..rest.len().min(257)];
+            if let Some(end) = near.iter().position(|&b| b == b';') {
+                if let Some(&i) = index.get(&rest[..end]) {
+                    count[i] += 1;
+                }
+            }
+        }
+        count
+    };
     // expanded length of each entity, nested references resolved in declaration order
     // (a reference to a later or unknown entity counts its literal text)
-    let refs = |hay: &str, name: &str| hay.matches(&format!("&{name};")).count();
     let mut len: Vec<usize> = Vec::with_capacity(decls.len());
     for (i, (_, v)) in decls.iter().enumerate() {
+        let inner = refs(v);
         let mut n = v.len();
-        for (j, (name, _)) in decls.iter().enumerate().take(i) {
-            n = n.saturating_add(refs(v, name).saturating_mul(len[j]));
+        for (j, &r) in inner.iter().enumerate().take(i) {
+            n = n.saturating_add(r.saturating_mul(len[j]));
         }
         len.push(n);
     }
-    let mut total = 0usize;
-    for (j, (name, _)) in decls.iter().enumerate() {
-        total = total.saturating_add(refs(text, name).saturating_mul(len[j]));
-    }
+    let total = refs(text)
+        .iter()
+        .zip(&len)
+        .fold(0usize, |t, (&r, &l)| t.saturating_add(r.saturating_mul(l)));
     Some(total)
 }
 /// Element renderings (counting every `<use>` instance) before the file is refused.
