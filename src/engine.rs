@@ -81,7 +81,10 @@ pub struct Timings {
     /// Successive triangulation of the boundary leaves with their quality refinement (the
     /// uniform blocks' templates are emitted during classification).
     pub triangulate: f64,
-    /// Clean-up by edge collapse ([`MeshOptions::cleanup`]); 0 when off.
+    /// Local repair of the triangles left below the angle bound ([`crate::repair`]).
+    #[serde(default)]
+    pub repair: f64,
+    /// Clean-up by edge collapse ([`MeshOptions::cleanup`]) and the checks; 0 when off.
     pub cleanup: f64,
     /// Numbering, emission of every triangle, classification and assembly of the output
     /// mesh.
@@ -107,6 +110,9 @@ pub struct MeshStats {
     pub merge: crate::quadtree::MergeReport,
     /// What the quality refinement of the leaves did.
     pub refine: crate::triangulate::RefineReport,
+    /// What the local repair of the finished mesh did.
+    #[serde(default)]
+    pub repair: crate::repair::RepairReport,
     /// The quality certificate of the leaves (Condition 2.1.1, q_t of eq. 2.4).
     pub certificate: crate::certify::Certificate,
     /// Area and distance between the mesh boundary and the exact curves (eq. 3.2).
@@ -201,6 +207,12 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     let prepared = prepare(model, &tree, meshes, &copts);
     let t2 = Instant::now();
     let mut mesh = assemble(model, &tree, prepared, &copts);
+    let t_rep = Instant::now();
+    let repair = if opts.refine.repair {
+        crate::repair::repair(model, &tags, &mut mesh, opts.refine.min_angle)
+    } else {
+        crate::repair::RepairReport::default()
+    };
     let t3 = Instant::now();
     if let Some(q_t) = opts.cleanup {
         crate::cleanup::collapse_slivers(&mut mesh, q_t);
@@ -241,14 +253,16 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
         quality,
         merge: tree.merge_report.clone(),
         refine,
+        repair,
         certificate,
         geometric_error,
         second_order,
         timings: Timings {
             partition: (t1 - t0).as_secs_f64(),
             triangulate: (t2 - t1).as_secs_f64(),
+            repair: (t3 - t_rep).as_secs_f64(),
             cleanup: (t4 - t3).as_secs_f64(),
-            classify: (t3 - t2).as_secs_f64(),
+            classify: (t_rep - t2).as_secs_f64(),
         },
     };
     Ok(Meshed { mesh, stats })

@@ -24,6 +24,7 @@ pub mod pipeline;
 pub mod predicates;
 pub mod quadtree;
 pub mod quality;
+pub mod repair;
 pub mod report;
 pub mod sizing;
 pub mod triangulate;

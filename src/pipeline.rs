@@ -128,7 +128,9 @@ pub struct PhaseTimes {
     pub partition: f64,
     /// Successive triangulation.
     pub triangulate: f64,
-    /// Clean-up by edge collapse (`--cleanup`; 0 when off).
+    /// Local repair of the triangles left below the angle bound.
+    pub repair: f64,
+    /// Clean-up by edge collapse (`--cleanup`; 0 when off) and the mesh checks.
     pub cleanup: f64,
     /// Classification into the output mesh.
     pub classify: f64,
@@ -184,6 +186,8 @@ pub struct Stats {
     pub merge: crate::quadtree::MergeReport,
     /// What the quality refinement of the leaves did.
     pub refine: crate::triangulate::RefineReport,
+    /// What the local repair of the finished mesh did.
+    pub repair: crate::repair::RepairReport,
     /// The quality certificate of the leaves.
     pub certificate: crate::certify::Certificate,
     /// Area and distance between the mesh boundary and the exact curves.
@@ -430,6 +434,7 @@ pub fn mesh_and_write(
         heal: p.times.1,
         partition: ms.timings.partition,
         triangulate: ms.timings.triangulate,
+        repair: ms.timings.repair,
         cleanup: ms.timings.cleanup,
         classify: ms.timings.classify,
         write,
@@ -449,6 +454,7 @@ pub fn mesh_and_write(
         quality: ms.quality.clone(),
         merge: ms.merge.clone(),
         refine: ms.refine.clone(),
+        repair: ms.repair.clone(),
         certificate: ms.certificate.clone(),
         geometric_error: ms.geometric_error.clone(),
         second_order: ms.second_order.clone(),

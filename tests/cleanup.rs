@@ -29,7 +29,10 @@ fn merged_corpus_meshes_stay_valid_and_get_better() {
         "svg/ezdxf_gear.svg",
         "dxf/fabconvert_test2-F_Cu.dxf",
     ] {
+        // the clean-up is for meshes with slivers: without the local repair, which would
+        // leave it nothing to do
         let mut opts = ConvertOptions::default();
+        opts.mesh.refine.repair = false;
         let (d, t) = pipeline::import(&root.join(rel), &opts).unwrap();
         let p = pipeline::prepare(d, &opts, t).unwrap();
         let plain = pipeline::mesh_and_write(&p, None, &opts).unwrap().mesh;

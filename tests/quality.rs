@@ -331,3 +331,71 @@ fn warp_merging_keeps_the_boundary_on_the_curves() {
     }
     assert!(on_curve > 100);
 }
+
+/// The 20 × 20 holes plate of the benchmarks: many curves crossing cell sides at shallow
+/// angles, which the cells cannot fix on their own.
+fn holes_plate() -> Model {
+    let mut b = ModelBuilder::new();
+    let outer = square(&mut b, 0.0, 0.0, 21.0);
+    let mut holes = Vec::new();
+    for i in 0..20 {
+        for j in 0..20 {
+            holes.push(b.circle(P2::new(1.5 + i as f64, 1.5 + j as f64), 0.3));
+        }
+    }
+    b.face(outer, holes);
+    b.build().unwrap()
+}
+
+/// The local repair (`crate::repair`) remeshes small patches across cell sides around the
+/// triangles the cells leave below the bound: on the holes plate every triangle ends at
+/// least 15° (the floor where Triangle keeps 25°) and at most 1 % below 20°, where
+/// the cells alone leave slivers; every node on a hole's curve stays on its circle, and
+/// the line elements stay chains (the checker).
+#[test]
+fn repair_lifts_the_holes_plate_to_the_bound() {
+    let m = holes_plate();
+    let no_repair = RefineOptions {
+        repair: false,
+        ..RefineOptions::default()
+    };
+    let cells = run(&m, &opts(8, MergeOptions::default(), no_repair));
+    let r = run(
+        &m,
+        &opts(8, MergeOptions::default(), RefineOptions::default()),
+    );
+    let worst = |r: &Meshed| angles(r).into_iter().fold(f64::INFINITY, f64::min);
+    let share = |r: &Meshed| {
+        angles(r).iter().filter(|&&a| a < 20.0).count() as f64 / r.mesh.triangles.len() as f64
+    };
+    eprintln!(
+        "cells alone: {:.2}° min, {:.3} % below 20°; repaired: {:.2}° min, {:.3} % below 20°, {:?}",
+        worst(&cells),
+        100.0 * share(&cells),
+        worst(&r),
+        100.0 * share(&r),
+        r.stats.repair
+    );
+    assert!(worst(&cells) < 10.0, "the case needs the repair");
+    assert!(worst(&r) >= 15.0, "minimum angle {}", worst(&r));
+    assert!(share(&r) <= 0.01);
+    assert!(r.stats.repair.patches > 0);
+    assert_eq!(
+        r.stats.repair.below_after,
+        angles(&r).iter().filter(|&&a| a < 20.0).count()
+    );
+    for (i, e) in r.mesh.node_entity.iter().enumerate() {
+        let p = r.mesh.nodes[i];
+        if e.dim != 1 || p[0] == 0.0 || p[0] == 21.0 || p[1] == 0.0 || p[1] == 21.0 {
+            continue;
+        }
+        let (cx, cy) = ((p[0] - 0.5).round() + 0.5, (p[1] - 0.5).round() + 0.5);
+        let d = ((p[0] - cx).hypot(p[1] - cy) - 0.3).abs();
+        assert!(d < 1e-9, "node {i} at {p:?} is {d} off its circle");
+    }
+    // the repaired mesh elevates to second order like any other
+    let mut o2 = opts(8, MergeOptions::default(), RefineOptions::default());
+    o2.second_order = true;
+    let q = mesh_model(&m, &o2).unwrap();
+    q.mesh.validate().unwrap();
+}

@@ -171,6 +171,10 @@ pub struct ModelArgs {
     /// 20].
     #[arg(long, value_name = "DEG", help_heading = "Quality")]
     pub min_angle: Option<f64>,
+    /// Keep every cell's own triangles: no local remeshing across cell sides of the
+    /// triangles still below --min-angle after the cells' refinement.
+    #[arg(long, help_heading = "Quality")]
+    pub no_repair: bool,
     /// After meshing, collapse edges of triangles whose quality Q is below Q_T (a clean-up
     /// on the finished mesh; model vertices never move) [default when given: 0.3].
     #[arg(long, value_name = "Q_T", num_args = 0..=1, default_missing_value = "0.3", help_heading = "Quality")]

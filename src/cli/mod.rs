@@ -204,6 +204,9 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
             .validate()
             .map_err(|e| usage(format!("--min-angle {a}: {e}")))?;
     }
+    if m.no_repair {
+        mesh.refine.repair = false;
+    }
     let attrs = match &m.attrs {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -827,6 +830,33 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
             if s.refine.rolled_back { ", rolled back" } else { "" }
         ),
     ));
+    let r = &s.repair;
+    t.push((
+        "local repair".to_string(),
+        format!(
+            "{} → {} triangles below {}°: {} patches remeshed ({} triangles for {}), {} Steiner points, {} curve splits, {} curve nodes dropped, {} refused, {} at input angles",
+            r.below_before,
+            r.below_after,
+            r.min_angle,
+            r.patches,
+            r.made,
+            r.removed,
+            r.steiner,
+            r.curve_splits,
+            r.dropped_curve_nodes,
+            r.refused,
+            r.input_angle
+        ),
+    ));
+    if !r.worst_left.is_empty() {
+        let places: Vec<String> = r
+            .worst_left
+            .iter()
+            .take(3)
+            .map(|w| format!("({:.6}, {:.6}) {:.2}°", w[0], w[1], w[2]))
+            .collect();
+        t.push(("smallest angles left".to_string(), places.join("; ")));
+    }
     t.push((
         "geometric error".to_string(),
         format!(
@@ -844,8 +874,8 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
     t.push((
         "times (s)".to_string(),
         format!(
-            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, clean-up {:.3}, classify {:.3}, write {:.3}",
-            tm.import, tm.heal, tm.partition, tm.triangulate, tm.cleanup, tm.classify, tm.write
+            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, classify {:.3}, repair {:.3}, clean-up and checks {:.3}, write {:.3}",
+            tm.import, tm.heal, tm.partition, tm.triangulate, tm.classify, tm.repair, tm.cleanup, tm.write
         ),
     ));
     t

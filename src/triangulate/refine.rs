@@ -62,6 +62,9 @@ pub struct RefineOptions {
     pub min_angle: f64,
     /// Rounds of side and chord splits [16].
     pub max_rounds: u32,
+    /// After the mesh is assembled, remesh small patches across cell sides around the
+    /// triangles still below the bound ([`crate::repair`]) [on].
+    pub repair: bool,
 }
 
 impl Default for RefineOptions {
@@ -69,6 +72,7 @@ impl Default for RefineOptions {
         RefineOptions {
             min_angle: 20.0,
             max_rounds: 16,
+            repair: true,
         }
     }
 }
@@ -79,6 +83,7 @@ impl RefineOptions {
         RefineOptions {
             min_angle: 0.0,
             max_rounds: 0,
+            repair: false,
         }
     }
 

@@ -1,0 +1,1163 @@
+//! Local repair of the triangles the cells could not make good: Delaunay refinement
+//! (Ruppert 1995, as in Shewchuk's Triangle) of a small patch of the finished mesh, across
+//! the cell sides.
+//!
+//! The thesis meshes every cell on its own (§2.1.2); its quality bound (eq. 2.4) holds in a
+//! leaf whose nodes merged (Condition 2.1.1), and its future work asks what to do where it
+//! does not. The per-leaf refinement ([`crate::triangulate::refine`]) fixes most of those
+//! leaves inside their own box, but an angle between a chord and a cell side (a curve
+//! crossing a side at a shallow angle, a crossing a hair from a model vertex) is an input
+//! angle for the leaf: no point inside the cell can remove it. On the finished mesh the cell
+//! sides are only edges, so what is left is repaired here, locally:
+//!
+//! 1. every triangle with an angle below [`RefineOptions::min_angle`](crate::triangulate::RefineOptions)
+//!    is a seed, worst first (ties by index, so the result is deterministic);
+//! 2. its *patch* is the triangles sharing a node with it (then with the patch, up to
+//!    [`MAX_RINGS`] rings), all of one subdomain (`--partitions` interfaces stay straight)
+//!    and none taken by an earlier patch of the round;
+//! 3. the patch keeps its outer boundary exactly (every node and edge of it, so the mesh
+//!    around stays conforming), its model vertices, and its line elements as constraints
+//!    (edges between two surfaces too); its free nodes (on a surface, inside the patch) are
+//!    dropped, and a node on a curve a hair from the next node of its curve is dropped
+//!    too (the two line elements become one, whose chord stays within
+//!    [`DROP_SAGITTA`] of its length from the dropped node);
+//! 4. the kept points and constraints are triangulated (constrained Delaunay) and refined:
+//!    the worst triangle below the bound gets its circumcentre, unless that encroaches a
+//!    constraint (lies in its diametral circle): an interior line element is then split at
+//!    its curve's parameter midpoint (so every new node on a curve lies on the exact
+//!    curve), while a triangle whose circumcentre encroaches the patch's boundary is left;
+//!    angles between two constraints are input angles and are left;
+//! 5. the new triangles replace the patch only when they are better: a smallest angle
+//!    larger than the patch's and no more triangles below the bound. Each new triangle
+//!    takes the surface and cell depth of the old triangle its centroid lies in.
+//!
+//! Rounds repeat this on what is left (at most [`MAX_ROUNDS`]). Guarantees: the mesh stays
+//! conforming and classified (the checks after it verify this), every node on a model curve
+//! lies on the curve, line elements stay chains in curve order, and no triangle count below
+//! the bound grows; it runs sequentially on the deterministic mesh, so the result is the
+//! same for any number of threads. Bounded: at most `32 + 4 n` points per patch of `n`
+//! triangles and [`MAX_ROUNDS`] rounds.
+
+use crate::classify::Tags;
+use crate::model::Model;
+use crate::quality::{min_angle, quality};
+use qdconvert_exporters::{EntityRef, Mesh};
+use qdconvert_geom::P2;
+use serde::{Deserialize, Serialize};
+use spade::{ConstrainedDelaunayTriangulation, Point2, PositionInTriangulation, Triangulation};
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+/// Rounds of patches over the whole mesh.
+pub const MAX_ROUNDS: usize = 4;
+
+/// Largest patch, in rings of triangles around the seed.
+pub const MAX_RINGS: usize = 3;
+
+/// A node on a curve is dropped (its two line elements joined) when it is closer than this
+/// share of the longer of the two to its neighbour on the curve, and the joined chord passes
+/// within [`DROP_SAGITTA`] of its length from it.
+pub const DROP_NEAR: f64 = 0.25;
+
+/// See [`DROP_NEAR`].
+pub const DROP_SAGITTA: f64 = 0.05;
+
+/// Worst places left, listed in the report.
+const WORST_LISTED: usize = 8;
+
+/// What the repair did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RepairReport {
+    /// The angle bound, degrees (0: off).
+    pub min_angle: f64,
+    /// Triangles below the bound before the repair.
+    pub below_before: usize,
+    /// Triangles below the bound after it.
+    pub below_after: usize,
+    /// Patches replaced.
+    pub patches: usize,
+    /// Patches tried and kept as they were (the new triangles were not better).
+    pub refused: usize,
+    /// Seeds left at an input angle (between two model curves or line elements).
+    pub input_angle: usize,
+    /// Triangles removed and made.
+    pub removed: usize,
+    /// Triangles made.
+    pub made: usize,
+    /// Steiner points inserted.
+    pub steiner: usize,
+    /// Line elements split on their curve.
+    pub curve_splits: usize,
+    /// Nodes on curves dropped a hair from their neighbour.
+    pub dropped_curve_nodes: usize,
+    /// Rounds run.
+    pub rounds: usize,
+    /// The worst triangles left below the bound: centroid x, y and smallest angle (degrees).
+    pub worst_left: Vec<[f64; 3]>,
+}
+
+/// Node → triangles, compressed.
+struct Incidence {
+    start: Vec<u32>,
+    tris: Vec<u32>,
+}
+
+impl Incidence {
+    fn new(mesh: &Mesh) -> Incidence {
+        let n = mesh.nodes.len();
+        let mut start = vec![0u32; n + 1];
+        for t in &mesh.triangles {
+            for &v in t {
+                start[v as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut tris = vec![0u32; start[n] as usize];
+        for (i, t) in mesh.triangles.iter().enumerate() {
+            for &v in t {
+                tris[fill[v as usize] as usize] = i as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        Incidence { start, tris }
+    }
+
+    fn of(&self, v: u32) -> &[u32] {
+        &self.tris[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+}
+
+fn pos(mesh: &Mesh, v: u32) -> P2 {
+    let p = mesh.nodes[v as usize];
+    P2::new(p[0], p[1])
+}
+
+fn n2(p: P2) -> f64 {
+    p.dot(p)
+}
+
+fn key(a: u32, b: u32) -> (u32, u32) {
+    (a.min(b), a.max(b))
+}
+
+/// The smallest angle of triangle `t` is below `theta` (cheap test: the angle opposite the
+/// shortest side, by the law of cosines).
+fn below(mesh: &Mesh, t: [u32; 3], cos_theta: f64) -> bool {
+    let [a, b, c] = t.map(|v| pos(mesh, v));
+    // scaled to about unit size: squares of lengths stay normal numbers at any scale
+    let (u, v, w) = (b - c, c - a, a - b);
+    let m = [u.x, u.y, v.x, v.y]
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    if !(m > 0.0) {
+        return true;
+    }
+    let k = 1.0 / m;
+    let (la, lb, lc) = (n2(u * k), n2(v * k), n2(w * k));
+    let (s, p, q) = if la <= lb && la <= lc {
+        (la, lb, lc)
+    } else if lb <= lc {
+        (lb, lc, la)
+    } else {
+        (lc, la, lb)
+    };
+    if !(p > 0.0 && q > 0.0) {
+        return true;
+    }
+    (p + q - s) / (2.0 * (p * q).sqrt()) > cos_theta
+}
+
+/// The curve of each curve tag, with the edge's parameter range.
+struct Curves<'a> {
+    model: &'a Model,
+    edge_of: HashMap<u32, usize>,
+}
+
+impl Curves<'_> {
+    /// The point of the curve of `tag` at the parameter midpoint of the nodes `a` (at the
+    /// edge's start when it is a model vertex) and `b` (at its end when it is one); `None`
+    /// for a tag without a model edge (the air box) or when the curve's point is not a
+    /// sensible midpoint.
+    fn midpoint(&self, tag: u32, pa: P2, a_vertex: bool, pb: P2, b_vertex: bool) -> Option<P2> {
+        let chord = pa.mid(pb);
+        let &e = self.edge_of.get(&tag)?;
+        let edge = &self.model.edges[e];
+        let curve = &self.model.curves[edge.curve.0 as usize];
+        let (lo, hi) = (edge.t0.min(edge.t1), edge.t0.max(edge.t1));
+        let ta = if a_vertex {
+            edge.t0
+        } else {
+            curve.closest(pa).0.clamp(lo, hi)
+        };
+        let tb = if b_vertex {
+            edge.t1
+        } else {
+            curve.closest(pb).0.clamp(lo, hi)
+        };
+        let m = curve.eval(0.5 * (ta + tb));
+        let len = pa.dist(pb);
+        let ok = m.x.is_finite()
+            && m.y.is_finite()
+            && m.dist(chord) < 0.5 * len
+            && m.dist(pa) > 0.1 * len
+            && m.dist(pb) > 0.1 * len;
+        ok.then_some(m)
+    }
+}
+
+/// A point of a patch: a kept node of the mesh or a new one.
+#[derive(Clone, Copy)]
+struct Pt {
+    /// Position in the model.
+    p: P2,
+    /// Position in the patch's frame ([`Frame`]), where it is triangulated.
+    q: P2,
+    /// The mesh node, `None` for a new point.
+    node: Option<u32>,
+    /// Classification of a new point.
+    entity: EntityRef,
+    /// On a model vertex (keeps the curve parameter at the edge's end).
+    vertex: bool,
+}
+
+/// The frame a patch is triangulated in: its nodes' box moved to the origin and scaled by
+/// a power of two to about unit size, so the triangulation sees the same numbers at any
+/// scale of the model (and none below what it accepts).
+struct Frame {
+    o: P2,
+    k: f64,
+}
+
+impl Frame {
+    fn of(pts: impl Iterator<Item = P2>) -> Frame {
+        let mut lo = P2::new(f64::INFINITY, f64::INFINITY);
+        let mut hi = P2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for p in pts {
+            lo = P2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = P2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        let ext = (hi.x - lo.x).max(hi.y - lo.y);
+        let k = if ext > 0.0 && ext.is_finite() {
+            2f64.powi(-(ext.log2().floor() as i32))
+        } else {
+            1.0
+        };
+        Frame { o: lo, k }
+    }
+
+    fn to(&self, p: P2) -> P2 {
+        (p - self.o) * self.k
+    }
+
+    fn from(&self, q: P2) -> P2 {
+        self.o + q * (1.0 / self.k)
+    }
+}
+
+/// A constraint segment of a patch.
+#[derive(Clone, Copy)]
+struct Seg {
+    a: usize,
+    b: usize,
+    /// The line element it is (a piece of), oriented from `a` to `b` with the curve;
+    /// `None` for the patch's other outer sides and surface interfaces.
+    line: Option<usize>,
+    /// On the patch's outer boundary.
+    outer: bool,
+    /// Never split: an outer side with triangles beyond it.
+    fixed: bool,
+    /// Surface on its left (`None`: outside the patch).
+    left: Option<u32>,
+    /// Surface on its right.
+    right: Option<u32>,
+}
+
+/// A patch's replacement.
+struct Replacement {
+    /// Old triangles removed.
+    removed: Vec<u32>,
+    /// The patch's points (new ones get mesh nodes when it is applied).
+    pts: Vec<Pt>,
+    /// New triangles (patch point indices) with their surface, depth and subdomain.
+    tris: Vec<([usize; 3], u32, u8, u32)>,
+    /// Line elements changed: old line index → its nodes from start to end (patch point
+    /// indices); an empty list removes the line (joined into the one before it).
+    lines: Vec<(usize, Vec<usize>)>,
+    steiner: usize,
+    splits: usize,
+    dropped: usize,
+}
+
+/// Shared per-round context.
+struct Ctx<'a> {
+    mesh: &'a Mesh,
+    inc: &'a Incidence,
+    line_of: &'a HashMap<(u32, u32), usize>,
+    curves: &'a Curves<'a>,
+    theta: f64,
+}
+
+/// Repairs `mesh` of `model` in place (module doc). `theta` is the angle bound in degrees.
+pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) -> RepairReport {
+    let mut report = RepairReport {
+        min_angle: theta,
+        ..RepairReport::default()
+    };
+    if !(theta > 0.0) || mesh.triangles.is_empty() || mesh.is_quadratic() {
+        return report;
+    }
+    let cos_theta = theta.to_radians().cos();
+    let curves = Curves {
+        model,
+        edge_of: tags
+            .edge_tag
+            .iter()
+            .enumerate()
+            .filter(|(_, &t)| t != 0)
+            .map(|(i, &t)| (t, i))
+            .collect(),
+    };
+    let count_below = |mesh: &Mesh| {
+        mesh.triangles
+            .iter()
+            .filter(|&&t| below(mesh, t, cos_theta))
+            .count()
+    };
+    report.below_before = count_below(mesh);
+    let mut failed_pos: HashSet<[u64; 6]> = HashSet::new();
+    for _ in 0..MAX_ROUNDS {
+        let mut seeds: Vec<(f64, u32)> = mesh
+            .triangles
+            .iter()
+            .enumerate()
+            .filter(|(_, &t)| below(mesh, t, cos_theta))
+            .map(|(i, &t)| {
+                let [a, b, c] = t.map(|v| pos(mesh, v));
+                (min_angle(a, b, c), i as u32)
+            })
+            .filter(|&(_, i)| {
+                let t = mesh.triangles[i as usize];
+                !failed_pos.contains(&pos_key(mesh, t))
+            })
+            .collect();
+        if seeds.is_empty() {
+            break;
+        }
+        report.rounds += 1;
+        seeds.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        let inc = Incidence::new(mesh);
+        let line_of: HashMap<(u32, u32), usize> = mesh
+            .lines
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (key(l[0], l[1]), i))
+            .collect();
+        let ctx = Ctx {
+            mesh,
+            inc: &inc,
+            line_of: &line_of,
+            curves: &curves,
+            theta,
+        };
+        let mut taken = vec![false; mesh.triangles.len()];
+        let mut reps: Vec<Replacement> = Vec::new();
+        for &(_, seed) in &seeds {
+            if taken[seed as usize] {
+                continue;
+            }
+            let t = mesh.triangles[seed as usize];
+            if input_angle(&ctx, t) {
+                report.input_angle += 1;
+                failed_pos.insert(pos_key(mesh, t));
+                continue;
+            }
+            let mut best: Option<(f64, Replacement)> = None;
+            let mut patch: Vec<u32> = vec![seed];
+            for _ in 0..MAX_RINGS {
+                if !grow(&ctx, &mut patch, &taken) {
+                    break;
+                }
+                if let Some((score, rep)) = remesh(&ctx, &patch) {
+                    let done = score >= theta;
+                    if best.as_ref().is_none_or(|b| score > b.0) {
+                        best = Some((score, rep));
+                    }
+                    if done {
+                        break;
+                    }
+                }
+            }
+            match best {
+                Some((_, rep)) => {
+                    for &t in &rep.removed {
+                        taken[t as usize] = true;
+                    }
+                    reps.push(rep);
+                }
+                None => {
+                    report.refused += 1;
+                    failed_pos.insert(pos_key(mesh, t));
+                }
+            }
+        }
+        if reps.is_empty() {
+            break;
+        }
+        for r in &reps {
+            report.patches += 1;
+            report.removed += r.removed.len();
+            report.made += r.tris.len();
+            report.steiner += r.steiner;
+            report.curve_splits += r.splits;
+            report.dropped_curve_nodes += r.dropped;
+        }
+        apply(mesh, reps);
+    }
+    report.below_after = count_below(mesh);
+    let mut left: Vec<(f64, [f64; 3])> = mesh
+        .triangles
+        .iter()
+        .filter(|&&t| below(mesh, t, cos_theta))
+        .map(|&t| {
+            let [a, b, c] = t.map(|v| pos(mesh, v));
+            let g = (a + b + c) * (1.0 / 3.0);
+            let ang = min_angle(a, b, c);
+            (ang, [g.x, g.y, ang])
+        })
+        .collect();
+    left.sort_by(|x, y| x.0.total_cmp(&y.0));
+    report.worst_left = left.into_iter().take(WORST_LISTED).map(|x| x.1).collect();
+    report
+}
+
+/// A triangle's corners as bits, sorted: the same triangle after node renumbering.
+fn pos_key(mesh: &Mesh, t: [u32; 3]) -> [u64; 6] {
+    let mut ps = t.map(|v| mesh.nodes[v as usize]);
+    ps.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    [
+        ps[0][0].to_bits(),
+        ps[0][1].to_bits(),
+        ps[1][0].to_bits(),
+        ps[1][1].to_bits(),
+        ps[2][0].to_bits(),
+        ps[2][1].to_bits(),
+    ]
+}
+
+/// The triangle's smallest angle lies between two line elements (a sharp corner of the
+/// drawing, or two curves meeting): no remeshing can open it.
+fn input_angle(ctx: &Ctx, t: [u32; 3]) -> bool {
+    let ps = t.map(|v| pos(ctx.mesh, v));
+    let ang = |k: usize| {
+        let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
+        let (u, v) = (q - p, r - p);
+        u.cross(v).abs().atan2(u.dot(v))
+    };
+    let k = (0..3)
+        .min_by(|&a, &b| ang(a).total_cmp(&ang(b)))
+        .unwrap_or(0);
+    let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+    ctx.line_of.contains_key(&key(a, b)) && ctx.line_of.contains_key(&key(a, c))
+}
+
+/// Adds the next ring to the patch: every triangle sharing a node with it, of the seed's
+/// subdomain and not taken. False when nothing could be added.
+fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
+    let part = ctx.mesh.triangle_partition[patch[0] as usize];
+    let mut set: HashSet<u32> = patch.iter().copied().collect();
+    let before = patch.len();
+    let mut add = Vec::new();
+    for &t in patch.iter() {
+        for &v in &ctx.mesh.triangles[t as usize] {
+            for &u in ctx.inc.of(v) {
+                if !taken[u as usize]
+                    && ctx.mesh.triangle_partition[u as usize] == part
+                    && set.insert(u)
+                {
+                    add.push(u);
+                }
+            }
+        }
+    }
+    add.sort_unstable();
+    patch.extend(add);
+    patch.len() > before || before == 1
+}
+
+/// Remeshes `patch`: the new triangles and their smallest angle, when they are better than
+/// the patch's (module doc).
+fn remesh(ctx: &Ctx, patch: &[u32]) -> Option<(f64, Replacement)> {
+    let mesh = ctx.mesh;
+    let theta = ctx.theta;
+    let cos_theta = theta.to_radians().cos();
+    let in_patch: HashSet<u32> = patch.iter().copied().collect();
+    let old: Vec<[P2; 3]> = patch
+        .iter()
+        .map(|&t| mesh.triangles[t as usize].map(|v| pos(mesh, v)))
+        .collect();
+    let old_min = old
+        .iter()
+        .map(|t| min_angle(t[0], t[1], t[2]))
+        .fold(f64::INFINITY, f64::min);
+    let old_below = patch
+        .iter()
+        .filter(|&&t| below(mesh, mesh.triangles[t as usize], cos_theta))
+        .count();
+    // directed sides of the patch's triangles, with the surface on their left
+    let mut left: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    for &t in patch {
+        let tri = mesh.triangles[t as usize];
+        for k in 0..3 {
+            left.insert(
+                (tri[k], tri[(k + 1) % 3]),
+                mesh.triangle_surface[t as usize],
+            );
+        }
+    }
+    let mesh_uses = |a: u32, b: u32| {
+        ctx.inc
+            .of(a)
+            .iter()
+            .filter(|&&t| mesh.triangles[t as usize].contains(&b))
+            .count()
+    };
+    // constraints: the patch's outer sides, line elements, surface interfaces; oriented
+    // with their curve (else with the patch on their left), with the surfaces beside them
+    struct Con {
+        a: u32,
+        b: u32,
+        line: Option<usize>,
+        outer: bool,
+        fixed: bool,
+        left: Option<u32>,
+        right: Option<u32>,
+    }
+    let mut cons: Vec<Con> = Vec::new();
+    for (&(a, b), &s) in &left {
+        let rev = left.get(&(b, a)).copied();
+        if rev.is_some() && a > b {
+            continue;
+        }
+        let line = ctx.line_of.get(&key(a, b)).copied();
+        let outer = rev.is_none();
+        if !(outer || line.is_some() || rev != Some(s)) {
+            continue;
+        }
+        let (u, v) = line.map_or((a, b), |l| (mesh.lines[l][0], mesh.lines[l][1]));
+        let (lft, rgt) = if (u, v) == (a, b) {
+            (Some(s), rev)
+        } else {
+            (rev, Some(s))
+        };
+        // an outer side may be split only where no triangle lies beyond it
+        let fixed = outer && !(line.is_some() && mesh_uses(a, b) == 1);
+        cons.push(Con {
+            a: u,
+            b: v,
+            line,
+            outer,
+            fixed,
+            left: lft,
+            right: rgt,
+        });
+    }
+    let mut nodes: Vec<u32> = patch
+        .iter()
+        .flat_map(|&t| mesh.triangles[t as usize])
+        .collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    let enclosed = |v: u32| ctx.inc.of(v).iter().all(|t| in_patch.contains(t));
+    let mut on_cons: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+    for (i, c) in cons.iter().enumerate() {
+        on_cons.entry(c.a).or_default().push(i);
+        on_cons.entry(c.b).or_default().push(i);
+    }
+    // nodes on curves a hair from their neighbour: dropped, their two lines joined
+    let mut drop: HashSet<u32> = HashSet::new();
+    let mut joined: Vec<(usize, usize)> = Vec::new(); // (kept constraint, removed constraint)
+    let mut dead: HashSet<usize> = HashSet::new();
+    for &v in &nodes {
+        if mesh.node_entity[v as usize].dim != 1 || !enclosed(v) {
+            continue;
+        }
+        let Some(cs) = on_cons.get(&v) else { continue };
+        if cs.len() != 2 || cs.iter().any(|i| dead.contains(i)) {
+            continue;
+        }
+        let (c0, c1) = (&cons[cs[0]], &cons[cs[1]]);
+        let (Some(l0), Some(l1)) = (c0.line, c1.line) else {
+            continue;
+        };
+        if mesh.line_curve[l0] != mesh.line_curve[l1]
+            || c0.fixed
+            || c1.fixed
+            || c0.outer != c1.outer
+        {
+            continue;
+        }
+        // the two along the curve: (a, v) then (v, b)
+        let (first, second) = if c0.b == v && c1.a == v {
+            (cs[0], cs[1])
+        } else if c1.b == v && c0.a == v {
+            (cs[1], cs[0])
+        } else {
+            continue;
+        };
+        let (a, b) = (cons[first].a, cons[second].b);
+        if a == b || drop.contains(&a) || drop.contains(&b) {
+            continue;
+        }
+        let (pa, pv, pb) = (pos(mesh, a), pos(mesh, v), pos(mesh, b));
+        let (da, db) = (pa.dist(pv), pv.dist(pb));
+        let near = da.min(db) < DROP_NEAR * da.max(db);
+        let sag = crate::geometry::dist_to_segment(pv, pa, pb) <= DROP_SAGITTA * pa.dist(pb);
+        if near && sag && !ctx.line_of.contains_key(&key(a, b)) {
+            drop.insert(v);
+            dead.insert(first);
+            dead.insert(second);
+            joined.push((first, second));
+        }
+    }
+    let keep = |v: u32| {
+        !drop.contains(&v)
+            && (!enclosed(v) || mesh.node_entity[v as usize].dim < 2 || on_cons.contains_key(&v))
+    };
+    let frame = Frame::of(nodes.iter().map(|&v| pos(mesh, v)));
+    let mut pts: Vec<Pt> = Vec::new();
+    let mut local: HashMap<u32, usize> = HashMap::new();
+    for &v in &nodes {
+        if keep(v) {
+            local.insert(v, pts.len());
+            pts.push(Pt {
+                p: pos(mesh, v),
+                q: frame.to(pos(mesh, v)),
+                node: Some(v),
+                entity: mesh.node_entity[v as usize],
+                vertex: mesh.node_entity[v as usize].dim == 0,
+            });
+        }
+    }
+    let seg_of = |c: &Con, a: u32, b: u32| Seg {
+        a: local[&a],
+        b: local[&b],
+        line: c.line,
+        outer: c.outer,
+        fixed: c.fixed,
+        left: c.left,
+        right: c.right,
+    };
+    let mut segs: Vec<Seg> = Vec::new();
+    for (i, c) in cons.iter().enumerate() {
+        if !dead.contains(&i) {
+            segs.push(seg_of(c, c.a, c.b));
+        }
+    }
+    for &(first, second) in &joined {
+        segs.push(seg_of(&cons[first], cons[first].a, cons[second].b));
+    }
+    let cap = 32 + 4 * patch.len();
+    let mut steiner = 0usize;
+    let mut splits = 0usize;
+    let mut unsplittable: HashSet<(usize, usize)> = HashSet::new();
+    let mut skip: HashSet<[usize; 3]> = HashSet::new();
+    let mut cdt = build(&pts, &segs)?;
+    let mut lab = label(&cdt, &segs)?;
+    while steiner + splits < cap {
+        // the worst triangle of the patch below the bound that is not set aside
+        let mut worst: Option<Worst> = None;
+        for f in cdt.inner_faces() {
+            if lab[f.fix().index()] < 0 {
+                continue;
+            }
+            let idx = f.vertices().map(|v| v.fix().index());
+            let ps = idx.map(|i| pts[i].q);
+            let ang = min_angle(ps[0], ps[1], ps[2]);
+            let key = sorted_usize(idx);
+            if ang < theta
+                && !skip.contains(&key)
+                && worst.as_ref().is_none_or(|w| (ang, key) < (w.0, w.1))
+            {
+                worst = Some((ang, key, idx, ps));
+            }
+        }
+        let Some((_, key, idx, ps)) = worst else {
+            break;
+        };
+        let k = smallest_corner(ps);
+        let (ia, ib, ic) = (idx[k], idx[(k + 1) % 3], idx[(k + 2) % 3]);
+        let is_seg = |u: usize, v: usize| {
+            segs.iter()
+                .any(|s| (s.a == u && s.b == v) || (s.a == v && s.b == u))
+        };
+        if is_seg(ia, ib) && is_seg(ia, ic) {
+            skip.insert(key);
+            continue;
+        }
+        let Some(cc) = circumcentre(ps) else {
+            skip.insert(key);
+            continue;
+        };
+        let enc: Vec<usize> = (0..segs.len())
+            .filter(|&i| {
+                let (u, w) = (pts[segs[i].a].q, pts[segs[i].b].q);
+                (cc - u).dot(cc - w) < 0.0
+            })
+            .collect();
+        if enc.is_empty() {
+            let inside = match cdt.locate(Point2::new(cc.x, cc.y)) {
+                PositionInTriangulation::OnFace(f) => lab[f.index()] >= 0,
+                _ => false,
+            };
+            if !inside {
+                skip.insert(key);
+                continue;
+            }
+            pts.push(Pt {
+                p: frame.from(cc),
+                q: cc,
+                node: None,
+                entity: EntityRef { dim: 2, tag: 0 },
+                vertex: false,
+            });
+            if cdt.insert(Point2::new(cc.x, cc.y)).is_err() || cdt.num_vertices() != pts.len() {
+                return None;
+            }
+            lab = label(&cdt, &segs)?;
+            steiner += 1;
+            continue;
+        }
+        // split an encroached line element on its curve; fixed sides leave the triangle
+        let mut did = false;
+        for i in enc {
+            let s = segs[i];
+            let sk = (s.a.min(s.b), s.a.max(s.b));
+            if s.fixed || unsplittable.contains(&sk) {
+                continue;
+            }
+            let Some(l) = s.line else { continue };
+            let (pa, pb) = (pts[s.a].p, pts[s.b].p);
+            let tag = mesh.line_curve[l];
+            let m = if ctx.curves.edge_of.contains_key(&tag) {
+                ctx.curves
+                    .midpoint(tag, pa, pts[s.a].vertex, pb, pts[s.b].vertex)
+            } else {
+                Some(pa.mid(pb))
+            };
+            let Some(m) = m else {
+                unsplittable.insert(sk);
+                continue;
+            };
+            pts.push(Pt {
+                p: m,
+                q: frame.to(m),
+                node: None,
+                entity: EntityRef { dim: 1, tag },
+                vertex: false,
+            });
+            let mi = pts.len() - 1;
+            let mut trial = segs.clone();
+            trial[i] = Seg { b: mi, ..s };
+            trial.push(Seg { a: mi, ..s });
+            match build(&pts, &trial).and_then(|c| label(&c, &trial).map(|l| (c, l))) {
+                Some((c, l)) => {
+                    segs = trial;
+                    cdt = c;
+                    lab = l;
+                    splits += 1;
+                    did = true;
+                    break;
+                }
+                None => {
+                    pts.pop();
+                    unsplittable.insert(sk);
+                }
+            }
+        }
+        if !did {
+            skip.insert(key);
+        }
+    }
+    // the new triangles of the patch
+    let part = mesh.triangle_partition[patch[0] as usize];
+    let mut tris: Vec<([usize; 3], u32, u8, u32)> = Vec::new();
+    let mut new_min = f64::INFINITY;
+    let mut new_below = 0usize;
+    for f in cdt.inner_faces() {
+        let l = lab[f.fix().index()];
+        if l < 0 {
+            continue;
+        }
+        let idx = f.vertices().map(|v| v.fix().index());
+        let ps = idx.map(|i| pts[i].p);
+        if !(crate::predicates::orient(ps[0], ps[1], ps[2]) > 0.0) {
+            return None;
+        }
+        let ang = min_angle(ps[0], ps[1], ps[2]);
+        new_min = new_min.min(ang);
+        if ang < theta {
+            new_below += 1;
+        }
+        // the cell depth of the old triangle its centroid lies in (else the nearest)
+        let g = (ps[0] + ps[1] + ps[2]) * (1.0 / 3.0);
+        let o = (0..old.len())
+            .min_by(|&x, &y| {
+                let d = |t: &[P2; 3]| {
+                    let inside =
+                        (0..3).all(|k| crate::predicates::orient(t[k], t[(k + 1) % 3], g) >= 0.0);
+                    if inside {
+                        0.0
+                    } else {
+                        ((t[0] + t[1] + t[2]) * (1.0 / 3.0)).dist(g)
+                    }
+                };
+                d(&old[x]).total_cmp(&d(&old[y])).then(x.cmp(&y))
+            })
+            .unwrap_or(0);
+        tris.push((idx, l as u32, mesh.triangle_depth[patch[o] as usize], part));
+    }
+    // the new triangles tile the patch exactly: their outer sides are its outer
+    // constraints, and the surface changes only across constraints
+    let mut sides: BTreeMap<(usize, usize), (u32, u32, u32)> = BTreeMap::new();
+    for t in &tris {
+        for k in 0..3 {
+            let (a, b) = (t.0[k], t.0[(k + 1) % 3]);
+            let e = sides.entry((a.min(b), a.max(b))).or_insert((0, t.1, t.1));
+            e.0 += 1;
+            e.2 = t.1;
+        }
+    }
+    let seg_set: HashSet<(usize, usize)> =
+        segs.iter().map(|s| (s.a.min(s.b), s.a.max(s.b))).collect();
+    let outer_set: HashSet<(usize, usize)> = segs
+        .iter()
+        .filter(|s| s.outer)
+        .map(|s| (s.a.min(s.b), s.a.max(s.b)))
+        .collect();
+    let mut outer = 0usize;
+    for (e, &(n, s0, s1)) in &sides {
+        match n {
+            1 if outer_set.contains(e) => outer += 1,
+            2 if s0 == s1 || seg_set.contains(e) => {}
+            _ => return None,
+        }
+    }
+    if outer != outer_set.len() {
+        return None;
+    }
+    let mut used = vec![false; pts.len()];
+    for t in &tris {
+        for &i in &t.0 {
+            used[i] = true;
+        }
+    }
+    if used.iter().any(|u| !u) {
+        return None;
+    }
+    if !(new_min > old_min) || new_below > old_below {
+        return None;
+    }
+    // the changed line elements: every line with a piece here, its nodes in curve order
+    let mut pieces: BTreeMap<usize, Vec<(usize, usize)>> = BTreeMap::new();
+    for s in &segs {
+        if let Some(l) = s.line {
+            pieces.entry(l).or_default().push((s.a, s.b));
+        }
+    }
+    let mut lines: Vec<(usize, Vec<usize>)> = Vec::new();
+    for (l, ps) in pieces {
+        let joins = joined.iter().find(|j| cons[j.0].line == Some(l));
+        if ps.len() == 1 && joins.is_none() {
+            continue;
+        }
+        let start = joins.map_or(mesh.lines[l][0], |j| cons[j.0].a);
+        let mut chain = vec![local[&start]];
+        let mut rest = ps;
+        while !rest.is_empty() {
+            let last = *chain.last()?;
+            let i = rest.iter().position(|p| p.0 == last)?;
+            chain.push(rest.swap_remove(i).1);
+        }
+        lines.push((l, chain));
+    }
+    for &(_, second) in &joined {
+        lines.push((cons[second].line?, Vec::new()));
+    }
+    Some((
+        new_min,
+        Replacement {
+            removed: patch.to_vec(),
+            pts,
+            tris,
+            lines,
+            steiner,
+            splits,
+            dropped: drop.len(),
+        },
+    ))
+}
+
+/// A patch triangle below the bound: smallest angle, sorted and face-order points,
+/// positions in the patch's frame.
+type Worst = (f64, [usize; 3], [usize; 3], [P2; 3]);
+
+/// The surface of every face of `cdt` (≥ 0), or −1 outside the patch: the surfaces beside
+/// each constraint, spread across the other edges. `None` when they contradict each other
+/// or a face is not reached.
+fn label(cdt: &ConstrainedDelaunayTriangulation<Point2<f64>>, segs: &[Seg]) -> Option<Vec<i64>> {
+    use spade::handles::FixedVertexHandle;
+    let n = cdt.num_all_faces();
+    let mut lab = vec![-2i64; n];
+    let mut stack = Vec::new();
+    let outer = cdt.outer_face().fix().index();
+    lab[outer] = -1;
+    for s in segs {
+        let e = cdt.get_edge_from_neighbors(
+            FixedVertexHandle::from_index(s.a),
+            FixedVertexHandle::from_index(s.b),
+        )?;
+        for (f, side) in [(e.face(), s.left), (e.rev().face(), s.right)] {
+            let i = f.fix().index();
+            let want = side.map_or(-1, i64::from);
+            if lab[i] == -2 {
+                lab[i] = want;
+                stack.extend(f.as_inner().map(|h| h.fix()));
+            } else if lab[i] != want {
+                return None;
+            }
+        }
+    }
+    while let Some(f) = stack.pop() {
+        let l = lab[f.index()];
+        for e in cdt.face(f).adjacent_edges() {
+            if e.is_constraint_edge() {
+                continue;
+            }
+            let g = e.rev().face();
+            let i = g.fix().index();
+            if lab[i] == -2 {
+                lab[i] = l;
+                stack.extend(g.as_inner().map(|h| h.fix()));
+            } else if lab[i] != l {
+                return None;
+            }
+        }
+    }
+    if lab.contains(&-2) {
+        return None;
+    }
+    Some(lab)
+}
+
+fn sorted_usize(t: [usize; 3]) -> [usize; 3] {
+    let mut s = t;
+    s.sort_unstable();
+    s
+}
+
+/// The constrained Delaunay triangulation of the points and segments; `None` when two
+/// segments cross or a point lies on a segment it is not an end of.
+fn build(pts: &[Pt], segs: &[Seg]) -> Option<ConstrainedDelaunayTriangulation<Point2<f64>>> {
+    let vertices: Vec<Point2<f64>> = pts.iter().map(|p| Point2::new(p.q.x, p.q.y)).collect();
+    let mut edges: Vec<[usize; 2]> = segs
+        .iter()
+        .filter(|s| s.a != s.b)
+        .map(|s| [s.a.min(s.b), s.a.max(s.b)])
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let mut conflict = false;
+    let cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
+        vertices,
+        edges.clone(),
+        |_| conflict = true,
+    )
+    .ok()?;
+    if conflict || cdt.num_vertices() != pts.len() || cdt.num_constraints() != edges.len() {
+        return None;
+    }
+    Some(cdt)
+}
+
+/// The corner of triangle `ps` with the smallest angle.
+fn smallest_corner(ps: [P2; 3]) -> usize {
+    let ang = |k: usize| {
+        let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
+        let (u, v) = (q - p, r - p);
+        u.cross(v).abs().atan2(u.dot(v))
+    };
+    (0..3)
+        .min_by(|&a, &b| ang(a).total_cmp(&ang(b)))
+        .unwrap_or(0)
+}
+
+/// Circumcentre of a triangle, `None` when it is degenerate.
+fn circumcentre(ps: [P2; 3]) -> Option<P2> {
+    let (a, b, c) = (ps[0], ps[1], ps[2]);
+    let (bx, by) = (b.x - a.x, b.y - a.y);
+    let (cx, cy) = (c.x - a.x, c.y - a.y);
+    let d = 2.0 * (bx * cy - by * cx);
+    if d == 0.0 {
+        return None;
+    }
+    let (b2, c2) = (bx * bx + by * by, cx * cx + cy * cy);
+    let p = P2::new(a.x + (cy * b2 - by * c2) / d, a.y + (bx * c2 - cx * b2) / d);
+    (p.x.is_finite() && p.y.is_finite()).then_some(p)
+}
+
+/// Applies the replacements of a round: new nodes appended, each patch's triangles in the
+/// place of its first old triangle, changed line elements in the place of the old ones,
+/// unused nodes removed (the order of the rest kept).
+fn apply(mesh: &mut Mesh, reps: Vec<Replacement>) {
+    let nt = mesh.triangles.len();
+    let mut owner = vec![u32::MAX; nt];
+    let mut first = vec![u32::MAX; reps.len()];
+    for (r, rep) in reps.iter().enumerate() {
+        for &t in &rep.removed {
+            owner[t as usize] = r as u32;
+        }
+        first[r] = rep.removed.iter().copied().min().unwrap_or(0);
+    }
+    // mesh nodes of the new points
+    let mut global: Vec<Vec<u32>> = Vec::with_capacity(reps.len());
+    for rep in &reps {
+        let g = rep
+            .pts
+            .iter()
+            .map(|p| match p.node {
+                Some(v) => v,
+                None => {
+                    let id = mesh.nodes.len() as u32;
+                    mesh.nodes.push([p.p.x, p.p.y]);
+                    let tag = if p.entity.dim == 2 {
+                        0 // set from its first triangle below
+                    } else {
+                        p.entity.tag
+                    };
+                    mesh.node_entity.push(EntityRef {
+                        dim: p.entity.dim,
+                        tag,
+                    });
+                    id
+                }
+            })
+            .collect();
+        global.push(g);
+    }
+    let mut triangles = Vec::with_capacity(nt);
+    let mut surface = Vec::with_capacity(nt);
+    let mut depth = Vec::with_capacity(nt);
+    let mut partition = Vec::with_capacity(nt);
+    let mut quality_v = Vec::with_capacity(nt);
+    for (i, &r) in owner.iter().enumerate() {
+        if r == u32::MAX {
+            triangles.push(mesh.triangles[i]);
+            surface.push(mesh.triangle_surface[i]);
+            depth.push(mesh.triangle_depth[i]);
+            partition.push(mesh.triangle_partition[i]);
+            quality_v.push(mesh.triangle_quality[i]);
+            continue;
+        }
+        if first[r as usize] != i as u32 {
+            continue;
+        }
+        let rep = &reps[r as usize];
+        let g = &global[r as usize];
+        for &(idx, s, d, p) in &rep.tris {
+            let t = idx.map(|k| g[k]);
+            for &v in &t {
+                let e = &mut mesh.node_entity[v as usize];
+                if e.dim == 2 && e.tag == 0 {
+                    e.tag = s;
+                }
+            }
+            let [a, b, c] = t.map(|v| {
+                let q = mesh.nodes[v as usize];
+                P2::new(q[0], q[1])
+            });
+            triangles.push(t);
+            surface.push(s);
+            depth.push(d);
+            partition.push(p);
+            quality_v.push(quality(a, b, c));
+        }
+    }
+    mesh.triangles = triangles;
+    mesh.triangle_surface = surface;
+    mesh.triangle_depth = depth;
+    mesh.triangle_partition = partition;
+    mesh.triangle_quality = quality_v;
+    // line elements
+    let mut changed: HashMap<usize, Vec<u32>> = HashMap::new();
+    for (r, rep) in reps.iter().enumerate() {
+        for (l, chain) in &rep.lines {
+            changed.insert(*l, chain.iter().map(|&k| global[r][k]).collect());
+        }
+    }
+    if !changed.is_empty() {
+        let mut lines = Vec::with_capacity(mesh.lines.len());
+        let mut curve = Vec::with_capacity(mesh.lines.len());
+        for (i, &l) in mesh.lines.iter().enumerate() {
+            match changed.get(&i) {
+                None => {
+                    lines.push(l);
+                    curve.push(mesh.line_curve[i]);
+                }
+                Some(chain) => {
+                    for w in chain.windows(2) {
+                        lines.push([w[0], w[1]]);
+                        curve.push(mesh.line_curve[i]);
+                    }
+                }
+            }
+        }
+        mesh.lines = lines;
+        mesh.line_curve = curve;
+    }
+    compact_nodes(mesh);
+}
+
+/// Removes the nodes no element or model vertex uses, keeping the order of the rest.
+fn compact_nodes(mesh: &mut Mesh) {
+    let n = mesh.nodes.len();
+    let mut used = vec![false; n];
+    for t in &mesh.triangles {
+        for &v in t {
+            used[v as usize] = true;
+        }
+    }
+    for l in &mesh.lines {
+        used[l[0] as usize] = true;
+        used[l[1] as usize] = true;
+    }
+    for p in &mesh.points {
+        used[p.node as usize] = true;
+    }
+    if used.iter().all(|&u| u) {
+        return;
+    }
+    let mut new_id = vec![u32::MAX; n];
+    let mut next = 0u32;
+    for (k, &u) in used.iter().enumerate() {
+        if u {
+            new_id[k] = next;
+            next += 1;
+        }
+    }
+    mesh.nodes = (0..n).filter(|&k| used[k]).map(|k| mesh.nodes[k]).collect();
+    mesh.node_entity = (0..n)
+        .filter(|&k| used[k])
+        .map(|k| mesh.node_entity[k])
+        .collect();
+    for t in &mut mesh.triangles {
+        *t = t.map(|v| new_id[v as usize]);
+    }
+    for l in &mut mesh.lines {
+        *l = l.map(|v| new_id[v as usize]);
+    }
+    for p in &mut mesh.points {
+        p.node = new_id[p.node as usize];
+    }
+}
