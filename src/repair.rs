@@ -12,35 +12,48 @@
 //!
 //! 1. every triangle with an angle below [`RefineOptions::min_angle`](crate::triangulate::RefineOptions)
 //!    is a seed, worst first (ties by index, so the result is deterministic);
-//! 2. its *patch* is the triangles sharing a node with it (then with the patch, up to
-//!    [`MAX_RINGS`] rings), all of one subdomain (`--partitions` interfaces stay straight)
+//! 2. its *patch* is the triangles sharing a node with it; after each try that does not
+//!    reach the bound it grows by a ring and by the triangles beyond the outer sides the
+//!    refinement needed to split (up to [`MAX_TRIES`] tries and [`MAX_PATCH`] triangles),
+//!    all of one subdomain (`--partitions` interfaces stay straight)
 //!    and none taken by an earlier patch of the round;
-//! 3. the patch keeps its outer boundary exactly (every node and edge of it, so the mesh
-//!    around stays conforming), its model vertices, and its line elements as constraints
-//!    (edges between two surfaces too); its free nodes (on a surface, inside the patch) are
-//!    dropped, and a node on a curve a hair from the next node of its curve is dropped
-//!    too (the two line elements become one, whose chord stays within
+//! 3. the patch keeps its outer boundary (every node and side of it, so the mesh around
+//!    stays conforming; a side with no triangle beyond it, on the mesh's boundary, may be
+//!    split on its curve), its model vertices, and its line elements and surface
+//!    interfaces as constraints; its free nodes (on a surface, no triangle outside the
+//!    patch) are dropped, and so is a node on a curve a hair from the next node of its
+//!    curve (the two line elements become one, whose chord passes within
 //!    [`DROP_SAGITTA`] of its length from the dropped node);
-//! 4. the kept points and constraints are triangulated (constrained Delaunay) and refined:
-//!    the worst triangle below the bound gets its circumcentre, unless that encroaches a
-//!    constraint (lies in its diametral circle): an interior line element is then split at
-//!    its curve's parameter midpoint (so every new node on a curve lies on the exact
-//!    curve), while a triangle whose circumcentre encroaches the patch's boundary is left;
-//!    angles between two constraints are input angles and are left;
-//! 5. the new triangles replace the patch only when they are better: a smallest angle
-//!    larger than the patch's and no more triangles below the bound. Each new triangle
-//!    takes the surface and cell depth of the old triangle its centroid lies in.
+//! 4. the kept points and constraints are triangulated (constrained Delaunay, in a frame
+//!    of about unit size, so the result does not depend on the model's scale) and
+//!    refined: the worst triangle below the bound gets its circumcentre, unless that
+//!    encroaches a constraint (lies in its diametral circle): a line element is then split
+//!    at its curve's parameter midpoint (so every new node on a curve lies on the exact
+//!    curve), while a triangle whose circumcentre encroaches a fixed outer side is left
+//!    (and the next try grows the patch beyond that side); angles between two constraints
+//!    are input angles and are left. The surface of every new triangle comes from the
+//!    constraints' sides, spread across the other edges; a contradiction refuses the
+//!    patch;
+//! 5. the new triangles replace the patch only when they tile it exactly (their outer
+//!    sides are its outer constraints) and are better: a smallest angle larger than the
+//!    patch's and no more triangles below the bound. Each takes the cell depth of the old
+//!    triangle its centroid lies in.
 //!
-//! Rounds repeat this on what is left (at most [`MAX_ROUNDS`]). Guarantees: the mesh stays
-//! conforming and classified (the checks after it verify this), every node on a model curve
-//! lies on the curve, line elements stay chains in curve order, and no triangle count below
-//! the bound grows; it runs sequentially on the deterministic mesh, so the result is the
-//! same for any number of threads. Bounded: at most `32 + 4 n` points per patch of `n`
-//! triangles and [`MAX_ROUNDS`] rounds.
+//! Rounds repeat this on what is left (at most [`MAX_ROUNDS`]); a round lets a seed's
+//! patch grow by two more tries than the last (2, 4, then [`MAX_TRIES`]) and spend more
+//! work ([`SEED_WORK`]), so every seed is tried cheaply before any gets a large patch.
+//!
+//! Guarantees: the mesh stays conforming and classified (the checks after it verify this),
+//! every node on a model curve lies on the curve, line elements stay chains in curve order,
+//! and the number of triangles below the bound never grows; it runs sequentially on the
+//! deterministic mesh, so the result is the same for any number of threads. Bounded: at
+//! most `32 + 4 n` points per patch of `n` triangles, [`MAX_ROUNDS`] rounds, and a work
+//! budget for the whole mesh ([`WORK_PER_TRIANGLE`]), whose exhaustion is reported.
 
 use crate::classify::Tags;
 use crate::model::Model;
 use crate::quality::{min_angle, quality};
+use crate::triangulate::refine::{circumcentre, is_face, smallest_corner};
 use qdconvert_exporters::{EntityRef, Mesh};
 use qdconvert_geom::P2;
 use serde::{Deserialize, Serialize};
@@ -48,10 +61,14 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, PositionInTriangulation, T
 use std::collections::{BTreeMap, HashMap, HashSet};
 
 /// Rounds of patches over the whole mesh.
-pub const MAX_ROUNDS: usize = 4;
+pub const MAX_ROUNDS: usize = 5;
 
-/// Largest patch, in rings of triangles around the seed.
-pub const MAX_RINGS: usize = 3;
+/// Tries per seed: the patch starts as the triangles around the seed and grows by a ring,
+/// or toward the outer sides the last try needed to split, after each try.
+pub const MAX_TRIES: usize = 6;
+
+/// Largest patch, triangles.
+pub const MAX_PATCH: usize = 600;
 
 /// A node on a curve is dropped (its two line elements joined) when it is closer than this
 /// share of the longer of the two to its neighbour on the curve, and the joined chord passes
@@ -60,6 +77,16 @@ pub const DROP_NEAR: f64 = 0.25;
 
 /// See [`DROP_NEAR`].
 pub const DROP_SAGITTA: f64 = 0.05;
+
+/// Work budget of the whole repair: triangles visited by the patches' scans, per triangle
+/// of the mesh (plus four million), so a drawing full of unfixable spots cannot make the
+/// repair take longer than a small multiple of the meshing.
+pub const WORK_PER_TRIANGLE: usize = 50;
+
+/// Work budget of one seed (all its tries) in the last rounds, in the same units; the
+/// first rounds give an eighth, a quarter, a half of it, so every seed gets a cheap try
+/// before hopeless ones (two curves a hair apart) can use up the budget.
+pub const SEED_WORK: usize = 200_000;
 
 /// Worst places left, listed in the report.
 const WORST_LISTED: usize = 8;
@@ -91,6 +118,9 @@ pub struct RepairReport {
     pub dropped_curve_nodes: usize,
     /// Rounds run.
     pub rounds: usize,
+    /// True when the work budget ([`WORK_PER_TRIANGLE`]) stopped the repair early.
+    #[serde(default)]
+    pub budget_reached: bool,
     /// The worst triangles left below the bound: centroid x, y and smallest angle (degrees).
     pub worst_left: Vec<[f64; 3]>,
 }
@@ -145,7 +175,11 @@ fn key(a: u32, b: u32) -> (u32, u32) {
 /// The smallest angle of triangle `t` is below `theta` (cheap test: the angle opposite the
 /// shortest side, by the law of cosines).
 fn below(mesh: &Mesh, t: [u32; 3], cos_theta: f64) -> bool {
-    let [a, b, c] = t.map(|v| pos(mesh, v));
+    below_at(t.map(|v| pos(mesh, v)), cos_theta)
+}
+
+/// [`below`] for a triangle given by its corners.
+fn below_at([a, b, c]: [P2; 3], cos_theta: f64) -> bool {
     // scaled to about unit size: squares of lengths stay normal numbers at any scale
     let (u, v, w) = (b - c, c - a, a - b);
     let m = [u.x, u.y, v.x, v.y]
@@ -327,7 +361,12 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
     };
     report.below_before = count_below(mesh);
     let mut failed_pos: HashSet<[u64; 6]> = HashSet::new();
-    for _ in 0..MAX_ROUNDS {
+    let budget = WORK_PER_TRIANGLE * mesh.triangles.len() + 4_000_000;
+    let mut work = 0usize;
+    'rounds: for round in 0..MAX_ROUNDS {
+        // small patches first, for every seed; larger ones in later rounds for what is left
+        let tries = (2 + 2 * round).min(MAX_TRIES);
+        let mut deferred = false;
         let mut seeds: Vec<(f64, u32)> = mesh
             .triangles
             .iter()
@@ -367,6 +406,13 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             if taken[seed as usize] {
                 continue;
             }
+            if work > budget {
+                report.budget_reached = true;
+                if reps.is_empty() {
+                    break 'rounds;
+                }
+                break;
+            }
             let t = mesh.triangles[seed as usize];
             if input_angle(&ctx, t) {
                 report.input_angle += 1;
@@ -375,11 +421,17 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             }
             let mut best: Option<(f64, Replacement)> = None;
             let mut patch: Vec<u32> = vec![seed];
-            for _ in 0..MAX_RINGS {
-                if !grow(&ctx, &mut patch, &taken) {
+            let mut blocked: Vec<(u32, u32)> = Vec::new();
+            let limit = (work + (SEED_WORK >> (3 - round.min(3)))).min(budget);
+            for _ in 0..tries {
+                // grow toward the outer sides the last try could not split, else by a ring
+                let toward = !blocked.is_empty() && beyond(&ctx, &mut patch, &taken, &blocked);
+                let grown = grow(&ctx, &mut patch, &taken) || toward;
+                if !grown || patch.len() > MAX_PATCH || work > limit {
                     break;
                 }
-                if let Some((score, rep)) = remesh(&ctx, &patch) {
+                blocked.clear();
+                if let Some((score, rep)) = remesh(&ctx, &patch, &mut blocked, &mut work, limit) {
                     let done = score >= theta;
                     if best.as_ref().is_none_or(|b| score > b.0) {
                         best = Some((score, rep));
@@ -396,13 +448,14 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
                     }
                     reps.push(rep);
                 }
+                None if tries < MAX_TRIES => deferred = true,
                 None => {
                     report.refused += 1;
                     failed_pos.insert(pos_key(mesh, t));
                 }
             }
         }
-        if reps.is_empty() {
+        if reps.is_empty() && !deferred {
             break;
         }
         for r in &reps {
@@ -462,6 +515,33 @@ fn input_angle(ctx: &Ctx, t: [u32; 3]) -> bool {
     ctx.line_of.contains_key(&key(a, b)) && ctx.line_of.contains_key(&key(a, c))
 }
 
+/// Adds to the patch the triangles beyond its outer sides `sides` (of the seed's
+/// subdomain and not taken). False when nothing could be added.
+fn beyond(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], sides: &[(u32, u32)]) -> bool {
+    let part = ctx.mesh.triangle_partition[patch[0] as usize];
+    let set: HashSet<u32> = patch.iter().copied().collect();
+    let mut add: Vec<u32> = sides
+        .iter()
+        .flat_map(|&(a, b)| {
+            ctx.inc
+                .of(a)
+                .iter()
+                .copied()
+                .filter(move |&t| ctx.mesh.triangles[t as usize].contains(&b))
+        })
+        .filter(|&t| {
+            !taken[t as usize]
+                && ctx.mesh.triangle_partition[t as usize] == part
+                && !set.contains(&t)
+        })
+        .collect();
+    add.sort_unstable();
+    add.dedup();
+    let grew = !add.is_empty();
+    patch.extend(add);
+    grew
+}
+
 /// Adds the next ring to the patch: every triangle sharing a node with it, of the seed's
 /// subdomain and not taken. False when nothing could be added.
 fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
@@ -488,7 +568,13 @@ fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
 
 /// Remeshes `patch`: the new triangles and their smallest angle, when they are better than
 /// the patch's (module doc).
-fn remesh(ctx: &Ctx, patch: &[u32]) -> Option<(f64, Replacement)> {
+fn remesh(
+    ctx: &Ctx,
+    patch: &[u32],
+    blocked: &mut Vec<(u32, u32)>,
+    work: &mut usize,
+    limit: usize,
+) -> Option<(f64, Replacement)> {
     let mesh = ctx.mesh;
     let theta = ctx.theta;
     let cos_theta = theta.to_radians().cos();
@@ -665,119 +751,153 @@ fn remesh(ctx: &Ctx, patch: &[u32]) -> Option<(f64, Replacement)> {
     let mut skip: HashSet<[usize; 3]> = HashSet::new();
     let mut cdt = build(&pts, &segs)?;
     let mut lab = label(&cdt, &segs)?;
-    while steiner + splits < cap {
-        // the worst triangle of the patch below the bound that is not set aside
-        let mut worst: Option<Worst> = None;
+    'scan: while steiner + splits < cap {
+        // the triangles of the patch below the bound not set aside, worst first; each is
+        // handled if it is still a triangle when its turn comes, then the patch is
+        // scanned again
+        *work += cdt.num_all_faces();
+        if *work > limit {
+            break;
+        }
+        let mut bad: Vec<Worst> = Vec::new();
         for f in cdt.inner_faces() {
             if lab[f.fix().index()] < 0 {
                 continue;
             }
             let idx = f.vertices().map(|v| v.fix().index());
             let ps = idx.map(|i| pts[i].q);
+            if !below_at(ps, cos_theta) {
+                continue;
+            }
             let ang = min_angle(ps[0], ps[1], ps[2]);
             let key = sorted_usize(idx);
-            if ang < theta
-                && !skip.contains(&key)
-                && worst.as_ref().is_none_or(|w| (ang, key) < (w.0, w.1))
-            {
-                worst = Some((ang, key, idx, ps));
+            if ang < theta && !skip.contains(&key) {
+                bad.push((ang, key, idx, ps));
             }
         }
-        let Some((_, key, idx, ps)) = worst else {
+        if bad.is_empty() {
             break;
-        };
-        let k = smallest_corner(ps);
-        let (ia, ib, ic) = (idx[k], idx[(k + 1) % 3], idx[(k + 2) % 3]);
-        let is_seg = |u: usize, v: usize| {
-            segs.iter()
-                .any(|s| (s.a == u && s.b == v) || (s.a == v && s.b == u))
-        };
-        if is_seg(ia, ib) && is_seg(ia, ic) {
-            skip.insert(key);
-            continue;
         }
-        let Some(cc) = circumcentre(ps) else {
-            skip.insert(key);
-            continue;
-        };
-        let enc: Vec<usize> = (0..segs.len())
-            .filter(|&i| {
-                let (u, w) = (pts[segs[i].a].q, pts[segs[i].b].q);
-                (cc - u).dot(cc - w) < 0.0
-            })
-            .collect();
-        if enc.is_empty() {
-            let inside = match cdt.locate(Point2::new(cc.x, cc.y)) {
-                PositionInTriangulation::OnFace(f) => lab[f.index()] >= 0,
-                _ => false,
-            };
-            if !inside {
-                skip.insert(key);
+        bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        let mut progressed = false;
+        for (_, tk, idx, ps) in bad {
+            if steiner + splits >= cap {
+                break 'scan;
+            }
+            if !is_face(&cdt, idx) {
                 continue;
             }
-            pts.push(Pt {
-                p: frame.from(cc),
-                q: cc,
-                node: None,
-                entity: EntityRef { dim: 2, tag: 0 },
-                vertex: false,
-            });
-            if cdt.insert(Point2::new(cc.x, cc.y)).is_err() || cdt.num_vertices() != pts.len() {
-                return None;
-            }
-            lab = label(&cdt, &segs)?;
-            steiner += 1;
-            continue;
-        }
-        // split an encroached line element on its curve; fixed sides leave the triangle
-        let mut did = false;
-        for i in enc {
-            let s = segs[i];
-            let sk = (s.a.min(s.b), s.a.max(s.b));
-            if s.fixed || unsplittable.contains(&sk) {
+            let k = smallest_corner(ps).0;
+            let (ia, ib, ic) = (idx[k], idx[(k + 1) % 3], idx[(k + 2) % 3]);
+            let is_seg = |u: usize, v: usize| {
+                segs.iter()
+                    .any(|s| (s.a == u && s.b == v) || (s.a == v && s.b == u))
+            };
+            if is_seg(ia, ib) && is_seg(ia, ic) {
+                skip.insert(tk);
                 continue;
             }
-            let Some(l) = s.line else { continue };
-            let (pa, pb) = (pts[s.a].p, pts[s.b].p);
-            let tag = mesh.line_curve[l];
-            let m = if ctx.curves.edge_of.contains_key(&tag) {
-                ctx.curves
-                    .midpoint(tag, pa, pts[s.a].vertex, pb, pts[s.b].vertex)
-            } else {
-                Some(pa.mid(pb))
-            };
-            let Some(m) = m else {
-                unsplittable.insert(sk);
+            let Some(cc) = circumcentre(ps) else {
+                skip.insert(tk);
                 continue;
             };
-            pts.push(Pt {
-                p: m,
-                q: frame.to(m),
-                node: None,
-                entity: EntityRef { dim: 1, tag },
-                vertex: false,
-            });
-            let mi = pts.len() - 1;
-            let mut trial = segs.clone();
-            trial[i] = Seg { b: mi, ..s };
-            trial.push(Seg { a: mi, ..s });
-            match build(&pts, &trial).and_then(|c| label(&c, &trial).map(|l| (c, l))) {
-                Some((c, l)) => {
-                    segs = trial;
-                    cdt = c;
-                    lab = l;
-                    splits += 1;
-                    did = true;
-                    break;
+            *work += segs.len();
+            let enc: Vec<usize> = (0..segs.len())
+                .filter(|&i| {
+                    let (u, w) = (pts[segs[i].a].q, pts[segs[i].b].q);
+                    (cc - u).dot(cc - w) < 0.0
+                })
+                .collect();
+            if enc.is_empty() {
+                let inside = match cdt.locate(Point2::new(cc.x, cc.y)) {
+                    PositionInTriangulation::OnFace(f) => lab[f.index()],
+                    _ => -1,
+                };
+                if inside < 0 {
+                    skip.insert(tk);
+                    continue;
                 }
-                None => {
-                    pts.pop();
+                pts.push(Pt {
+                    p: frame.from(cc),
+                    q: cc,
+                    node: None,
+                    entity: EntityRef { dim: 2, tag: 0 },
+                    vertex: false,
+                });
+                if cdt.insert(Point2::new(cc.x, cc.y)).is_err() || cdt.num_vertices() != pts.len() {
+                    return None;
+                }
+                // the new faces lie in the region of the face it fell in: no constraint changed
+                lab.resize(cdt.num_all_faces(), inside);
+                steiner += 1;
+                progressed = true;
+                continue;
+            }
+            // split an encroached line element on its curve; fixed sides leave the triangle
+            let mut did = false;
+            for i in enc {
+                let s = segs[i];
+                let sk = (s.a.min(s.b), s.a.max(s.b));
+                if s.fixed {
+                    if let (Some(a), Some(b)) = (pts[s.a].node, pts[s.b].node) {
+                        blocked.push(key(a, b));
+                    }
+                    continue;
+                }
+                if unsplittable.contains(&sk) {
+                    continue;
+                }
+                let Some(l) = s.line else { continue };
+                let (pa, pb) = (pts[s.a].p, pts[s.b].p);
+                let tag = mesh.line_curve[l];
+                let m = if ctx.curves.edge_of.contains_key(&tag) {
+                    ctx.curves
+                        .midpoint(tag, pa, pts[s.a].vertex, pb, pts[s.b].vertex)
+                } else {
+                    Some(pa.mid(pb))
+                };
+                let Some(m) = m else {
                     unsplittable.insert(sk);
+                    continue;
+                };
+                pts.push(Pt {
+                    p: m,
+                    q: frame.to(m),
+                    node: None,
+                    entity: EntityRef { dim: 1, tag },
+                    vertex: false,
+                });
+                let mi = pts.len() - 1;
+                let mut trial = segs.clone();
+                trial[i] = Seg { b: mi, ..s };
+                trial.push(Seg { a: mi, ..s });
+                *work += 2 * cdt.num_all_faces();
+                match split_in(&mut cdt, &pts, s.a, s.b, mi).and_then(|()| label(&cdt, &trial)) {
+                    Some(l) => {
+                        segs = trial;
+                        lab = l;
+                        splits += 1;
+                        did = true;
+                        break;
+                    }
+                    None => {
+                        // undone by triangulating again without the point
+                        pts.pop();
+                        unsplittable.insert(sk);
+                        *work += 8 * pts.len();
+                        cdt = build(&pts, &segs)?;
+                        lab = label(&cdt, &segs)?;
+                    }
                 }
             }
+            if did {
+                // the triangulation was rebuilt: scan it again
+                continue 'scan;
+            }
+            skip.insert(tk);
         }
-        if !did {
-            skip.insert(key);
+        if !progressed {
+            break;
         }
     }
     // the new triangles of the patch
@@ -981,30 +1101,39 @@ fn build(pts: &[Pt], segs: &[Seg]) -> Option<ConstrainedDelaunayTriangulation<Po
     Some(cdt)
 }
 
-/// The corner of triangle `ps` with the smallest angle.
-fn smallest_corner(ps: [P2; 3]) -> usize {
-    let ang = |k: usize| {
-        let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
-        let (u, v) = (q - p, r - p);
-        u.cross(v).abs().atan2(u.dot(v))
-    };
-    (0..3)
-        .min_by(|&a, &b| ang(a).total_cmp(&ang(b)))
-        .unwrap_or(0)
-}
-
-/// Circumcentre of a triangle, `None` when it is degenerate.
-fn circumcentre(ps: [P2; 3]) -> Option<P2> {
-    let (a, b, c) = (ps[0], ps[1], ps[2]);
-    let (bx, by) = (b.x - a.x, b.y - a.y);
-    let (cx, cy) = (c.x - a.x, c.y - a.y);
-    let d = 2.0 * (bx * cy - by * cx);
-    if d == 0.0 {
+/// Splits the constraint `a`–`b` of `cdt` at the new point `m` (the last of `pts`, off the
+/// chord when it lies on a curve): `None` when a piece would cross another constraint or
+/// the point does not become a vertex of its own.
+fn split_in(
+    cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>,
+    pts: &[Pt],
+    a: usize,
+    b: usize,
+    m: usize,
+) -> Option<()> {
+    use spade::handles::FixedVertexHandle;
+    let q = pts[m].q;
+    let h = cdt.insert(Point2::new(q.x, q.y)).ok()?;
+    if h.index() != m || cdt.num_vertices() != pts.len() {
         return None;
     }
-    let (b2, c2) = (bx * bx + by * by, cx * cx + cy * cy);
-    let p = P2::new(a.x + (cy * b2 - by * c2) / d, a.y + (bx * c2 - cx * b2) / d);
-    (p.x.is_finite() && p.y.is_finite()).then_some(p)
+    let (ha, hb) = (
+        FixedVertexHandle::from_index(a),
+        FixedVertexHandle::from_index(b),
+    );
+    if let Some(e) = cdt.get_edge_from_neighbors(ha, hb) {
+        let u = e.fix().as_undirected();
+        cdt.remove_constraint_edge(u);
+    }
+    if !cdt.can_add_constraint(ha, h) {
+        return None;
+    }
+    cdt.add_constraint(ha, h);
+    if !cdt.can_add_constraint(h, hb) {
+        return None;
+    }
+    cdt.add_constraint(h, hb);
+    Some(())
 }
 
 /// Applies the replacements of a round: new nodes appended, each patch's triangles in the
@@ -1159,5 +1288,112 @@ fn compact_nodes(mesh: &mut Mesh) {
     }
     for p in &mut mesh.points {
         p.node = new_id[p.node as usize];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pt(x: f64, y: f64) -> Pt {
+        let p = P2::new(x, y);
+        Pt {
+            p,
+            q: p,
+            node: None,
+            entity: EntityRef { dim: 2, tag: 0 },
+            vertex: false,
+        }
+    }
+
+    fn seg(a: usize, b: usize, left: Option<u32>, right: Option<u32>) -> Seg {
+        Seg {
+            a,
+            b,
+            line: None,
+            outer: left.is_none() || right.is_none(),
+            fixed: true,
+            left,
+            right,
+        }
+    }
+
+    #[test]
+    fn the_cheap_angle_test_agrees_with_the_angle() {
+        let mut x = 12345u64;
+        let mut r = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % 10_000) as f64 / 1000.0
+        };
+        let cos20 = 20f64.to_radians().cos();
+        for _ in 0..10_000 {
+            let t = [P2::new(r(), r()), P2::new(r(), r()), P2::new(r(), r())];
+            let a = min_angle(t[0], t[1], t[2]);
+            if (a - 20.0).abs() > 1e-9 {
+                assert_eq!(below_at(t, cos20), a < 20.0, "{t:?}: {a}°");
+            }
+            // and at any scale
+            let s = t.map(|p| p * 1e-250);
+            if (a - 20.0).abs() > 1e-6 {
+                assert_eq!(below_at(s, cos20), a < 20.0, "{s:?}: {a}°");
+            }
+        }
+    }
+
+    #[test]
+    fn the_frame_maps_to_about_unit_size_and_back() {
+        let pts = [P2::new(1e-57, 3e-57), P2::new(4e-57, 2e-57)];
+        let f = Frame::of(pts.iter().copied());
+        for p in pts {
+            let q = f.to(p);
+            assert!(q.x.abs() <= 2.0 && q.y.abs() <= 2.0, "{q:?}");
+            assert!(f.from(q).dist(p) <= 1e-15 * 1e-57);
+        }
+        assert_eq!(f.k.log2().fract(), 0.0, "a power of two");
+    }
+
+    /// A square with one diagonal between two surfaces: each triangle gets the surface
+    /// its constraints name, and contradictory sides are refused.
+    #[test]
+    fn labels_follow_the_constraints() {
+        let pts = vec![pt(0.0, 0.0), pt(1.0, 0.0), pt(1.0, 1.0), pt(0.0, 1.0)];
+        let mut segs = vec![
+            seg(0, 1, Some(1), None),
+            seg(1, 2, Some(1), None),
+            seg(2, 3, Some(2), None),
+            seg(3, 0, Some(2), None),
+            seg(0, 2, Some(2), Some(1)),
+        ];
+        let cdt = build(&pts, &segs).unwrap();
+        let lab = label(&cdt, &segs).unwrap();
+        let mut got: Vec<(i64, usize)> = cdt
+            .inner_faces()
+            .map(|f| {
+                let s: usize = f.vertices().iter().map(|v| v.fix().index()).sum();
+                (lab[f.fix().index()], s)
+            })
+            .collect();
+        got.sort_unstable();
+        // the triangle (0, 1, 2) is surface 1, (0, 2, 3) surface 2
+        assert_eq!(got, vec![(1, 3), (2, 5)]);
+        segs[1].left = Some(2);
+        assert!(label(&cdt, &segs).is_none());
+        // an open side (no constraint) between a patch triangle and the outside is refused
+        let open: Vec<Seg> = segs
+            .iter()
+            .copied()
+            .filter(|s| (s.a, s.b) != (1, 2))
+            .collect();
+        let c2 = build(&pts, &open).unwrap();
+        assert!(label(&c2, &open).is_none());
+    }
+
+    #[test]
+    fn crossing_segments_do_not_triangulate() {
+        let pts = vec![pt(0.0, 0.0), pt(1.0, 1.0), pt(1.0, 0.0), pt(0.0, 1.0)];
+        let segs = vec![seg(0, 1, Some(1), None), seg(2, 3, Some(1), None)];
+        assert!(build(&pts, &segs).is_none());
     }
 }

@@ -99,6 +99,48 @@ fn converts_to_every_format() {
         .starts_with("$MeshFormat\n2.2 0 8"));
 }
 
+/// The local repair is on by default and `--no-repair` turns it off: on a corpus gear
+/// whose cells leave hundreds of triangles below 20°, the repair leaves almost none.
+#[test]
+fn no_repair_keeps_the_cells_triangles() {
+    let d = tmp();
+    let run = |extra: &[&str]| {
+        let s = d.path().join("g.json");
+        qd().arg(corpus("svg/ezdxf_gear.svg"))
+            .args(extra)
+            .arg("--stats")
+            .arg(&s)
+            .arg("-o")
+            .arg(d.path().join("g.vtu"))
+            .arg("-q")
+            .assert()
+            .success();
+        stats(&s)
+    };
+    let on = run(&[]);
+    let off = run(&["--no-repair"]);
+    let below = |v: &serde_json::Value| {
+        let h = &v["repair"];
+        (
+            h["below_before"].as_u64().unwrap(),
+            h["below_after"].as_u64().unwrap(),
+            h["patches"].as_u64().unwrap(),
+        )
+    };
+    let (before, after, patches) = below(&on);
+    assert!(before > 100 && patches > 0, "{before} {patches}");
+    // the requirement is at most 1 % of the triangles below 20°; here it reaches far less
+    assert!(
+        (after as f64) < 0.01 * on["triangles"].as_f64().unwrap(),
+        "{after} left"
+    );
+    assert_eq!(below(&off).2, 0, "--no-repair remeshed patches");
+    assert!(
+        off["quality"]["min_angle_deg"].as_f64().unwrap()
+            < on["quality"]["min_angle_deg"].as_f64().unwrap()
+    );
+}
+
 #[test]
 fn size_options_have_their_effect() {
     let coarse = triangles(&["--mcp", "3"]);
@@ -142,6 +184,11 @@ fn stats_json_has_the_documented_keys() {
         "max_depth",
         "surfaces",
         "quality",
+        "merge",
+        "refine",
+        "repair",
+        "certificate",
+        "geometric_error",
         "heal",
         "import",
         "attr_warnings",
@@ -160,13 +207,16 @@ fn stats_json_has_the_documented_keys() {
         "heal",
         "partition",
         "triangulate",
-        "cleanup",
         "classify",
+        "repair",
+        "cleanup",
         "write",
         "total",
     ] {
         assert!(v["times"][k].as_f64().is_some(), "times.{k}");
     }
+    let r = &v["repair"];
+    assert!(r["below_after"].as_u64().unwrap() <= r["below_before"].as_u64().unwrap());
     let area = v["surfaces"][0]["area"].as_f64().unwrap();
     // board 65 x 23 with rounded corners and two holes of r = 1.375
     assert!((area - 1481.19).abs() < 5.0, "{area}");

@@ -271,7 +271,9 @@ fn default_mesh_is_identical_for_any_thread_count() {
         "big enough to split the work"
     );
     assert!(
-        one.stats.merge.merged > 0 && one.stats.refine.steiner + one.stats.refine.side_splits > 0
+        one.stats.merge.merged > 0
+            && one.stats.refine.steiner + one.stats.refine.side_splits > 0
+            && one.stats.repair.patches > 0
     );
     for t in [2, 8] {
         let r = run_with(t);

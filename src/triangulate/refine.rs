@@ -401,7 +401,10 @@ pub(crate) fn refine_leaf(
 type Bad = (f64, [usize; 3], [usize; 3], [P2; 3]);
 
 /// True when the points with indices `idx` still form a triangle of `cdt`.
-fn is_face(cdt: &ConstrainedDelaunayTriangulation<Point2<f64>>, idx: [usize; 3]) -> bool {
+pub(crate) fn is_face(
+    cdt: &ConstrainedDelaunayTriangulation<Point2<f64>>,
+    idx: [usize; 3],
+) -> bool {
     use spade::handles::FixedVertexHandle;
     let h = idx.map(FixedVertexHandle::from_index);
     let Some(e) = cdt.get_edge_from_neighbors(h[0], h[1]) else {
@@ -415,7 +418,7 @@ fn is_face(cdt: &ConstrainedDelaunayTriangulation<Point2<f64>>, idx: [usize; 3])
 }
 
 /// The corner of triangle `ps` with the smallest angle, and the other two.
-fn smallest_corner(ps: [P2; 3]) -> (usize, (usize, usize)) {
+pub(crate) fn smallest_corner(ps: [P2; 3]) -> (usize, (usize, usize)) {
     let ang = |k: usize| {
         let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
         let (u, v) = (q - p, r - p);
@@ -428,7 +431,7 @@ fn smallest_corner(ps: [P2; 3]) -> (usize, (usize, usize)) {
 }
 
 /// Circumcentre of a triangle, `None` when it is degenerate.
-fn circumcentre(ps: [P2; 3]) -> Option<P2> {
+pub(crate) fn circumcentre(ps: [P2; 3]) -> Option<P2> {
     let (a, b, c) = (ps[0], ps[1], ps[2]);
     let (bx, by) = (b.x - a.x, b.y - a.y);
     let (cx, cy) = (c.x - a.x, c.y - a.y);
