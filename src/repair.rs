@@ -322,6 +322,8 @@ struct Replacement {
     steiner: usize,
     splits: usize,
     dropped: usize,
+    /// Mesh nodes the patch no longer uses.
+    dropped_nodes: Vec<u32>,
 }
 
 /// Shared per-round context.
@@ -353,13 +355,23 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             .map(|(i, &t)| (t, i))
             .collect(),
     };
-    let count_below = |mesh: &Mesh| {
+    // every triangle below the bound with its smallest angle, in triangle order (in
+    // parallel; the order does not depend on the threads)
+    let scan = |mesh: &Mesh| -> Vec<(f64, u32)> {
+        use rayon::prelude::*;
         mesh.triangles
-            .iter()
-            .filter(|&&t| below(mesh, t, cos_theta))
-            .count()
+            .par_iter()
+            .enumerate()
+            .filter(|(_, &t)| below(mesh, t, cos_theta))
+            .map(|(i, &t)| {
+                let [a, b, c] = t.map(|v| pos(mesh, v));
+                (min_angle(a, b, c), i as u32)
+            })
+            .collect()
     };
-    report.below_before = count_below(mesh);
+    let mut bad = scan(mesh);
+    report.below_before = bad.len();
+    let mut dropped: Vec<u32> = Vec::new();
     let mut failed_pos: HashSet<[u64; 6]> = HashSet::new();
     let budget = WORK_PER_TRIANGLE * mesh.triangles.len() + 4_000_000;
     let mut work = 0usize;
@@ -367,15 +379,9 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
         // small patches first, for every seed; larger ones in later rounds for what is left
         let tries = (2 + 2 * round).min(MAX_TRIES);
         let mut deferred = false;
-        let mut seeds: Vec<(f64, u32)> = mesh
-            .triangles
+        let mut seeds: Vec<(f64, u32)> = bad
             .iter()
-            .enumerate()
-            .filter(|(_, &t)| below(mesh, t, cos_theta))
-            .map(|(i, &t)| {
-                let [a, b, c] = t.map(|v| pos(mesh, v));
-                (min_angle(a, b, c), i as u32)
-            })
+            .copied()
             .filter(|&(_, i)| {
                 let t = mesh.triangles[i as usize];
                 !failed_pos.contains(&pos_key(mesh, t))
@@ -466,22 +472,21 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             report.curve_splits += r.splits;
             report.dropped_curve_nodes += r.dropped;
         }
-        apply(mesh, reps);
+        apply(mesh, reps, &mut dropped);
+        bad = scan(mesh);
     }
-    report.below_after = count_below(mesh);
-    let mut left: Vec<(f64, [f64; 3])> = mesh
-        .triangles
+    report.below_after = bad.len();
+    bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    report.worst_left = bad
         .iter()
-        .filter(|&&t| below(mesh, t, cos_theta))
-        .map(|&t| {
-            let [a, b, c] = t.map(|v| pos(mesh, v));
+        .take(WORST_LISTED)
+        .map(|&(ang, i)| {
+            let [a, b, c] = mesh.triangles[i as usize].map(|v| pos(mesh, v));
             let g = (a + b + c) * (1.0 / 3.0);
-            let ang = min_angle(a, b, c);
-            (ang, [g.x, g.y, ang])
+            [g.x, g.y, ang]
         })
         .collect();
-    left.sort_by(|x, y| x.0.total_cmp(&y.0));
-    report.worst_left = left.into_iter().take(WORST_LISTED).map(|x| x.1).collect();
+    remove_nodes(mesh, dropped);
     report
 }
 
@@ -1015,6 +1020,11 @@ fn remesh(
             steiner,
             splits,
             dropped: drop.len(),
+            dropped_nodes: nodes
+                .iter()
+                .copied()
+                .filter(|v| !local.contains_key(v))
+                .collect(),
         },
     ))
 }
@@ -1137,22 +1147,16 @@ fn split_in(
 }
 
 /// Applies the replacements of a round: new nodes appended, each patch's triangles in the
-/// place of its first old triangle, changed line elements in the place of the old ones,
-/// unused nodes removed (the order of the rest kept).
-fn apply(mesh: &mut Mesh, reps: Vec<Replacement>) {
-    let nt = mesh.triangles.len();
-    let mut owner = vec![u32::MAX; nt];
-    let mut first = vec![u32::MAX; reps.len()];
-    for (r, rep) in reps.iter().enumerate() {
-        for &t in &rep.removed {
-            owner[t as usize] = r as u32;
-        }
-        first[r] = rep.removed.iter().copied().min().unwrap_or(0);
-    }
-    // mesh nodes of the new points
-    let mut global: Vec<Vec<u32>> = Vec::with_capacity(reps.len());
+/// slots of its old ones (extra ones appended, slots left over filled from the end), changed
+/// line elements in the place of the old ones. The nodes a patch no longer uses are added
+/// to `dropped` and removed at the end of the repair ([`remove_nodes`]).
+fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) {
+    let mut holes: Vec<usize> = Vec::new();
+    let mut changed: HashMap<usize, Vec<u32>> = HashMap::new();
     for rep in &reps {
-        let g = rep
+        dropped.extend_from_slice(&rep.dropped_nodes);
+        // mesh nodes of the new points
+        let g: Vec<u32> = rep
             .pts
             .iter()
             .map(|p| match p.node {
@@ -1160,11 +1164,8 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>) {
                 None => {
                     let id = mesh.nodes.len() as u32;
                     mesh.nodes.push([p.p.x, p.p.y]);
-                    let tag = if p.entity.dim == 2 {
-                        0 // set from its first triangle below
-                    } else {
-                        p.entity.tag
-                    };
+                    // a Steiner point's surface is set from its first triangle below
+                    let tag = if p.entity.dim == 2 { 0 } else { p.entity.tag };
                     mesh.node_entity.push(EntityRef {
                         dim: p.entity.dim,
                         tag,
@@ -1173,28 +1174,9 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>) {
                 }
             })
             .collect();
-        global.push(g);
-    }
-    let mut triangles = Vec::with_capacity(nt);
-    let mut surface = Vec::with_capacity(nt);
-    let mut depth = Vec::with_capacity(nt);
-    let mut partition = Vec::with_capacity(nt);
-    let mut quality_v = Vec::with_capacity(nt);
-    for (i, &r) in owner.iter().enumerate() {
-        if r == u32::MAX {
-            triangles.push(mesh.triangles[i]);
-            surface.push(mesh.triangle_surface[i]);
-            depth.push(mesh.triangle_depth[i]);
-            partition.push(mesh.triangle_partition[i]);
-            quality_v.push(mesh.triangle_quality[i]);
-            continue;
-        }
-        if first[r as usize] != i as u32 {
-            continue;
-        }
-        let rep = &reps[r as usize];
-        let g = &global[r as usize];
-        for &(idx, s, d, p) in &rep.tris {
+        let mut slots: Vec<u32> = rep.removed.clone();
+        slots.sort_unstable();
+        for (k, &(idx, s, d, part)) in rep.tris.iter().enumerate() {
             let t = idx.map(|k| g[k]);
             for &v in &t {
                 let e = &mut mesh.node_entity[v as usize];
@@ -1202,29 +1184,46 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>) {
                     e.tag = s;
                 }
             }
-            let [a, b, c] = t.map(|v| {
-                let q = mesh.nodes[v as usize];
-                P2::new(q[0], q[1])
-            });
-            triangles.push(t);
-            surface.push(s);
-            depth.push(d);
-            partition.push(p);
-            quality_v.push(quality(a, b, c));
+            let [a, b, c] = t.map(|v| pos(mesh, v));
+            let q = quality(a, b, c);
+            match slots.get(k) {
+                Some(&i) => {
+                    let i = i as usize;
+                    mesh.triangles[i] = t;
+                    mesh.triangle_surface[i] = s;
+                    mesh.triangle_depth[i] = d;
+                    mesh.triangle_partition[i] = part;
+                    mesh.triangle_quality[i] = q;
+                }
+                None => {
+                    mesh.triangles.push(t);
+                    mesh.triangle_surface.push(s);
+                    mesh.triangle_depth.push(d);
+                    mesh.triangle_partition.push(part);
+                    mesh.triangle_quality.push(q);
+                }
+            }
         }
-    }
-    mesh.triangles = triangles;
-    mesh.triangle_surface = surface;
-    mesh.triangle_depth = depth;
-    mesh.triangle_partition = partition;
-    mesh.triangle_quality = quality_v;
-    // line elements
-    let mut changed: HashMap<usize, Vec<u32>> = HashMap::new();
-    for (r, rep) in reps.iter().enumerate() {
+        holes.extend(slots.iter().skip(rep.tris.len()).map(|&i| i as usize));
         for (l, chain) in &rep.lines {
-            changed.insert(*l, chain.iter().map(|&k| global[r][k]).collect());
+            changed.insert(*l, chain.iter().map(|&k| g[k]).collect());
         }
     }
+    // slots left over: filled with the last triangles
+    let (moves, n) = fill_holes(mesh.triangles.len(), holes);
+    for (from, to) in moves {
+        mesh.triangles[to] = mesh.triangles[from];
+        mesh.triangle_surface[to] = mesh.triangle_surface[from];
+        mesh.triangle_depth[to] = mesh.triangle_depth[from];
+        mesh.triangle_partition[to] = mesh.triangle_partition[from];
+        mesh.triangle_quality[to] = mesh.triangle_quality[from];
+    }
+    mesh.triangles.truncate(n);
+    mesh.triangle_surface.truncate(n);
+    mesh.triangle_depth.truncate(n);
+    mesh.triangle_partition.truncate(n);
+    mesh.triangle_quality.truncate(n);
+    // line elements
     if !changed.is_empty() {
         let mut lines = Vec::with_capacity(mesh.lines.len());
         let mut curve = Vec::with_capacity(mesh.lines.len());
@@ -1245,44 +1244,66 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>) {
         mesh.lines = lines;
         mesh.line_curve = curve;
     }
-    compact_nodes(mesh);
 }
 
-/// Removes the nodes no element or model vertex uses, keeping the order of the rest.
-fn compact_nodes(mesh: &mut Mesh) {
-    let n = mesh.nodes.len();
-    let mut used = vec![false; n];
-    for t in &mesh.triangles {
-        for &v in t {
-            used[v as usize] = true;
+/// How to close the open slots `holes` of an array of `len` elements: the moves (from,
+/// to) of the last elements that are not open into the open slots below them, and the
+/// length after them.
+fn fill_holes(len: usize, mut holes: Vec<usize>) -> (Vec<(usize, usize)>, usize) {
+    holes.sort_unstable();
+    let mut n = len;
+    let mut open = vec![false; n];
+    for &h in &holes {
+        open[h] = true;
+    }
+    let mut moves = Vec::new();
+    for &h in &holes {
+        // the last element that is not an open slot (a filled slot holds one again)
+        while n > 0 && open[n - 1] {
+            n -= 1;
         }
+        if h >= n {
+            break;
+        }
+        n -= 1;
+        open[h] = false;
+        moves.push((n, h));
     }
-    for l in &mesh.lines {
-        used[l[0] as usize] = true;
-        used[l[1] as usize] = true;
+    while n > 0 && open[n - 1] {
+        n -= 1;
     }
-    for p in &mesh.points {
-        used[p.node as usize] = true;
-    }
-    if used.iter().all(|&u| u) {
+    (moves, n)
+}
+
+/// Removes the nodes in `dropped` (none of them used any more), keeping the order of the
+/// rest.
+fn remove_nodes(mesh: &mut Mesh, mut dropped: Vec<u32>) {
+    use rayon::prelude::*;
+    if dropped.is_empty() {
         return;
     }
+    dropped.sort_unstable();
+    dropped.dedup();
+    let n = mesh.nodes.len();
     let mut new_id = vec![u32::MAX; n];
-    let mut next = 0u32;
-    for (k, &u) in used.iter().enumerate() {
-        if u {
-            new_id[k] = next;
+    let (mut next, mut d) = (0u32, 0usize);
+    for (v, id) in new_id.iter_mut().enumerate() {
+        if d < dropped.len() && dropped[d] as usize == v {
+            d += 1;
+        } else {
+            *id = next;
             next += 1;
         }
     }
-    mesh.nodes = (0..n).filter(|&k| used[k]).map(|k| mesh.nodes[k]).collect();
+    let keep = |v: usize| new_id[v] != u32::MAX;
+    mesh.nodes = (0..n).filter(|&v| keep(v)).map(|v| mesh.nodes[v]).collect();
     mesh.node_entity = (0..n)
-        .filter(|&k| used[k])
-        .map(|k| mesh.node_entity[k])
+        .filter(|&v| keep(v))
+        .map(|v| mesh.node_entity[v])
         .collect();
-    for t in &mut mesh.triangles {
-        *t = t.map(|v| new_id[v as usize]);
-    }
+    mesh.triangles
+        .par_iter_mut()
+        .for_each(|t| *t = t.map(|v| new_id[v as usize]));
     for l in &mut mesh.lines {
         *l = l.map(|v| new_id[v as usize]);
     }
@@ -1388,6 +1409,31 @@ mod tests {
             .collect();
         let c2 = build(&pts, &open).unwrap();
         assert!(label(&c2, &open).is_none());
+    }
+
+    #[test]
+    fn holes_are_filled_from_the_end_without_losing_an_element() {
+        let mut x = 99u64;
+        for _ in 0..2000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let len = 1 + (x % 40) as usize;
+            let holes: Vec<usize> = (0..len).filter(|i| (x >> (i % 60)) & 3 == 0).collect();
+            let mut v: Vec<Option<usize>> = (0..len).map(Some).collect();
+            for &h in &holes {
+                v[h] = None;
+            }
+            let (moves, n) = fill_holes(len, holes.clone());
+            for (from, to) in moves {
+                v[to] = v[from];
+            }
+            v.truncate(n);
+            let mut kept: Vec<usize> = v.iter().map(|e| e.expect("an open slot left")).collect();
+            kept.sort_unstable();
+            let want: Vec<usize> = (0..len).filter(|i| !holes.contains(i)).collect();
+            assert_eq!(kept, want, "len {len}, holes {holes:?}");
+        }
     }
 
     #[test]
