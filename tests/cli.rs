@@ -141,6 +141,56 @@ fn no_repair_keeps_the_cells_triangles() {
     );
 }
 
+/// Every reader and healer budget is set from the command line (`--limit NAME=N`), and a
+/// refusal names the option that raises it.
+#[test]
+fn limits_are_set_from_the_command_line_and_named_in_refusals() {
+    let d = tmp();
+    let svg = d.path().join("dashes.svg");
+    std::fs::write(
+        &svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"><path d="M0 50 L100 50" stroke="black" stroke-width="2" stroke-dasharray="1 1"/></svg>"#,
+    )
+    .unwrap();
+    let out = d.path().join("o.vtu");
+    for (input, limit) in [
+        (board(), "curves=3"),
+        (board(), "pair-tests=1"),
+        (board(), "file-bytes=10"),
+        (svg.clone(), "dashes=10"),
+    ] {
+        let o = qd()
+            .arg(&input)
+            .args(["--limit", limit, "-o"])
+            .arg(&out)
+            .assert()
+            .code(1);
+        let err = String::from_utf8_lossy(&o.get_output().stderr).to_string();
+        let name = limit.split('=').next().unwrap();
+        assert!(err.contains(&format!("--limit {name}=N")), "{limit}: {err}");
+    }
+    // raised above the defaults, the files convert as before
+    for input in [board(), svg] {
+        qd().arg(&input)
+            .args([
+                "--limit",
+                "curves=50000000",
+                "--limit",
+                "dashes=1000000",
+                "-q",
+                "-o",
+            ])
+            .arg(&out)
+            .assert()
+            .success();
+    }
+    qd().arg(board())
+        .args(["--limit", "bogus=2", "-o"])
+        .arg(&out)
+        .assert()
+        .code(2);
+}
+
 #[test]
 fn size_options_have_their_effect() {
     let coarse = triangles(&["--mcp", "3"]);

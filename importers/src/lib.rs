@@ -67,6 +67,35 @@ pub struct ImportOptions {
     /// STEP/IGES: where Open CASCADE runs. Default [`OcctRun::Unset`]: [`read`] refuses
     /// STEP and IGES until a caller chooses.
     pub occt: OcctRun,
+    /// Budgets on what a file produces. Default [`Limits::default`].
+    pub limits: Limits,
+}
+
+/// Budgets on what a file produces, so a small hostile file cannot make a reader run
+/// without bound. Each refusal names its budget and the `--limit` that raises it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// DXF/DWG: entities visited in INSERT expansion, every copy counted
+    /// (`--limit insert-entities=N`). Default [`dxf::MAX_VISITED`].
+    pub insert_entities: usize,
+    /// DXF/DWG: curves the drawing makes (`--limit curves=N`). Default [`dxf::MAX_CURVES`].
+    pub curves: usize,
+    /// SVG: bytes internal XML entities may expand into (`--limit svg-entity-bytes=N`).
+    /// Default 16 MiB.
+    pub svg_entity_bytes: usize,
+    /// SVG: dashes one stroke's dash pattern may make (`--limit dashes=N`). Default 200 000.
+    pub dashes: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            insert_entities: dxf::MAX_VISITED,
+            curves: dxf::MAX_CURVES,
+            svg_entity_bytes: svg::tree::MAX_ENTITY_BYTES,
+            dashes: svg::stroke::MAX_DASHES,
+        }
+    }
 }
 
 /// Where [`read`] runs Open CASCADE for a STEP or IGES file (feature `occt`).
@@ -102,6 +131,7 @@ impl Default for ImportOptions {
             heal_tol: None,
             max_file_size: 1 << 30,
             occt: OcctRun::Unset,
+            limits: Limits::default(),
         }
     }
 }
@@ -121,7 +151,7 @@ pub(crate) fn check_file(path: &Path, opts: &ImportOptions) -> Result<(), Import
             path,
             None,
             format!(
-                "file is {} bytes, more than the limit of {} bytes",
+                "file is {} bytes, more than the limit of {} bytes (--limit file-bytes=N raises it)",
                 meta.len(),
                 opts.max_file_size
             ),

@@ -262,6 +262,11 @@ pub struct ModelArgs {
     /// that needs more fails for that file only) [default: no limit].
     #[arg(long, value_name = "MIB", help_heading = "Input")]
     pub occt_memory: Option<u64>,
+    /// Raise (or lower) a budget on what a file produces: NAME=N with NAME one of
+    /// insert-entities, curves, svg-entity-bytes, dashes, crossings, pair-tests, file-bytes
+    /// (defaults in the README's Limits); repeatable.
+    #[arg(long = "limit", value_name = "NAME=N", help_heading = "Input")]
+    pub limits: Vec<String>,
     /// Close cracks between faces narrower than the merge distance of their cells (two
     /// squares drawn a hair apart become faces sharing an edge, thesis 3.7) by healing again
     /// with the snap tolerance raised to the crack's width.

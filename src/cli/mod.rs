@@ -254,6 +254,38 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
             return Err(usage(format!("--heal-tol {t}: not a non-negative length")));
         }
     }
+    let mut import = import;
+    let mut heal = HealOptions::default();
+    for l in &m.limits {
+        let (name, value) = l
+            .split_once('=')
+            .ok_or_else(|| usage(format!("--limit {l}: expected NAME=N")))?;
+        let n: usize = value
+            .trim()
+            .replace('_', "")
+            .parse()
+            .ok()
+            .filter(|&n: &usize| n > 0)
+            .ok_or_else(|| {
+                usage(format!(
+                    "--limit {l}: {value} is not a positive whole number"
+                ))
+            })?;
+        match name.trim() {
+            "insert-entities" => import.limits.insert_entities = n,
+            "curves" => import.limits.curves = n,
+            "svg-entity-bytes" => import.limits.svg_entity_bytes = n,
+            "dashes" => import.limits.dashes = n,
+            "file-bytes" => import.max_file_size = n as u64,
+            "crossings" => heal.max_crossings = n,
+            "pair-tests" => heal.max_pair_tests = n,
+            other => {
+                return Err(usage(format!(
+                    "--limit {l}: no budget named '{other}' (insert-entities, curves, svg-entity-bytes, dashes, file-bytes, crossings, pair-tests)"
+                )))
+            }
+        }
+    }
     let heal = HealOptions {
         tolerance: m.heal_tol,
         region_mode: match m.regions {
@@ -264,7 +296,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         remove_layers: m.remove_layers.clone(),
         ignore_layers: m.ignore_layers.clone(),
         join_chains: !m.keep_vertices,
-        ..HealOptions::default()
+        ..heal
     };
     let mut write = WriteOptions::default();
     let mut units = OutputUnits::AsDrawn;

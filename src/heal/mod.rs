@@ -111,6 +111,12 @@ pub struct HealOptions {
     /// Join smooth chains of short straight segments into one polyline edge each
     /// ([`chains`]). Default true.
     pub join_chains: bool,
+    /// Most crossings, touches and holds curves are cut at (`--limit crossings=N`).
+    /// Default 5 000 000.
+    pub max_crossings: usize,
+    /// Most pairs of curve pieces with overlapping boxes intersected (`--limit
+    /// pair-tests=N`). Default 200 000 000.
+    pub max_pair_tests: usize,
 }
 
 impl Default for HealOptions {
@@ -125,6 +131,8 @@ impl Default for HealOptions {
             remove_layers: Vec::new(),
             ignore_layers: Vec::new(),
             join_chains: true,
+            max_crossings: split::MAX_CROSSINGS,
+            max_pair_tests: split::MAX_PAIR_TESTS,
         }
     }
 }
@@ -294,10 +302,12 @@ fn run(drawing: &Drawing, opts: &HealOptions) -> Result<Healed, HealError> {
     drop(idx);
     snap::relax(&mut w);
     split::merge_coincident_vertices(&mut w);
-    let edges = split::split(&mut w).map_err(|split::TooMany(what)| HealError::TooLarge {
-        file: file.clone(),
-        what,
-    })?;
+    let edges = split::split(&mut w, opts.max_crossings, opts.max_pair_tests).map_err(
+        |split::TooMany(what)| HealError::TooLarge {
+            file: file.clone(),
+            what,
+        },
+    )?;
     let mut model = faces::build_model(&mut w, drawing, opts, &edges, &intake.entity_curve)?;
     if opts.join_chains {
         model = chains::join_smooth_chains(model, &mut w.report).map_err(|source| {

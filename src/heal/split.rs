@@ -106,7 +106,11 @@ pub const MAX_PAIR_TESTS: usize = 200_000_000;
 /// Why [`split`] refused a drawing: which budget, at what count.
 pub(crate) struct TooMany(pub String);
 
-pub(crate) fn split(w: &mut Work) -> Result<Edges, TooMany> {
+pub(crate) fn split(
+    w: &mut Work,
+    max_crossings: usize,
+    max_pair_tests: usize,
+) -> Result<Edges, TooMany> {
     let exact = w.tol.exact;
     let snap = w.tol.snap;
     // pieces of live curves
@@ -131,14 +135,16 @@ pub(crate) fn split(w: &mut Work) -> Result<Edges, TooMany> {
     for (pi, &(ci, a0, a1)) in ps.iter().enumerate() {
         tree.query(boxes[pi].0, &mut hits);
         tests += hits.len();
-        if tests > MAX_PAIR_TESTS {
+        if tests > max_pair_tests {
             return Err(TooMany(format!(
-                "more than {MAX_PAIR_TESTS} pairs of overlapping curve pieces to intersect"
+                "more than {max_pair_tests} pairs of overlapping curve pieces to intersect \
+                 (--limit pair-tests=N raises it)"
             )));
         }
-        if inner.len() + events.len() > MAX_CROSSINGS {
+        if inner.len() + events.len() > max_crossings {
             return Err(TooMany(format!(
-                "more than {MAX_CROSSINGS} crossings and junctions of curves"
+                "more than {max_crossings} crossings and junctions of curves (--limit \
+                 crossings=N raises it)"
             )));
         }
         for &h in &hits {

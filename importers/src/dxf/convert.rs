@@ -82,6 +82,7 @@ pub(crate) struct Converter<'a> {
     source: Source,
     /// The drawing being built.
     pub drawing: Drawing,
+    limits: crate::Limits,
     visited: usize,
     /// Entities one copy of each block makes when expanded ([`Converter::expansion`]).
     expansions: BTreeMap<String, usize>,
@@ -145,12 +146,14 @@ impl<'a> Converter<'a> {
         path: &'a Path,
         source: Source,
         drawing: Drawing,
+        limits: crate::Limits,
     ) -> Converter<'a> {
         Converter {
             doc,
             path,
             source,
             drawing,
+            limits,
             visited: 0,
             expansions: BTreeMap::new(),
             elevations: Vec::new(),
@@ -304,11 +307,12 @@ impl<'a> Converter<'a> {
             return Ok(());
         }
         self.visited += 1;
-        if self.visited > MAX_VISITED {
+        let max_visited = self.limits.insert_entities;
+        if self.visited > max_visited {
             return Err(ImportError::invalid(
                 self.path,
                 None,
-                format!("INSERT expansion makes more than {MAX_VISITED} entities; refusing to read further"),
+                format!("INSERT expansion makes more than {max_visited} entities; refusing to read further (--limit insert-entities=N raises it)"),
             ));
         }
         let kind = kind_name(e);
@@ -318,13 +322,15 @@ impl<'a> Converter<'a> {
         } else {
             self.dispatch(e, sc, &meta)?
         };
-        if self.drawing.curves.len() > MAX_CURVES {
+        let max_curves = self.limits.curves;
+        if self.drawing.curves.len() > max_curves {
             return Err(ImportError::invalid(
                 self.path,
                 Some(meta.label()),
                 format!(
-                    "the drawing makes more than {MAX_CURVES} curves (exploded polylines and \
-                     INSERT copies counted); refusing to read further"
+                    "the drawing makes more than {max_curves} curves (exploded polylines and \
+                     INSERT copies counted); refusing to read further (--limit curves=N \
+                     raises it)"
                 ),
             ));
         }
@@ -837,11 +843,12 @@ impl<'a> Converter<'a> {
         let whole = rows
             .saturating_mul(cols)
             .saturating_mul(self.expansion(name, sc.stack.len()).saturating_add(1));
-        if self.visited.saturating_add(whole) > MAX_VISITED {
+        let max_visited = self.limits.insert_entities;
+        if self.visited.saturating_add(whole) > max_visited {
             return Err(ImportError::invalid(
                 self.path,
                 Some(format!("INSERT #{:X}", ins.common.handle.value())),
-                format!("block '{name}' expands into {whole} entities with its nested INSERTs, which exceed the limit of {MAX_VISITED} entities"),
+                format!("block '{name}' expands into {whole} entities with its nested INSERTs, which exceed the limit of {max_visited} entities (--limit insert-entities=N raises it)"),
             ));
         }
         let Some(br) = self.doc.block_records.get(name) else {

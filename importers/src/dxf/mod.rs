@@ -139,6 +139,7 @@ fn dxf_impl(path: &Path, opts: &ImportOptions, empty: Empty) -> Result<Drawing, 
         ));
     }
     let owned = path.to_path_buf();
+    let limits = opts.limits;
     on_worker(path, move || {
         let config = DxfReaderConfiguration {
             failsafe: true,
@@ -170,6 +171,7 @@ fn dxf_impl(path: &Path, opts: &ImportOptions, empty: Empty) -> Result<Drawing, 
             Some(scan.model_entities),
             notes,
             empty,
+            limits,
         )
     })
 }
@@ -185,6 +187,7 @@ fn dwg_impl(path: &Path, opts: &ImportOptions, empty: Empty) -> Result<Drawing, 
     }
     let len = data.len();
     let owned = path.to_path_buf();
+    let limits = opts.limits;
     on_worker(path, move || {
         let options = DwgReadOptions {
             failsafe: true,
@@ -198,7 +201,15 @@ fn dwg_impl(path: &Path, opts: &ImportOptions, empty: Empty) -> Result<Drawing, 
             DwgReader::from_stream_with_options(Cursor::new(data), options).read_with_stats()
         });
         let outcome = parsed(&owned, "DWG", outcome)?;
-        finish(&owned, outcome, Source::Dwg, None, Vec::new(), empty)
+        finish(
+            &owned,
+            outcome,
+            Source::Dwg,
+            None,
+            Vec::new(),
+            empty,
+            limits,
+        )
     })
 }
 
@@ -369,6 +380,7 @@ fn finish(
     expected: Option<usize>,
     mut notes: Vec<String>,
     empty: Empty,
+    limits: crate::Limits,
 ) -> Result<Drawing, ImportError> {
     let ReadOutcome {
         document: doc,
@@ -445,7 +457,7 @@ fn finish(
     for n in notes {
         drawing.report.warn(n);
     }
-    let mut conv = Converter::new(&doc, path, source, drawing);
+    let mut conv = Converter::new(&doc, path, source, drawing, limits);
     conv.run(&entities, scale)?;
     let invalid: Vec<String> = conv.invalid().iter().take(5).cloned().collect();
     let three_d = conv.skipped_3d();

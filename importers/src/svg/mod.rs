@@ -78,9 +78,9 @@
 //! Compressed `.svgz` files are not read.
 
 mod path;
-mod stroke;
+pub(crate) mod stroke;
 mod style;
-mod tree;
+pub(crate) mod tree;
 mod units;
 
 pub use style::{LineCap, LineJoin};
@@ -253,16 +253,17 @@ fn drawing(scene: SvgScene, source: &Path, opts: &ImportOptions) -> Result<Drawi
         if let Some(st) = &shape.stroke {
             match opts.strokes {
                 StrokeMode::Outline => {
-                    let loops = stroke::outline(shape, st).map_err(|e| match e {
-                        stroke::StrokeError::Invalid(m) => {
-                            ImportError::invalid(source, Some(entity(&shape.meta)), m)
-                        }
-                        stroke::StrokeError::Internal(m) => ImportError::Internal {
-                            path: source.to_path_buf(),
-                            reader: "SVG",
-                            message: format!("{}: {m}", shape.meta.kind),
-                        },
-                    })?;
+                    let loops =
+                        stroke::outline(shape, st, opts.limits.dashes).map_err(|e| match e {
+                            stroke::StrokeError::Invalid(m) => {
+                                ImportError::invalid(source, Some(entity(&shape.meta)), m)
+                            }
+                            stroke::StrokeError::Internal(m) => ImportError::Internal {
+                                path: source.to_path_buf(),
+                                reader: "SVG",
+                                message: format!("{}: {m}", shape.meta.kind),
+                            },
+                        })?;
                     for c in loops.iter().flatten() {
                         c.validate().map_err(|e| {
                             ImportError::invalid(

@@ -39,7 +39,11 @@ pub(crate) enum StrokeError {
 }
 
 /// The outline loops of a shape's stroke, in drawing coordinates.
-pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>>, StrokeError> {
+pub(crate) fn outline(
+    shape: &SvgShape,
+    st: &SvgStroke,
+    max_dashes: usize,
+) -> Result<Vec<Vec<Curve>>, StrokeError> {
     // Stroke at a scale where the width is about 1: kurbo squares lengths and would
     // underflow or overflow on widths far from it. A power of two keeps the scaling exact.
     let e = st.width.log2().floor().clamp(-1000.0, 1000.0) as i32;
@@ -80,10 +84,10 @@ pub(crate) fn outline(shape: &SvgShape, st: &SvgStroke) -> Result<Vec<Vec<Curve>
             })
             .sum();
         let dashes = length / period * pattern.len() as f64;
-        if dashes.is_nan() || dashes > MAX_DASHES as f64 {
+        if dashes.is_nan() || dashes > max_dashes as f64 {
             return Err(StrokeError::Invalid(format!(
                 "its dash pattern (period {:.3e}) makes about {dashes:.3e} dashes on a path \
-                 {:.3e} long, more than the limit of {MAX_DASHES}",
+                 {:.3e} long, more than the limit of {max_dashes} (--limit dashes=N raises it)",
                 period / s,
                 length / s
             )));

@@ -195,13 +195,14 @@ pub(crate) fn scene(
     }
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     if let Some(n) = entity_expansion(text) {
-        if n > MAX_ENTITY_BYTES {
+        let max = opts.limits.svg_entity_bytes;
+        if n > max {
             return Err(ImportError::invalid(
                 path,
                 None,
                 format!(
                     "XML entities expand into about {n} bytes, more than the limit of \
-                     {MAX_ENTITY_BYTES} bytes"
+                     {max} bytes (--limit svg-entity-bytes=N raises it)"
                 ),
             ));
         }
