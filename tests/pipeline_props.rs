@@ -44,9 +44,7 @@ fn case() -> impl Strategy<Value = Case> {
     );
     (
         prop::collection::vec(seg, 3..24),
-        // circles are left out until the known failure of
-        // `regression_soup_with_a_zero_area_triangle` is fixed
-        prop::collection::vec((1i8..7, 1i8..7, 1u8..12), 0..1),
+        prop::collection::vec((1i8..7, 1i8..7, 1u8..12), 0..3),
         -30i32..30,
         prop_oneof![Just(None), (0u8..6).prop_map(Some)],
         prop_oneof![Just(0.0), Just(0.1), Just(0.3)],
@@ -146,12 +144,10 @@ fn assert_meshes(
 }
 
 /// Found by the property test below: a soup of six lines and a circle through their
-/// crossings whose automatic mesh has a triangle with two corners at one point (the
-/// invariant checker refuses it: an internal error) at scales 1e-12 to 1e-1, and that
-/// fails as too fine to separate at 10 and above. A known bug, not fixed yet: ignored so the
-/// suite states it without failing; run with `--ignored`.
+/// crossings whose automatic mesh had a triangle with two corners at one point (the
+/// invariant checker refused it: an internal error) at scales 1e-12 to 1e-1. It meshes
+/// now, with the local repair and without it.
 #[test]
-#[ignore = "known bug: two nodes at one point near a circle through line crossings"]
 fn regression_soup_with_a_zero_area_triangle() {
     assert_meshes(
         &[
@@ -220,6 +216,38 @@ fn regression_three_lines_gap_at_1e18() {
         circles: vec![],
         exp: 18,
         mcp: Some(3),
+        merge: 0.0,
+        all_regions: false,
+    };
+    let r = run(&c);
+    assert!(r.is_ok(), "{r:?}");
+}
+
+/// Found by the property test once circles came back into it: eight lattice lines (four
+/// jittered by up to 1e-9, one by 7.5e-5) and two circles at 1e-1, automatic size, no
+/// merging: a cell side borders one triangle only ("hanging node or gap"). A known bug, not
+/// fixed yet.
+#[test]
+#[ignore = "known bug: a gap along a cell side, lines and two circles at 1e-1"]
+fn regression_lines_and_circles_gap() {
+    let z = 0.0;
+    let c = Case {
+        segs: vec![
+            ([4, 0, 6, 3], [z; 4]),
+            ([1, 6, 0, 0], [z, -7.680928329673983e-10, z, z]),
+            ([6, 1, 1, 0], [z; 4]),
+            ([7, 3, 1, 0], [z; 4]),
+            ([2, 0, 7, 0], [z, z, 8.302628941380101e-10, z]),
+            (
+                [0, 1, 2, 7],
+                [7.44515650293143e-10, z, -5.054234085651784e-10, z],
+            ),
+            ([0, 2, 0, 1], [z, z, 7.512795178285368e-5, z]),
+            ([0, 3, 0, 2], [z; 4]),
+        ],
+        circles: vec![(4, 1, 8), (1, 3, 2)],
+        exp: -1,
+        mcp: None,
         merge: 0.0,
         all_regions: false,
     };
