@@ -1275,8 +1275,8 @@ fn fill_holes(len: usize, mut holes: Vec<usize>) -> (Vec<(usize, usize)>, usize)
     (moves, n)
 }
 
-/// Removes the nodes in `dropped` (none of them used any more), keeping the order of the
-/// rest.
+/// Removes the nodes in `dropped` (none of them used any more; one that is would be kept),
+/// keeping the order of the rest.
 fn remove_nodes(mesh: &mut Mesh, mut dropped: Vec<u32>) {
     use rayon::prelude::*;
     if dropped.is_empty() {
@@ -1285,6 +1285,33 @@ fn remove_nodes(mesh: &mut Mesh, mut dropped: Vec<u32>) {
     dropped.sort_unstable();
     dropped.dedup();
     let n = mesh.nodes.len();
+    // a node still used is kept (never expected; a bug must not become a dangling index)
+    let mut gone = vec![false; n];
+    for &v in &dropped {
+        gone[v as usize] = true;
+    }
+    let used = |v: u32| gone[v as usize];
+    if mesh
+        .triangles
+        .par_iter()
+        .any(|t| t.iter().any(|&v| used(v)))
+        || mesh.lines.iter().flatten().any(|&v| used(v))
+        || mesh.points.iter().any(|p| used(p.node))
+    {
+        let mut still = vec![false; n];
+        for &v in mesh
+            .triangles
+            .iter()
+            .flatten()
+            .chain(mesh.lines.iter().flatten())
+        {
+            still[v as usize] = true;
+        }
+        for p in &mesh.points {
+            still[p.node as usize] = true;
+        }
+        dropped.retain(|&v| !still[v as usize]);
+    }
     let mut new_id = vec![u32::MAX; n];
     let (mut next, mut d) = (0u32, 0usize);
     for (v, id) in new_id.iter_mut().enumerate() {
