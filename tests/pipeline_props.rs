@@ -225,14 +225,11 @@ fn regression_three_lines_gap_at_1e18() {
 
 /// Found by the property test once circles came back into it: eight lattice lines (four
 /// jittered by up to 1e-9, one by 7.5e-5) and two circles at 1e-1, automatic size, no
-/// merging: a cell side borders one triangle only ("hanging node or gap"). A known bug, not
-/// fixed yet. It shows with the plain method too (`--no-merge --min-angle 0 --mcp 6` on the
-/// same drawing written as DXF): a strip of leaves along the line from (0, 0) to (0.1, 0.6),
-/// which passes within 3e-10 of lattice corners, is meshed as a face while the rest of the
-/// region beside it is not, so the leaves of one region got two labels (the line's side
-/// labels, or a location across a side through a corner, are the suspects).
+/// merging: a cell side bordered one triangle only ("hanging node or gap"). Two jittered
+/// lines crossed twice a hair apart on a cell side, and the leaf below was labelled by its
+/// side of the 1e-10 long chord between the two crossings, whose direction is noise: one
+/// region's leaves got two labels. Such chords no longer locate a neighbour's label.
 #[test]
-#[ignore = "known bug: a gap along a cell side, lines and two circles at 1e-1"]
 fn regression_lines_and_circles_gap() {
     let z = 0.0;
     let c = Case {

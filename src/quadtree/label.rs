@@ -2,12 +2,18 @@
 //! (or the exterior) its interior lies in, by propagation across shared sides from the
 //! leaves whose label is known, locating a point of the shared side among a boundary
 //! cell's chords. A leaf that no located neighbour reaches is an error
-//! ([`PartitionError::Unlabelled`]), never a guess.
+//! ([`PartitionError::Unlabelled`]), never a guess. Chords shorter than [`TINY_CHORD`] of
+//! their cell's side (between two crossings a hair apart) do not locate: their direction is
+//! rounding noise.
 
 use super::{on_segment, Dir, Label, Piece, Tree, DIRS};
 use crate::quadtree::PartitionError;
 use qdconvert_geom::P2;
 use std::collections::VecDeque;
+
+/// Chords shorter than this share of their cell's side are left out when a neighbour's
+/// label is located among a cell's chords (their direction is rounding noise).
+pub(crate) const TINY_CHORD: f64 = 1e-6;
 
 impl Tree {
     /// Labels every leaf without chords (§2.1.1.5 sweep), by propagation across shared
@@ -205,7 +211,14 @@ impl Tree {
                 }
             }
         }
-        let chords = self.chords(c);
+        // a chord between two nodes a hair apart (two crossings of jittered curves) has no
+        // reliable direction: the side of it a point far away lies on is noise, so it does
+        // not locate anything
+        let side = bc.size().x;
+        let mut chords = self.chords(c);
+        chords.retain(|ch| {
+            self.nodes[ch.a as usize].dist(self.nodes[ch.b as usize]) > TINY_CHORD * side
+        });
         if chords.is_empty() {
             let l = self.cells[c as usize].label;
             return if l == Label::Unknown { None } else { Some(l) };
