@@ -256,6 +256,33 @@ fn regression_lines_and_circles_gap() {
     assert!(r.is_ok(), "{r:?}");
 }
 
+/// Found by the property test after the tiny-chord fix: six lattice lines at unit scale
+/// (three jittered by up to 1e-9, one by 7.3e-5), automatic size, no merging: a cell side
+/// borders one triangle only ("hanging node or gap", on the grid line x = 2). A known bug,
+/// not fixed yet (not the tiny-chord case: those chords are left out now).
+#[test]
+#[ignore = "known bug: a gap along a cell side, six jittered lines at unit scale"]
+fn regression_six_lines_gap() {
+    let z = 0.0;
+    let c = Case {
+        segs: vec![
+            ([0, 4, 4, 0], [z, 7.145998698160831e-10, z, z]),
+            ([0, 2, 4, 2], [z, z, z, -9.75825365937898e-10]),
+            ([2, 1, 0, 3], [z, z, 7.295361935878968e-5, z]),
+            ([7, 0, 2, 2], [z; 4]),
+            ([2, 0, 0, 4], [z, z, 2.877281540075133e-10, z]),
+            ([1, 3, 0, 5], [z; 4]),
+        ],
+        circles: vec![],
+        exp: 0,
+        mcp: None,
+        merge: 0.0,
+        all_regions: false,
+    };
+    let r = run(&c);
+    assert!(r.is_ok(), "{r:?}");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
 
