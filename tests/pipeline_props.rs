@@ -259,7 +259,11 @@ fn regression_lines_and_circles_gap() {
 /// Found by the property test after the tiny-chord fix: six lattice lines at unit scale
 /// (three jittered by up to 1e-9, one by 7.3e-5), automatic size, no merging: a cell side
 /// borders one triangle only ("hanging node or gap", on the grid line x = 2). A known bug,
-/// not fixed yet (not the tiny-chord case: those chords are left out now).
+/// not fixed yet. Traced as far as: with the plain method the leaves [2, 2.0625] and
+/// [2.0625, 2.125] × [1.875, 1.9375] are neighbours with no curve between and get Face and
+/// Exterior; the line y = 4 − x, drawn 7e-10 off the lattice, runs along the second leaf's
+/// diagonal through its corners, yet the leaf has no chords; the first got its label through
+/// a 1e-9 piece of the line y = 2 (jittered, lying a hair from the grid line y = 2).
 #[test]
 #[ignore = "known bug: a gap along a cell side, six jittered lines at unit scale"]
 fn regression_six_lines_gap() {
