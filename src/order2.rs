@@ -40,13 +40,7 @@ pub struct Order2Report {
 /// Elevates the linear `mesh` of `model` to second order in place (module doc).
 pub(crate) fn elevate(model: &Model, mesh: &mut Mesh, exterior: bool) -> Order2Report {
     let tags = Tags::new(model, exterior);
-    let edge_of: HashMap<u32, usize> = tags
-        .edge_tag
-        .iter()
-        .enumerate()
-        .filter(|(_, &t)| t != 0)
-        .map(|(i, &t)| (t, i))
-        .collect();
+    let edge_of = tags.edge_of_tag();
     let key = |a: u32, b: u32| (a.min(b), a.max(b));
     let mut report = Order2Report::default();
     let mut mid: HashMap<(u32, u32), u32> =

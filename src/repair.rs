@@ -102,11 +102,11 @@ pub struct RepairReport {
     pub below_after: usize,
     /// Patches replaced.
     pub patches: usize,
-    /// Patches tried and kept as they were (the new triangles were not better).
+    /// Seeds none of whose patches was better (the triangles there kept as they were).
     pub refused: usize,
     /// Seeds left at an input angle (between two model curves or line elements).
     pub input_angle: usize,
-    /// Triangles removed and made.
+    /// Triangles removed.
     pub removed: usize,
     /// Triangles made.
     pub made: usize,
@@ -347,13 +347,7 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
     let cos_theta = theta.to_radians().cos();
     let curves = Curves {
         model,
-        edge_of: tags
-            .edge_tag
-            .iter()
-            .enumerate()
-            .filter(|(_, &t)| t != 0)
-            .map(|(i, &t)| (t, i))
-            .collect(),
+        edge_of: tags.edge_of_tag(),
     };
     // every triangle below the bound with its smallest angle, in triangle order (in
     // parallel; the order does not depend on the threads)
@@ -372,7 +366,8 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
     let mut bad = scan(mesh);
     report.below_before = bad.len();
     let mut dropped: Vec<u32> = Vec::new();
-    let mut failed_pos: HashSet<[u64; 6]> = HashSet::new();
+    // seeds given up, by their nodes (nodes keep their numbers until the end of the repair)
+    let mut failed: HashSet<[u32; 3]> = HashSet::new();
     let budget = WORK_PER_TRIANGLE * mesh.triangles.len() + 4_000_000;
     let mut work = 0usize;
     'rounds: for round in 0..MAX_ROUNDS {
@@ -382,10 +377,7 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
         let mut seeds: Vec<(f64, u32)> = bad
             .iter()
             .copied()
-            .filter(|&(_, i)| {
-                let t = mesh.triangles[i as usize];
-                !failed_pos.contains(&pos_key(mesh, t))
-            })
+            .filter(|&(_, i)| !failed.contains(&sorted3(mesh.triangles[i as usize])))
             .collect();
         if seeds.is_empty() {
             break;
@@ -422,7 +414,7 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             let t = mesh.triangles[seed as usize];
             if input_angle(&ctx, t) {
                 report.input_angle += 1;
-                failed_pos.insert(pos_key(mesh, t));
+                failed.insert(sorted3(t));
                 continue;
             }
             let mut best: Option<(f64, Replacement)> = None;
@@ -430,7 +422,7 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             let mut blocked: Vec<(u32, u32)> = Vec::new();
             let limit = (work + (SEED_WORK >> (3 - round.min(3)))).min(budget);
             for _ in 0..tries {
-                // grow toward the outer sides the last try could not split, else by a ring
+                // grow by a ring, and toward the outer sides the last try could not split
                 let toward = !blocked.is_empty() && beyond(&ctx, &mut patch, &taken, &blocked);
                 let grown = grow(&ctx, &mut patch, &taken) || toward;
                 if !grown || patch.len() > MAX_PATCH || work > limit {
@@ -457,7 +449,7 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
                 None if tries < MAX_TRIES => deferred = true,
                 None => {
                     report.refused += 1;
-                    failed_pos.insert(pos_key(mesh, t));
+                    failed.insert(sorted3(t));
                 }
             }
         }
@@ -472,8 +464,10 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             report.curve_splits += r.splits;
             report.dropped_curve_nodes += r.dropped;
         }
-        apply(mesh, reps, &mut dropped);
-        bad = scan(mesh);
+        if !reps.is_empty() {
+            apply(mesh, reps, &mut dropped);
+            bad = scan(mesh);
+        }
     }
     report.below_after = bad.len();
     bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
@@ -490,32 +484,17 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
     report
 }
 
-/// A triangle's corners as bits, sorted: the same triangle after node renumbering.
-fn pos_key(mesh: &Mesh, t: [u32; 3]) -> [u64; 6] {
-    let mut ps = t.map(|v| mesh.nodes[v as usize]);
-    ps.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-    [
-        ps[0][0].to_bits(),
-        ps[0][1].to_bits(),
-        ps[1][0].to_bits(),
-        ps[1][1].to_bits(),
-        ps[2][0].to_bits(),
-        ps[2][1].to_bits(),
-    ]
+/// A triangle's nodes, sorted.
+fn sorted3(t: [u32; 3]) -> [u32; 3] {
+    let mut s = t;
+    s.sort_unstable();
+    s
 }
 
 /// The triangle's smallest angle lies between two line elements (a sharp corner of the
 /// drawing, or two curves meeting): no remeshing can open it.
 fn input_angle(ctx: &Ctx, t: [u32; 3]) -> bool {
-    let ps = t.map(|v| pos(ctx.mesh, v));
-    let ang = |k: usize| {
-        let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
-        let (u, v) = (q - p, r - p);
-        u.cross(v).abs().atan2(u.dot(v))
-    };
-    let k = (0..3)
-        .min_by(|&a, &b| ang(a).total_cmp(&ang(b)))
-        .unwrap_or(0);
+    let k = smallest_corner(t.map(|v| pos(ctx.mesh, v))).0;
     let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
     ctx.line_of.contains_key(&key(a, b)) && ctx.line_of.contains_key(&key(a, c))
 }
@@ -568,7 +547,7 @@ fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
     }
     add.sort_unstable();
     patch.extend(add);
-    patch.len() > before || before == 1
+    patch.len() > before
 }
 
 /// Remeshes `patch`: the new triangles and their smallest angle, when they are better than
@@ -896,7 +875,7 @@ fn remesh(
                 }
             }
             if did {
-                // the triangulation was rebuilt: scan it again
+                // the constraints changed: scan again
                 continue 'scan;
             }
             skip.insert(tk);
@@ -925,23 +904,11 @@ fn remesh(
         if ang < theta {
             new_below += 1;
         }
-        // the cell depth of the old triangle its centroid lies in (else the nearest)
-        let g = (ps[0] + ps[1] + ps[2]) * (1.0 / 3.0);
-        let o = (0..old.len())
-            .min_by(|&x, &y| {
-                let d = |t: &[P2; 3]| {
-                    let inside =
-                        (0..3).all(|k| crate::predicates::orient(t[k], t[(k + 1) % 3], g) >= 0.0);
-                    if inside {
-                        0.0
-                    } else {
-                        ((t[0] + t[1] + t[2]) * (1.0 / 3.0)).dist(g)
-                    }
-                };
-                d(&old[x]).total_cmp(&d(&old[y])).then(x.cmp(&y))
-            })
-            .unwrap_or(0);
-        tris.push((idx, l as u32, mesh.triangle_depth[patch[o] as usize], part));
+        // the cell depth is set below, once the patch is taken
+        tris.push((idx, l as u32, 0, part));
+    }
+    if !(new_min > old_min) || new_below > old_below {
+        return None;
     }
     // the new triangles tile the patch exactly: their outer sides are its outer
     // constraints, and the surface changes only across constraints
@@ -981,8 +948,23 @@ fn remesh(
     if used.iter().any(|u| !u) {
         return None;
     }
-    if !(new_min > old_min) || new_below > old_below {
-        return None;
+    // each new triangle takes the cell depth of the old triangle its centroid lies in (else
+    // of the nearest)
+    for t in &mut tris {
+        let [a, b, c] = t.0.map(|i| pts[i].p);
+        let g = (a + b + c) * (1.0 / 3.0);
+        let d = |t: &[P2; 3]| {
+            let inside = (0..3).all(|k| crate::predicates::orient(t[k], t[(k + 1) % 3], g) >= 0.0);
+            if inside {
+                0.0
+            } else {
+                ((t[0] + t[1] + t[2]) * (1.0 / 3.0)).dist(g)
+            }
+        };
+        let o = (0..old.len())
+            .min_by(|&x, &y| d(&old[x]).total_cmp(&d(&old[y])).then(x.cmp(&y)))
+            .unwrap_or(0);
+        t.2 = mesh.triangle_depth[patch[o] as usize];
     }
     // the changed line elements: every line with a piece here, its nodes in curve order
     let mut pieces: BTreeMap<usize, Vec<(usize, usize)>> = BTreeMap::new();
@@ -1290,13 +1272,13 @@ fn remove_nodes(mesh: &mut Mesh, mut dropped: Vec<u32>) {
     for &v in &dropped {
         gone[v as usize] = true;
     }
-    let used = |v: u32| gone[v as usize];
+    let is_gone = |v: u32| gone[v as usize];
     if mesh
         .triangles
         .par_iter()
-        .any(|t| t.iter().any(|&v| used(v)))
-        || mesh.lines.iter().flatten().any(|&v| used(v))
-        || mesh.points.iter().any(|p| used(p.node))
+        .any(|t| t.iter().any(|&v| is_gone(v)))
+        || mesh.lines.iter().flatten().any(|&v| is_gone(v))
+        || mesh.points.iter().any(|p| is_gone(p.node))
     {
         let mut still = vec![false; n];
         for &v in mesh

@@ -15,6 +15,16 @@ pub(crate) struct Tags {
 }
 
 impl Tags {
+    /// The model edge of each curve tag (the air box's sides have none).
+    pub(crate) fn edge_of_tag(&self) -> std::collections::HashMap<u32, usize> {
+        self.edge_tag
+            .iter()
+            .enumerate()
+            .filter(|(_, &t)| t != 0)
+            .map(|(i, &t)| (t, i))
+            .collect()
+    }
+
     pub(crate) fn new(model: &Model, exterior: bool) -> Tags {
         let nfaces = model.faces.len();
         // Surface tags: kept faces in order, then the exterior.

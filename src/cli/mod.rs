@@ -233,7 +233,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
     } else {
         Sizing::Auto
     };
-    let import = ImportOptions {
+    let mut import = ImportOptions {
         strokes: match m.strokes {
             StrokesArg::Outline => StrokeMode::Outline,
             StrokesArg::Centerline => StrokeMode::Centerline,
@@ -254,7 +254,6 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
             return Err(usage(format!("--heal-tol {t}: not a non-negative length")));
         }
     }
-    let mut import = import;
     let mut heal = HealOptions::default();
     for l in &m.limits {
         let (name, value) = l
