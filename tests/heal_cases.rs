@@ -414,6 +414,24 @@ fn self_overlapping_star_by_fill_rule() {
     let mut d = drawing();
     star(&mut d, FillRule::NonZero);
     let h = healed(&d);
+    assert_eq!(
+        h.model.faces.len(),
+        1,
+        "non-zero: the star it paints, one area"
+    );
+    assert_eq!(shared_edges(&h.model), 0);
+    assert_eq!(
+        count(&h, ActionKind::Drop, Cause::Union),
+        5,
+        "the pentagon's sides"
+    );
+    assert!(h.model.faces[0].holes.is_empty());
+    // without the union, every arrangement face inside the region is a face
+    let o = HealOptions {
+        union_regions: false,
+        ..HealOptions::default()
+    };
+    let h = healed_with(&d, &o);
     assert_eq!(h.model.faces.len(), 6, "non-zero: points and pentagon");
     assert_eq!(shared_edges(&h.model), 5);
     assert!(h

@@ -537,12 +537,69 @@ impl Curve {
         match self {
             Curve::Line(l) => l.a.dist(l.b) * (t1 - t0).abs(),
             Curve::Arc(a) => a.radius * a.sweep.abs() * (t1 - t0).abs(),
-            _ => {
-                let scale = self.bbox().diagonal().max(f64::MIN_POSITIVE);
-                let pts = self.flatten(t0, t1, scale * 1e-9);
+            Curve::Polyline(_) => {
+                let pts = self.flatten(t0.min(t1), t0.max(t1), 0.0);
                 pts.windows(2).map(|w| w[0].1.dist(w[1].1)).sum()
             }
+            _ => {
+                // The speed |P'(t)| is smooth inside a knot span: integrate it span by span
+                // with adaptive Gauss-Legendre quadrature (no flattening, no allocation
+                // beyond the span list).
+                let (lo, hi) = (t0.min(t1), t0.max(t1));
+                let mut total = 0.0;
+                let mut a = lo;
+                if let Curve::Nurbs(n) = self {
+                    for &k in &n.knots {
+                        if k > a && k < hi {
+                            total += self.speed_integral(a, k, &mut 4096);
+                            a = k;
+                        }
+                    }
+                }
+                total + self.speed_integral(a, hi, &mut 4096)
+            }
         }
+    }
+
+    /// The integral of the speed |P'(t)| over `[a, b]` by 8-point Gauss-Legendre, halved
+    /// until the halves agree with the whole to 1e-11 relative, or the interval cannot be
+    /// halved, or `budget` halvings are spent (a non-finite speed stops at once).
+    fn speed_integral(&self, a: f64, b: f64, budget: &mut u32) -> f64 {
+        let whole = self.gauss8(a, b);
+        let m = 0.5 * (a + b);
+        let halves = self.gauss8(a, m) + self.gauss8(m, b);
+        if (whole - halves).abs() <= 1e-11 * halves.abs()
+            || !halves.is_finite()
+            || *budget == 0
+            || !(m > a && m < b)
+        {
+            halves
+        } else {
+            *budget -= 1;
+            self.speed_integral(a, m, budget) + self.speed_integral(m, b, budget)
+        }
+    }
+
+    /// 8-point Gauss-Legendre quadrature of the speed over `[a, b]`.
+    fn gauss8(&self, a: f64, b: f64) -> f64 {
+        const X: [f64; 4] = [
+            0.183_434_642_495_649_8,
+            0.525_532_409_916_329,
+            0.796_666_477_413_626_7,
+            0.960_289_856_497_536_3,
+        ];
+        const W: [f64; 4] = [
+            0.362_683_783_378_362,
+            0.313_706_645_877_887_3,
+            0.222_381_034_453_374_5,
+            0.101_228_536_290_376_3,
+        ];
+        let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
+        let mut sum = 0.0;
+        for i in 0..4 {
+            sum += W[i] * (self.deriv(c - h * X[i]).norm() + self.deriv(c + h * X[i]).norm());
+        }
+        sum * h
     }
 
     /// The parameter of the point of the curve closest to `p`, and the distance.
@@ -821,5 +878,37 @@ mod tests {
         let (t, d) = c.closest(P2::new(2.0, 2.0));
         assert!((d - (8.0f64.sqrt() - 1.0)).abs() < 1e-9);
         assert!((t - 0.125).abs() < 1e-9);
+    }
+
+    #[test]
+    fn lengths_by_quadrature_are_exact_to_rounding() {
+        // a rational quadratic quarter circle of radius 3, and an ellipse quarter
+        let w = std::f64::consts::FRAC_1_SQRT_2;
+        let q = Curve::Nurbs(Nurbs {
+            degree: 2,
+            knots: vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0],
+            ctrl: vec![P2::new(3.0, 0.0), P2::new(3.0, 3.0), P2::new(0.0, 3.0)],
+            weights: Some(vec![1.0, w, 1.0]),
+        });
+        let l = q.length(0.0, 1.0);
+        assert!((l - 1.5 * std::f64::consts::PI).abs() < 1e-12, "{l}");
+        // reversed and partial intervals: the half by symmetry
+        assert!((q.length(1.0, 0.0) - l).abs() < 1e-15);
+        assert!((q.length(0.0, 0.5) - 0.5 * l).abs() < 1e-12);
+        // a spline of several spans against a fine flattening
+        let c = Curve::Nurbs(Nurbs {
+            degree: 3,
+            knots: vec![0.0, 0.0, 0.0, 0.0, 0.3, 0.6, 1.0, 1.0, 1.0, 1.0],
+            ctrl: (0..6)
+                .map(|i| P2::new(i as f64, ((i * 7) % 5) as f64))
+                .collect(),
+            weights: None,
+        });
+        let fine: f64 = c
+            .flatten(0.0, 1.0, 1e-10)
+            .windows(2)
+            .map(|w| w[0].1.dist(w[1].1))
+            .sum();
+        assert!((c.length(0.0, 1.0) - fine).abs() < 1e-8 * fine);
     }
 }

@@ -136,8 +136,16 @@ impl Nurbs {
         lo
     }
 
-    fn deboor(p: usize, knots: &[f64], h: &[[f64; 3]], k: usize, t: f64) -> [f64; 3] {
-        let mut d: Vec<[f64; 3]> = (0..=p).map(|j| h[j + k - p]).collect();
+    /// Homogeneous control point `i`: `(w x, w y, w)`.
+    fn homog(&self, i: usize) -> [f64; 3] {
+        let w = self.weight(i);
+        [self.ctrl[i].x * w, self.ctrl[i].y * w, w]
+    }
+
+    /// De Boor's triangle in place on the `p + 1` control points `d` of span `k` (`d[j]` is
+    /// control point `j + k - p` of a spline of degree `p` on `knots`); returns the point at
+    /// `t`.
+    fn deboor(p: usize, knots: &[f64], d: &mut [[f64; 3]], k: usize, t: f64) -> [f64; 3] {
         for r in 1..=p {
             for j in (r..=p).rev() {
                 let i = j + k - p;
@@ -156,41 +164,67 @@ impl Nurbs {
         d[p]
     }
 
-    /// Point at parameter `t` (clamped to the domain).
+    /// Runs `f` on a scratch buffer of `len` homogeneous points: on the stack for the
+    /// degrees CAD files use, so that evaluation does not allocate.
+    fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [[f64; 3]]) -> R) -> R {
+        const STACK: usize = 16;
+        if len <= STACK {
+            let mut buf = [[0.0; 3]; STACK];
+            f(&mut buf[..len])
+        } else {
+            f(&mut vec![[0.0; 3]; len])
+        }
+    }
+
+    /// Homogeneous point at `t` in span `k` (local: the `p + 1` control points of the span).
+    fn homog_at(&self, k: usize, t: f64) -> [f64; 3] {
+        let p = self.degree;
+        Self::with_scratch(p + 1, |d| {
+            for (j, dj) in d.iter_mut().enumerate() {
+                *dj = self.homog(j + k - p);
+            }
+            Self::deboor(p, &self.knots, d, k, t)
+        })
+    }
+
+    /// Point at parameter `t` (clamped to the domain). Costs O(degree²), whatever the
+    /// number of control points, and does not allocate below degree 16.
     pub fn eval(&self, t: f64) -> P2 {
         let (a, b) = self.domain();
         let t = t.clamp(a, b);
-        let h = self.homogeneous();
         let k = self.span(t);
-        let r = Self::deboor(self.degree, &self.knots, &h, k, t);
+        let r = self.homog_at(k, t);
         P2::new(r[0] / r[2], r[1] / r[2])
     }
 
-    /// First derivative at `t`.
+    /// First derivative at `t` (local and allocation-free as [`Nurbs::eval`]).
     pub fn deriv(&self, t: f64) -> P2 {
         let (a, b) = self.domain();
         let t = t.clamp(a, b);
         let p = self.degree;
-        let h = self.homogeneous();
         let k = self.span(t);
-        let c = Self::deboor(p, &self.knots, &h, k, t);
-        // Derivative of the homogeneous curve: degree p-1 spline on knots[1..len-1].
-        let q: Vec<[f64; 3]> = (0..h.len() - 1)
-            .map(|i| {
+        let c = self.homog_at(k, t);
+        // Derivative of the homogeneous curve: a spline of degree p-1 on knots[1..len-1]
+        // whose control points q[i] = p (h[i+1] - h[i]) / (knots[i+p+1] - knots[i+1]); span
+        // k of the curve is span k-1 there, with control points q[k-p..k].
+        let dc = Self::with_scratch(p, |d| {
+            for (j, dj) in d.iter_mut().enumerate() {
+                let i = j + k - p;
                 let den = self.knots[i + p + 1] - self.knots[i + 1];
                 let s = if den == 0.0 { 0.0 } else { p as f64 / den };
-                [
-                    (h[i + 1][0] - h[i][0]) * s,
-                    (h[i + 1][1] - h[i][1]) * s,
-                    (h[i + 1][2] - h[i][2]) * s,
-                ]
-            })
-            .collect();
-        let dc = if p == 1 {
-            q[k - 1]
-        } else {
-            Self::deboor(p - 1, &self.knots[1..self.knots.len() - 1], &q, k - 1, t)
-        };
+                let (h0, h1) = (self.homog(i), self.homog(i + 1));
+                *dj = [
+                    (h1[0] - h0[0]) * s,
+                    (h1[1] - h0[1]) * s,
+                    (h1[2] - h0[2]) * s,
+                ];
+            }
+            if p == 1 {
+                d[0]
+            } else {
+                Self::deboor(p - 1, &self.knots[1..self.knots.len() - 1], d, k - 1, t)
+            }
+        });
         let w = c[2];
         P2::new(
             (dc[0] * w - c[0] * dc[2]) / (w * w),

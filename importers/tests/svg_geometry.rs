@@ -313,7 +313,7 @@ fn butt_stroke_of_a_line_is_a_rectangle() {
 }
 
 #[test]
-fn round_caps_are_arcs_within_kurbo_tolerance() {
+fn round_caps_of_straight_strokes_are_exact_arcs() {
     let text = doc_mm(
         200.0,
         100.0,
@@ -323,18 +323,24 @@ fn round_caps_are_arcs_within_kurbo_tolerance() {
     let l = region_loops(&d, 0);
     assert_eq!(l.len(), 1);
     assert_closed_loop(&l[0], 0.0);
+    // a straight stroke with round caps is an exact capsule: two lines and two half
+    // circles of radius 2 about the ends
     let caps: Vec<&&Curve> = l[0]
         .iter()
-        .filter(|c| matches!(c, Curve::Nurbs(_)))
+        .filter(|c| !matches!(c, Curve::Line(_)))
         .collect();
-    assert!(caps.len() >= 2, "{l:?}");
-    // kurbo fits the unit circle to 1e-3: within 1e-3 of the radius (2) here
+    assert_eq!(caps.len(), 2, "{l:?}");
     let ends = [P2::new(10.0, 90.0), P2::new(110.0, 90.0)];
     for c in caps {
-        for p in samples(c, 64) {
-            let r = ends.iter().map(|e| e.dist(p)).fold(f64::INFINITY, f64::min);
-            assert!((r - 2.0).abs() <= 1e-3 * 2.0, "{r}");
-        }
+        let Curve::Arc(a) = c else {
+            panic!("a round cap of a straight stroke is an arc: {c:?}")
+        };
+        assert!((a.radius - 2.0).abs() < 1e-12, "{a:?}");
+        assert!(
+            (a.sweep.abs() - std::f64::consts::PI).abs() < 1e-12,
+            "{a:?}"
+        );
+        assert!(ends.iter().any(|e| e.dist(a.center) < 1e-12), "{a:?}");
     }
     let b = sampled_bbox(d.curves.iter().map(|e| &e.curve));
     assert!(

@@ -18,7 +18,7 @@
 use super::arrange::{split_walk, AEdge, Arrangement};
 use super::report::{ActionKind, Cause, HealReport};
 use super::split::{Edges, WEdge};
-use super::work::{Role, WCurve, Work};
+use super::work::{Role, WCurve, WVertex, Work};
 use super::{HealError, HealOptions, RegionMode};
 use crate::model::{EdgeId, FaceId, Loop, Model, ModelBuilder, Origin, Use, VertexId};
 use qdconvert_importers::{Drawing, FillRule};
@@ -46,44 +46,72 @@ struct EdgeDelta {
     remove: bool,
 }
 
-/// Builds the model from the healed edges.
-pub(crate) fn build_model(
-    w: &mut Work,
-    d: &Drawing,
-    o: &HealOptions,
-    ed: &Edges,
-    entity_curve: &[Option<usize>],
-) -> Result<Model, HealError> {
-    let file = d.source.display().to_string();
-    // the arrangement of the boundary edges
-    let bidx: Vec<usize> = (0..ed.edges.len())
-        .filter(|&i| ed.edges[i].alive && ed.edges[i].role == Role::Boundary)
-        .collect();
-    let mut arr_of = vec![usize::MAX; ed.edges.len()];
-    for (k, &i) in bidx.iter().enumerate() {
-        arr_of[i] = k;
+/// Whether an arrangement face is material.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mat {
+    No,
+    Yes,
+    Removed,
+}
+
+/// The arrangement of some boundary edges and what each of its faces is.
+struct Classified<'a> {
+    /// The arrangement edges, one per boundary edge given.
+    aedges: Vec<AEdge<'a>>,
+    /// The arrangement.
+    arr: Arrangement,
+    /// Material of each cycle.
+    mat: Vec<Mat>,
+    /// The regions each cycle lies inside (by their fill rules).
+    region_of: Vec<Vec<usize>>,
+}
+
+impl Classified<'_> {
+    /// The face cycle on half-edge `h`'s left, `None` for the unbounded face.
+    fn left(&self, h: usize) -> Option<usize> {
+        self.arr.face_of(h)
     }
-    let aedges: Vec<AEdge> = bidx
-        .iter()
+}
+
+/// The arrangement edge of each work edge in `bidx`.
+fn arrangement_edges<'a>(curves: &'a [WCurve], ed: &Edges, bidx: &[usize]) -> Vec<AEdge<'a>> {
+    bidx.iter()
         .map(|&i| {
             let e = &ed.edges[i];
             AEdge {
-                curve: &w.curves[e.curve].curve,
+                curve: &curves[e.curve].curve,
                 t0: e.t0,
                 t1: e.t1,
                 v0: e.v[0],
                 v1: e.v[1],
             }
         })
-        .collect();
-    let pos: Vec<_> = w.verts.iter().map(|v| v.pos).collect();
-    let arr = Arrangement::new(&aedges, &pos);
+        .collect()
+}
 
+/// Builds the arrangement of the boundary edges `bidx` and decides, face by face, what is
+/// material (the module documentation gives the rule).
+#[allow(clippy::too_many_arguments)] // the work's parts, split for the borrows, and the inputs
+fn classify<'a>(
+    curves: &'a [WCurve],
+    verts: &[WVertex],
+    report: &mut HealReport,
+    d: &Drawing,
+    o: &HealOptions,
+    ed: &Edges,
+    entity_curve: &[Option<usize>],
+    bidx: &[usize],
+) -> Classified<'a> {
+    let file = d.source.display().to_string();
+    let mut arr_of = vec![usize::MAX; ed.edges.len()];
+    for (k, &i) in bidx.iter().enumerate() {
+        arr_of[i] = k;
+    }
     // per-edge deltas
-    let mut delta: Vec<EdgeDelta> = vec![EdgeDelta::default(); aedges.len()];
+    let mut delta: Vec<EdgeDelta> = vec![EdgeDelta::default(); bidx.len()];
     for (k, &i) in bidx.iter().enumerate() {
         for &(m, _) in &ed.edges[i].members {
-            let layer = w.curves[m].layer.as_deref();
+            let layer = curves[m].layer.as_deref();
             if o.layer_listed(&o.hole_layers, layer) {
                 delta[k].hole = true;
             }
@@ -96,7 +124,7 @@ pub(crate) fn build_model(
     if use_regions {
         for (ri, r) in d.regions.iter().enumerate() {
             for (li, lp) in r.loops.iter().enumerate() {
-                match region_loop(w, ed, entity_curve, lp) {
+                match region_loop(curves, verts, ed, entity_curve, lp) {
                     Ok(seq) => {
                         for (e, fwd) in seq {
                             let k = arr_of[e];
@@ -107,8 +135,8 @@ pub(crate) fn build_model(
                     }
                     Err(at) => {
                         let label = r.meta.label();
-                        w.report.warn(format!("{file}: region {label} loop {li} does not close after healing; the loop is ignored"));
-                        w.report.act(
+                        report.warn(format!("{file}: region {label} loop {li} does not close after healing; the loop is ignored"));
+                        report.act(
                             ActionKind::Drop,
                             Cause::OpenRegionLoop,
                             at,
@@ -123,6 +151,9 @@ pub(crate) fn build_model(
             dl.mult.retain(|_, v| *v != 0);
         }
     }
+    let aedges = arrangement_edges(curves, ed, bidx);
+    let pos: Vec<_> = verts.iter().map(|v| v.pos).collect();
+    let arr = Arrangement::new(&aedges, &pos);
 
     // propagate values, components outside-in
     let ncyc = arr.cycles.len();
@@ -167,12 +198,6 @@ pub(crate) fn build_model(
     }
 
     // material faces
-    #[derive(Clone, Copy, PartialEq)]
-    enum Mat {
-        No,
-        Yes,
-        Removed,
-    }
     let mut mat = vec![Mat::No; ncyc];
     let mut region_of: Vec<Vec<usize>> = vec![Vec::new(); ncyc];
     for f in 0..ncyc {
@@ -205,6 +230,118 @@ pub(crate) fn build_model(
             Mat::No
         };
     }
+    Classified {
+        aedges,
+        arr,
+        mat,
+        region_of,
+    }
+}
+
+/// What a region paints: its layer and colour. Overlapping shapes that paint the same are
+/// one area (the copper of a board: traces, pads and pours drawn as separate shapes).
+fn paint<'a>(d: &'a Drawing, regions: &[usize]) -> Vec<(Option<&'a str>, Option<[u8; 3]>)> {
+    let mut k: Vec<_> = regions
+        .iter()
+        .map(|&r| (d.regions[r].meta.layer.as_deref(), d.regions[r].meta.color))
+        .collect();
+    k.sort();
+    k.dedup();
+    k
+}
+
+/// Builds the model from the healed edges.
+pub(crate) fn build_model(
+    w: &mut Work,
+    d: &Drawing,
+    o: &HealOptions,
+    ed: &Edges,
+    entity_curve: &[Option<usize>],
+) -> Result<Model, HealError> {
+    let file = d.source.display().to_string();
+    let pos: Vec<_> = w.verts.iter().map(|v| v.pos).collect();
+    // the arrangement of the boundary edges
+    let mut bidx: Vec<usize> = (0..ed.edges.len())
+        .filter(|&i| ed.edges[i].alive && ed.edges[i].role == Role::Boundary)
+        .collect();
+    let mut cl = classify(
+        &w.curves,
+        &w.verts,
+        &mut w.report,
+        d,
+        o,
+        ed,
+        entity_curve,
+        &bidx,
+    );
+    // the union of what the drawing's regions paint: an edge with the same paint on both
+    // sides (two overlapping traces, a pad on a trace) bounds nothing; it is dropped and
+    // the arrangement built again without it
+    let use_regions = o.use_regions && !d.regions.is_empty() && o.region_mode != RegionMode::All;
+    if use_regions && o.union_regions {
+        let inner: Vec<usize> = (0..bidx.len())
+            .filter(|&k| match (cl.left(2 * k), cl.left(2 * k + 1)) {
+                (Some(a), Some(b)) => {
+                    cl.mat[a] != Mat::No
+                        && cl.mat[a] == cl.mat[b]
+                        && (a == b || paint(d, &cl.region_of[a]) == paint(d, &cl.region_of[b]))
+                }
+                _ => false,
+            })
+            .collect();
+        if !inner.is_empty() {
+            let mut keep = vec![true; bidx.len()];
+            for &k in &inner {
+                keep[k] = false;
+                let e = &ed.edges[bidx[k]];
+                let c = &w.curves[e.curve].curve;
+                let (at, len) = (c.eval(0.5 * (e.t0 + e.t1)), c.length(e.t0, e.t1));
+                let src = e
+                    .members
+                    .iter()
+                    .map(|&(m, _)| w.curves[m].label.clone())
+                    .collect();
+                w.report.act(ActionKind::Drop, Cause::Union, at, len, src);
+            }
+            // old half-edge numbers of the kept edges' half-edges, in the new numbering
+            let old_h: Vec<usize> = (0..bidx.len())
+                .filter(|&k| keep[k])
+                .flat_map(|k| [2 * k, 2 * k + 1])
+                .collect();
+            bidx = (0..bidx.len())
+                .filter(|&k| keep[k])
+                .map(|k| bidx[k])
+                .collect();
+            let aedges = arrangement_edges(&w.curves, ed, &bidx);
+            let arr = Arrangement::new(&aedges, &pos);
+            // a face of the new arrangement is a union of old faces of one paint: any of
+            // its half-edges had one of them on its left
+            let ncyc = arr.cycles.len();
+            let mut mat = vec![Mat::No; ncyc];
+            let mut region_of = vec![Vec::new(); ncyc];
+            for f in 0..ncyc {
+                if arr.cycles[f].is_face {
+                    if let Some(of) = cl.left(old_h[arr.cycles[f].hes[0]]) {
+                        mat[f] = cl.mat[of];
+                        region_of[f] = cl.region_of[of].clone();
+                    }
+                }
+            }
+            cl = Classified {
+                aedges,
+                arr,
+                mat,
+                region_of,
+            };
+        }
+    }
+    let Classified {
+        aedges,
+        arr,
+        mut mat,
+        region_of,
+    } = cl;
+    let ncyc = arr.cycles.len();
 
     // loops and embedded edges of each material face
     struct FaceOut {
@@ -511,7 +648,8 @@ fn comp_depth(arr: &Arrangement, k: usize, memo: &mut [Option<usize>]) -> usize 
 /// The edges of a region loop, oriented by chaining its curves end to end: `Err(point)`
 /// where it does not close.
 fn region_loop(
-    w: &Work,
+    curves: &[WCurve],
+    verts: &[WVertex],
     ed: &Edges,
     entity_curve: &[Option<usize>],
     lp: &[usize],
@@ -519,12 +657,12 @@ fn region_loop(
     let cs: Vec<usize> = lp
         .iter()
         .filter_map(|&i| entity_curve.get(i).copied().flatten())
-        .filter(|&c| w.curves[c].alive)
+        .filter(|&c| curves[c].alive)
         .collect();
     let Some(&first) = cs.first() else {
         return Ok(Vec::new());
     };
-    let ends = |c: usize| (w.curves[c].v[0], w.curves[c].v[1]);
+    let ends = |c: usize| (curves[c].v[0], curves[c].v[1]);
     let (s0, e0) = ends(first);
     let mut dirs = vec![true; cs.len()];
     let mut cur;
@@ -542,7 +680,7 @@ fn region_loop(
             start = e0;
             cur = s0;
         } else {
-            return Err(w.verts[e0].pos);
+            return Err(verts[e0].pos);
         }
     }
     for (k, &c) in cs.iter().enumerate().skip(1) {
@@ -553,11 +691,11 @@ fn region_loop(
             dirs[k] = false;
             cur = s;
         } else {
-            return Err(w.verts[cur].pos);
+            return Err(verts[cur].pos);
         }
     }
     if cur != start {
-        return Err(w.verts[cur].pos);
+        return Err(verts[cur].pos);
     }
     let mut seq = Vec::new();
     for (k, &c) in cs.iter().enumerate() {

@@ -111,6 +111,11 @@ pub struct HealOptions {
     /// Join smooth chains of short straight segments into one polyline edge each
     /// ([`chains`]). Default true.
     pub join_chains: bool,
+    /// Overlapping regions with the same paint (layer and colour) become one face: the
+    /// edges between them are dropped, so that a board's traces, pads and pours drawn as
+    /// separate shapes give the copper area they paint. Off: every arrangement face inside
+    /// a region is a face of its own. Default true.
+    pub union_regions: bool,
     /// Most crossings, touches and holds curves are cut at (`--limit crossings=N`).
     /// Default 5 000 000.
     pub max_crossings: usize,
@@ -131,6 +136,7 @@ impl Default for HealOptions {
             remove_layers: Vec::new(),
             ignore_layers: Vec::new(),
             join_chains: true,
+            union_regions: true,
             max_crossings: split::MAX_CROSSINGS,
             max_pair_tests: split::MAX_PAIR_TESTS,
         }

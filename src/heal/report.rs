@@ -71,6 +71,9 @@ pub enum Cause {
     /// Straight segments meeting at vertices where the chain hardly turns: a curve drawn
     /// as a chain of short segments.
     SmoothChain,
+    /// An edge with the same paint (layer and colour) on both sides: inside the union of
+    /// overlapping shapes, such as a trace and its pad.
+    Union,
 }
 
 /// One healing action.

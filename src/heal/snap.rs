@@ -641,6 +641,15 @@ pub(crate) fn hold_on_curves(w: &mut Work, idx: &PieceIndex) {
             .filter(|&(ci, t, d)| d <= snap && may_host(w, v, ci, t, exact))
             .map(|(ci, t, d)| (d, ci, t))
             .collect();
+        // a curve the vertex's own curves meet within reach is no T-junction: the curves
+        // cross (or touch) there and splitting cuts them at the true meeting point; holding
+        // the vertex as well would put a second junction a hair from it (a trace's corner
+        // beside a pad it crosses)
+        cands.retain(|&(_, ci, _)| {
+            !w.inc[v].iter().any(|&(own, _)| {
+                own != ci && meeting_near(w, idx, own, ci, p, 2.0 * snap, &mut hits).is_some()
+            })
+        });
         if cands.is_empty() {
             continue;
         }

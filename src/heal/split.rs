@@ -231,9 +231,11 @@ pub(crate) fn split(
             }
         }
     }
-    // vertices for interior crossings: an existing vertex within `exact`, or a new one
+    // vertices for interior crossings: an existing vertex within `same` (the model's point
+    // resolution), or a new one
+    let same = w.tol.point;
     let vtree = w.vertex_tree();
-    let cell = 4.0 * exact;
+    let cell = 4.0 * same;
     let key = |p: P2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
     let mut grid: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
     let mut created: BTreeSet<usize> = BTreeSet::new();
@@ -242,10 +244,10 @@ pub(crate) fn split(
     let mut crossing_at: BTreeSet<usize> = BTreeSet::new();
     for (ci, s, cj, t, p, still) in inner {
         let mut best: Option<(f64, usize)> = None;
-        vtree.query(BBox { min: p, max: p }.inflate(exact), &mut hits);
+        vtree.query(BBox { min: p, max: p }.inflate(same), &mut hits);
         for &h in &hits {
             let d = w.verts[h as usize].pos.dist(p);
-            if d <= exact && best.is_none_or(|b| d < b.0) {
+            if d <= same && best.is_none_or(|b| d < b.0) {
                 best = Some((d, h as usize));
             }
         }
@@ -256,7 +258,7 @@ pub(crate) fn split(
                     if let Some(list) = grid.get(&(kx + dx, ky + dy)) {
                         for &u in list {
                             let d = w.verts[u].pos.dist(p);
-                            if d <= exact && best.is_none_or(|b| d < b.0) {
+                            if d <= same && best.is_none_or(|b| d < b.0) {
                                 best = Some((d, u));
                             }
                         }
@@ -355,8 +357,67 @@ pub(crate) fn split(
         w.report
             .act(ActionKind::Split, cause, w.verts[v].pos, 0.0, src);
     }
+    let raw = collapse_short(w, raw);
     Ok(dedupe(w, raw))
 }
+
+/// Pieces shorter than the model's endpoint tolerance ([`SHORT`] of the extent) have no
+/// length the model accepts: their two vertices become one (the older, so a drawing's own
+/// vertex wins over a crossing found a hair from it) when that moves no vertex farther than
+/// the tolerance, and the piece is dropped. Such pieces come from crossings found a few
+/// 1e-9 from a vertex or from each other (stroke outlines crossing at one place).
+fn collapse_short(
+    w: &mut Work,
+    raw: Vec<(usize, f64, f64, usize, usize)>,
+) -> Vec<(usize, f64, f64, usize, usize)> {
+    let min_len = SHORT * w.tol.extent;
+    let mut dsu = super::work::Dsu::new(w.verts.len());
+    let mut merged = false;
+    for &(ci, t0, t1, v0, v1) in &raw {
+        if v0 == v1 || w.verts[v0].pos.dist(w.verts[v1].pos) > min_len {
+            continue;
+        }
+        if w.curves[ci].curve.length(t0, t1) > min_len {
+            continue;
+        }
+        let (ra, rb) = (dsu.find(v0), dsu.find(v1));
+        if ra != rb && w.verts[ra].pos.dist(w.verts[rb].pos) <= min_len {
+            dsu.union(ra, rb);
+            merged = true;
+        }
+    }
+    if !merged {
+        return raw;
+    }
+    for v in 0..w.verts.len() {
+        let r = dsu.find(v);
+        if r != v && w.verts[v].alive {
+            let (pv, pr) = (w.verts[v].pos, w.verts[r].pos);
+            let pts = std::mem::take(&mut w.verts[v].points);
+            w.verts[r].points.extend(pts);
+            w.verts[v].alive = false;
+            let mut src = w.labels_at(v);
+            src.extend(w.labels_at(r));
+            w.report
+                .act(ActionKind::Merge, Cause::ZeroLength, pr, pv.dist(pr), src);
+        }
+    }
+    raw.into_iter()
+        .filter_map(|(ci, t0, t1, v0, v1)| {
+            let (a, b) = (dsu.find(v0), dsu.find(v1));
+            if a == b && w.curves[ci].curve.length(t0, t1) <= min_len {
+                None
+            } else {
+                Some((ci, t0, t1, a, b))
+            }
+        })
+        .collect()
+}
+
+/// The shortest piece the model takes, relative to the drawing's extent: its endpoint
+/// tolerance ([`ModelBuilder`](crate::model::ModelBuilder) checks edge ends and lengths to
+/// 1e-9 of the model's size, which is the drawing's extent unless healing drops a part).
+const SHORT: f64 = 1e-9;
 
 /// Merges pieces that run between the same vertices within the snap tolerance; builds the
 /// edge list and each curve's edge sequence, then trims overshoots.

@@ -1,11 +1,12 @@
 //! The healing tolerances, derived from the drawing itself (never one global constant).
 //!
-//! Three distances, all in drawing units:
+//! Five distances, all in drawing units:
 //!
 //! * **snap** — points closer than this are one point: curve ends merge into one vertex, a
 //!   vertex this close to a curve moves onto it, coincident curves merge. Unless the caller
 //!   gives it, it is the largest of
-//!   - `1e-5 ×` the drawing's extent (bounding-box diagonal): ten times the resolution at
+//!   - `1e-5 ×` the drawing's extent (bounding-box diagonal), or [`FEATURE_SNAP`] (1e-3) of
+//!     the smallest feature longer than that where this is less: ten times the resolution at
 //!     which the model is validated (curves flattened at `1e-6` of its size), so that two
 //!     curves the engine could not tell apart are always one for the healer, and still far
 //!     below what CAD tools mean as a feature (the world map's 1e-6 gaps on a 27-unit
@@ -19,8 +20,9 @@
 //!   - the floating-point floor, `2^-40 ×` the largest coordinate magnitude, so that
 //!     coordinates far from the origin still snap what their last bits scatter.
 //!
-//!   The snap tolerance is not capped by the smallest feature: a curve shorter than it
-//!   collapses, and the report warns with that curve's name and length.
+//!   Beyond the feature fraction, the snap tolerance is not capped by the smallest feature:
+//!   a curve shorter than it collapses, and the report warns with that curve's name and
+//!   length.
 //! * **gap** — a *free* curve end (one no other curve meets) joins the nearest vertex or
 //!   curve within this distance: the near-miss joins of hand-made drawings. Unless given, it
 //!   is `min(1e-3 × extent, ½ × smallest feature)`, never below the snap tolerance, where the
@@ -33,6 +35,10 @@
 //!   Bézier approximation, a hatch boundary on the lines it was made from.
 //! * **exact** — the floating-point resolution of the drawing, `2^-44 ×` (largest coordinate
 //!   magnitude + extent): intersection points and vertices closer than this are one point.
+//! * **point** — the model's point resolution, [`POINT`] (1e-10) `×` extent, at least
+//!   *exact*: a crossing found this close to a vertex or to another crossing is at that
+//!   vertex (three stroke outlines crossing at one place give crossings a few 1e-12 apart,
+//!   which would otherwise become an edge the model rejects as having no length).
 
 use super::HealError;
 
@@ -47,10 +53,20 @@ pub const MAX_REL_STATED: f64 = 1e-4;
 /// Largest tolerance a file may state, relative to the extent (the gap tolerance's share).
 pub const MAX_REL_STATED_FILE: f64 = 1e-3;
 
+/// The model's point resolution relative to the extent: a tenth of the endpoint tolerance
+/// [`ModelBuilder`](crate::model::ModelBuilder) checks edges against.
+pub const POINT: f64 = 1e-10;
+
 /// Relative snap tolerance (of the extent).
 pub const REL_SNAP: f64 = 1e-5;
 /// Relative gap tolerance (of the extent), before the smallest-feature cap.
 pub const REL_GAP: f64 = 1e-3;
+/// Fraction of the smallest feature (longer than `REL_SNAP ×` extent) the snap tolerance may
+/// reach: a point moved by the snap stays far inside every feature, so two curves that cross
+/// at a grazing angle near a third keep their order (on generated boards of 450 traces and
+/// more, 1e-5 of the extent was 2 % of a stroke's half width and merged a trace's corner
+/// with the pad it crosses).
+pub const FEATURE_SNAP: f64 = 1e-3;
 /// Fraction of the smallest feature the gap tolerance may reach.
 pub const FEATURE_GAP: f64 = 0.5;
 /// Smallest snap tolerance of a millimetre drawing, mm.
@@ -72,6 +88,11 @@ pub(crate) struct Tolerances {
     pub gap: f64,
     /// Floating-point resolution.
     pub exact: f64,
+    /// The model's point resolution: crossings found closer than this to each other or to a
+    /// vertex are one vertex. A tenth of the model's endpoint tolerance (1e-9 of its size),
+    /// so an edge whose end moves onto such a vertex still meets it; never below `exact`,
+    /// never above a sixteenth of the snap tolerance.
+    pub point: f64,
     /// Bounding-box diagonal.
     pub extent: f64,
     /// Smallest feature size.
@@ -142,6 +163,20 @@ pub(crate) fn derive(
         None => {
             let mut t = REL_SNAP * extent;
             let mut why = format!("snap = {REL_SNAP:e} x extent {extent:e}");
+            // a drawing of many small features (a board of 0.1 mm traces over 250 mm) snaps
+            // at a fraction of its smallest feature, not of its extent
+            if let Some(f) = s
+                .sizes
+                .iter()
+                .copied()
+                .filter(|&l| l.is_finite() && l > t)
+                .min_by(|a, b| a.total_cmp(b))
+            {
+                if FEATURE_SNAP * f < t {
+                    t = FEATURE_SNAP * f;
+                    why = format!("snap = {FEATURE_SNAP:e} x smallest feature {f:e}");
+                }
+            }
             let cap = MAX_REL_STATED * extent;
             if let Some(st) = stated {
                 let st = st.min(MAX_REL_STATED_FILE * extent);
@@ -204,6 +239,7 @@ pub(crate) fn derive(
         snap,
         gap,
         exact: exact.min(snap / 16.0),
+        point: (POINT * extent).max(exact).min(snap / 16.0),
         extent,
         smallest_feature: smallest,
         rule: parts.join("; "),

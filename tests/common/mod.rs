@@ -4,6 +4,8 @@
 
 #![allow(dead_code)]
 
+pub mod board;
+
 use qdconvert::Meshed;
 use std::path::PathBuf;
 

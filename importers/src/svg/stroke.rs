@@ -17,7 +17,7 @@
 //! whose inner offsets do not cross, and where an offset curve folds (curvature above
 //! `2 / width`); the loops of one element overlap where its subpaths or dashes cross.
 
-use super::path::bezier;
+use super::path::{bezier, Seg};
 use super::style::{LineCap, LineJoin};
 use super::{SvgShape, SvgStroke};
 use qdconvert_geom::{Affine2, Curve, P2};
@@ -44,6 +44,9 @@ pub(crate) fn outline(
     st: &SvgStroke,
     max_dashes: usize,
 ) -> Result<Vec<Vec<Curve>>, StrokeError> {
+    if let Some(loops) = capsules(shape, st) {
+        return Ok(loops);
+    }
     // Stroke at a scale where the width is about 1: kurbo squares lengths and would
     // underflow or overflow on widths far from it. A power of two keeps the scaling exact.
     let e = st.width.log2().floor().clamp(-1000.0, 1000.0) as i32;
@@ -130,6 +133,84 @@ pub(crate) fn outline(
         }
     }
     Ok(loops)
+}
+
+/// The stroke of straight segments with round caps and round joins (how KiCad, Gerber
+/// viewers and most PCB tools draw tracks) as exact geometry: the region such a stroke
+/// paints is the union of one capsule per segment (a rectangle of the stroke's width with a
+/// half disk at each end: the round joins and caps are exactly those disks), each written
+/// as two lines and two circular arcs, mapped by the shape's transform (arcs become
+/// elliptic arcs under a non-uniform scale). The caps of consecutive segments are then
+/// arcs of one circle, which healing meets exactly; kurbo's cubic approximations of the
+/// same circles would cross each other at grazing angles. `None` when the stroke is of
+/// another kind (curved segments, other caps or joins, dashes): kurbo strokes those.
+fn capsules(shape: &SvgShape, st: &SvgStroke) -> Option<Vec<Vec<Curve>>> {
+    if st.dashes.is_some() || st.cap != LineCap::Round || st.width.is_nan() || st.width <= 0.0 {
+        return None;
+    }
+    let straight = shape
+        .user
+        .iter()
+        .all(|sp| sp.segs.iter().all(|sg| matches!(sg, Seg::Line(_))));
+    if !straight {
+        return None;
+    }
+    // joins matter only where two segments of non-zero length meet
+    let joins = shape.user.iter().any(|sp| {
+        let mut from = sp.start;
+        let mut n = 0;
+        for sg in &sp.segs {
+            if sg.end() != from {
+                n += 1;
+            }
+            from = sg.end();
+        }
+        n > 1 || (sp.closed && n > 0)
+    });
+    if joins && st.join != LineJoin::Round {
+        return None;
+    }
+    let h = 0.5 * st.width;
+    let mut loops = Vec::new();
+    for sp in &shape.user {
+        let mut pts = vec![sp.start];
+        for sg in &sp.segs {
+            let p = sg.end();
+            if p != *pts.last().unwrap() {
+                pts.push(p);
+            }
+        }
+        if sp.closed && pts.len() > 1 && pts[0] != *pts.last().unwrap() {
+            pts.push(pts[0]);
+        }
+        if pts.len() == 1 {
+            // a dot: the round cap's disk
+            loops.push(vec![Curve::circle(pts[0], h).transform(&shape.ctm)]);
+            continue;
+        }
+        for w in pts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let d = b - a;
+            let len = d.norm();
+            if len.is_nan() || len <= 0.0 || !len.is_finite() {
+                return None;
+            }
+            // the right side's direction angle: the cap at b sweeps +π from it
+            let th = d.y.atan2(d.x) - std::f64::consts::FRAC_PI_2;
+            let cap_b = Curve::arc(b, h, th, std::f64::consts::PI);
+            let cap_a = Curve::arc(a, h, th + std::f64::consts::PI, std::f64::consts::PI);
+            // the sides join the caps' exact end points
+            let (b0, b1) = (cap_b.start(), cap_b.end());
+            let (a0, a1) = (cap_a.start(), cap_a.end());
+            loops.push(
+                [Curve::line(a1, b0), cap_b, Curve::line(b1, a0), cap_a]
+                    .iter()
+                    .map(|c| c.transform(&shape.ctm))
+                    .collect(),
+            );
+        }
+    }
+    Some(loops)
 }
 
 /// One piece of kurbo output in user space: its control polygon, end points included.
@@ -390,6 +471,94 @@ mod tests {
             }
             v
         }
+    }
+
+    /// The shape of path data `d` under `ctm`, stroked round with width `w`.
+    fn round_shape(d: &str, w: f64, ctm: Affine2) -> (SvgShape, SvgStroke) {
+        let st = SvgStroke {
+            width: w,
+            cap: LineCap::Round,
+            join: LineJoin::Round,
+            miter_limit: 4.0,
+            dashes: None,
+            color: None,
+        };
+        let shape = SvgShape {
+            meta: Default::default(),
+            subpaths: Vec::new(),
+            fill: None,
+            stroke: Some(st.clone()),
+            user: parse_path_data(d).unwrap(),
+            ctm,
+        };
+        (shape, st)
+    }
+
+    #[test]
+    fn round_strokes_of_straight_segments_are_exact_capsules() {
+        for d in [
+            "M 0 0 L 10 0",
+            "M 0 0 L 10 0 L 10 10 L 3 4",
+            "M 0 0 L 5 5 L 5 5 L 10 0 Z",
+            "M 2 2 L 2 2",
+        ] {
+            for ctm in [
+                Affine2::IDENTITY,
+                Affine2::scale(1.0, -1.0).then(&Affine2::translate(3.0, 40.0)),
+                Affine2::scale(2.0, 0.5),
+            ] {
+                let (shape, st) = round_shape(d, 1.5, ctm);
+                let exact = capsules(&shape, &st).expect("straight segments, round caps");
+                for c in exact.iter().flatten() {
+                    assert!(
+                        matches!(c, Curve::Line(_) | Curve::Arc(_) | Curve::Elliptic(_)),
+                        "{d}: {c:?}"
+                    );
+                }
+                // the region painted is kurbo's: compare winding on a grid
+                let mut bp = kurbo::BezPath::new();
+                for sp in &shape.user {
+                    sp.to_kurbo(&mut bp);
+                }
+                let style = kurbo::Stroke::new(st.width)
+                    .with_join(kurbo::Join::Round)
+                    .with_caps(kurbo::Cap::Round);
+                let out = kurbo::stroke(bp.iter(), &style, &Default::default(), 1e-6);
+                let mut k = convert(&out, &ctm, st.width);
+                if d == "M 2 2 L 2 2" {
+                    k = vec![vec![Curve::circle(P2::new(2.0, 2.0), 0.75).transform(&ctm)]];
+                }
+                let (a, b) = (polygons(&exact), polygons(&k));
+                let mut inside = 0;
+                for i in 0..120 {
+                    for j in 0..120 {
+                        let p =
+                            ctm.apply(P2::new(-2.0 + i as f64 * 0.1161, -2.0 + j as f64 * 0.1173));
+                        let (wa, wb) = (winding(&a, p), winding(&b, p));
+                        if (wa != 0) != (wb != 0) {
+                            // only points within the flattening error of an outline differ
+                            let near = [&exact, &k].iter().any(|l| {
+                                l.iter()
+                                    .flatten()
+                                    .any(|c| c.closest(p).1 < 0.03 * ctm.det().abs().sqrt())
+                            });
+                            assert!(near, "{d} at {p:?}: {wa} vs {wb}");
+                        }
+                        inside += usize::from(wa != 0);
+                    }
+                }
+                assert!(inside > 0, "{d}");
+            }
+        }
+        // other strokes are left to kurbo
+        let (mut shape, mut st) = round_shape("M 0 0 Q 5 5 10 0", 1.0, Affine2::IDENTITY);
+        assert!(capsules(&shape, &st).is_none());
+        (shape, st) = round_shape("M 0 0 L 5 5 L 10 0", 1.0, Affine2::IDENTITY);
+        st.join = LineJoin::Miter;
+        assert!(capsules(&shape, &st).is_none());
+        st.join = LineJoin::Round;
+        st.dashes = Some((vec![1.0, 1.0], 0.0));
+        assert!(capsules(&shape, &st).is_none());
     }
 
     #[test]

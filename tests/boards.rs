@@ -1,0 +1,151 @@
+//! Generated printed-circuit boards (`tests/common/board.rs`) through the SVG reader and the
+//! healer: the copper a board paints must come out as the regions the generator drew, one
+//! face per trace with its pads and vias, the pour with a hole per antipad, a face per via
+//! pad in an antipad and the outline's frame, and the healed model must be valid (no
+//! user-facing error about edge numbers).
+
+mod common;
+
+use common::board::Board;
+use qdconvert::heal::{heal, Cause, HealOptions, Healed};
+use qdconvert::model::{FaceId, Model, Side};
+use qdconvert_importers::{read, ImportOptions};
+
+/// Writes the board's SVG into `dir` and heals it with the default options.
+fn heal_svg(b: &Board, dir: &std::path::Path, name: &str) -> Healed {
+    let path = dir.join(format!("{name}.svg"));
+    std::fs::write(&path, b.svg()).expect("write SVG");
+    let d = read(&path, &ImportOptions::default()).expect("read the board's SVG");
+    heal(&d, &HealOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Area of every face from its sides (edges with the face on one side only).
+fn face_areas(m: &Model) -> Vec<f64> {
+    let mut a = vec![0.0; m.faces.len()];
+    for (e, s) in m.sides.iter().enumerate() {
+        if s[0] == s[1] {
+            continue;
+        }
+        let edge = &m.edges[e];
+        let c = &m.curves[edge.curve.0 as usize];
+        let pts = c.flatten(edge.t0, edge.t1, 1e-6);
+        let w: f64 = pts.windows(2).map(|p| 0.5 * p[0].1.cross(p[1].1)).sum();
+        if let Side::Face(FaceId(f)) = s[0] {
+            a[f as usize] += w;
+        }
+        if let Side::Face(FaceId(f)) = s[1] {
+            a[f as usize] -= w;
+        }
+    }
+    a
+}
+
+/// The faces a board must heal into: its copper regions and the outline's frame.
+fn check_regions(b: &Board, h: &Healed, name: &str) {
+    let faces = h.model.faces.len();
+    assert_eq!(
+        faces,
+        b.copper_regions() + 1,
+        "{name}: {} traces, {} antipads: {faces} faces, want one per trace, the pour, one \
+         per antipad's via pad and the frame",
+        b.traces.len(),
+        b.antipads.len()
+    );
+    let holes: usize = h.model.faces.iter().map(|f| f.holes.len()).sum();
+    assert_eq!(
+        holes,
+        b.antipads.len() + 1,
+        "{name}: a hole per antipad and the frame's inside"
+    );
+    for (f, a) in face_areas(&h.model).iter().enumerate() {
+        assert!(*a > 0.0, "{name}: face {f} has no area");
+    }
+}
+
+#[test]
+fn small_boards_heal_into_their_copper_regions() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for n in 1..=12 {
+        for seed in 0..4 {
+            let b = Board::generate(n, seed);
+            let name = format!("board n{n} seed {seed}");
+            let h = heal_svg(&b, dir.path(), &format!("n{n}s{seed}"));
+            check_regions(&b, &h, &name);
+            // the edges inside the union (a trace's capsules overlapping, pads on the
+            // trace) are dropped and reported
+            assert!(
+                h.report.actions.iter().any(|a| a.cause == Cause::Union),
+                "{name}: no union reported"
+            );
+        }
+    }
+}
+
+#[test]
+fn boards_of_hundreds_of_traces_heal_into_their_copper_regions() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (n, seed) in [(100, 0), (200, 1), (300, 0), (400, 1)] {
+        let b = Board::generate(n, seed);
+        let name = format!("board n{n} seed {seed}");
+        let h = heal_svg(&b, dir.path(), &format!("n{n}s{seed}"));
+        check_regions(&b, &h, &name);
+    }
+}
+
+/// A trace's copper area is what its stroke paints: a straight two-segment trace of width
+/// w and length L with round caps covers w L + π w²/4, and its end pad (a larger disk at
+/// one end) adds the disk less the half cap under it.
+#[test]
+fn a_straight_trace_covers_its_exact_area() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("trace.svg");
+    std::fs::write(
+        &path,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="10mm" height="10mm" viewBox="0 0 10 10">
+<g style="fill:none; stroke:#C83434; stroke-width:0.2; stroke-linecap:round; stroke-linejoin:round;">
+<path d="M1,5 L3,5"/>
+<path d="M3,5 L6,5"/>
+</g>
+<circle cx="1" cy="5" r="0.4" style="fill:#C83434; stroke:none"/>
+</svg>"#,
+    )
+    .expect("write");
+    let d = read(&path, &ImportOptions::default()).expect("read");
+    let h = heal(&d, &HealOptions::default()).expect("heal");
+    assert_eq!(h.model.faces.len(), 1, "one copper region");
+    let (w, l, r) = (0.2f64, 5.0f64, 0.4f64);
+    let pi = std::f64::consts::PI;
+    // body and both caps, plus the pad less the half cap and body inside it
+    let body = w * l + pi * w * w / 4.0;
+    let pad_extra = pi * r * r - pi * w * w / 8.0 - pad_overlap_with_body(w, r);
+    let want = body + pad_extra;
+    let got = face_areas(&h.model)[0];
+    assert!(
+        (got - want).abs() < 1e-6 * want,
+        "area {got}, want {want} (exact lines and arcs)"
+    );
+    // exact geometry: every edge is a line or a circular arc
+    for e in &h.model.edges {
+        let c = &h.model.curves[e.curve.0 as usize];
+        assert!(matches!(c.kind(), "line" | "arc"), "edge on a {}", c.kind());
+    }
+}
+
+/// Area of the part of a band of width `w`, centred on a line through a disk's centre and
+/// running from the centre one way, inside the disk of radius `r > w/2`:
+/// `∫ sqrt(r² - y²) dy` over `|y| < w/2`.
+fn pad_overlap_with_body(w: f64, r: f64) -> f64 {
+    let h = w / 2.0;
+    h * (r * r - h * h).sqrt() + r * r * (h / r).asin()
+}
+
+/// A board whose heal still finds one face too many: a pad fragment left beside its trace
+/// where two curves cross at a grazing angle close to a third.
+#[test]
+#[ignore = "known bug: n450 seed 1 heals into 465 faces instead of 464 (a pad fragment)"]
+fn regression_board_450_seed_1() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let b = Board::generate(450, 1);
+    let h = heal_svg(&b, dir.path(), "n450s1");
+    check_regions(&b, &h, "board n450 seed 1");
+}

@@ -1,0 +1,401 @@
+//! A deterministic, seedable printed-circuit-board generator, for the board tests and the
+//! board benchmark (`benches/boards.rs` includes this file).
+//!
+//! A board of `n` traces is laid out in horizontal lanes 1.5 mm apart. Each trace is a
+//! polyline centre line of 3 to 8 segments that runs along its lane, jogging up and down at
+//! 45 degrees within it, with a width of 0.1–0.5 mm, round caps and joins, a round pad at
+//! each end and vias on some of its vertices. Traces never come closer than 0.2 mm to one
+//! another, so each trace with its pads and vias is one copper region. Below the lanes lies
+//! a ground pour: a rectangle with round antipads cut out of it, each holding a via pad that
+//! touches nothing. The board outline is four separate segments with 0.01 mm gaps at three
+//! corners.
+//!
+//! It is written as KiCad writes a copper layer to SVG (every track segment its own stroked
+//! path with round caps, pads and vias as filled circles, the zone fill as one filled path
+//! with its holes as subpaths, the outline as stroked segments) and as a DXF (each trace one
+//! LWPOLYLINE with a constant width, pads and vias as CIRCLEs, the pour as a closed
+//! LWPOLYLINE with CIRCLE antipads, the outline as LINEs). [`Board::copper_regions`] is what
+//! a correct union must find.
+
+#![allow(dead_code)]
+
+use std::fmt::Write as _;
+
+/// Distance between lane centre lines (mm).
+pub const LANE: f64 = 1.5;
+/// Gap left between the end pads of two traces in one lane (mm).
+const GAP: f64 = 0.6;
+/// Gap between the outline segments at three of the board's corners (mm).
+pub const OUTLINE_GAP: f64 = 0.01;
+/// Width of the outline's stroke in the SVG (mm).
+const OUTLINE_WIDTH: f64 = 0.1;
+/// Pitch of the antipads in the pour (mm).
+const ANTIPAD_PITCH: f64 = 2.5;
+/// Antipad and via-pad radii in the pour (mm).
+const ANTIPAD_R: f64 = 0.6;
+const POUR_VIA_R: f64 = 0.3;
+/// Segments of the polygon a zone fill writes for an antipad (KiCad approximates arcs).
+const ANTIPAD_SIDES: usize = 32;
+
+/// A fixed-sequence random number generator (SplitMix64): the same seed gives the same board
+/// on every machine.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [a, b).
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+    /// Uniform integer in [a, b].
+    fn int(&mut self, a: usize, b: usize) -> usize {
+        a + (self.next() % (b - a + 1) as u64) as usize
+    }
+}
+
+/// One trace: its centre line, width, end pads and vias.
+#[derive(Clone, Debug)]
+pub struct Trace {
+    /// Centre-line vertices (mm), left to right.
+    pub points: Vec<(f64, f64)>,
+    /// Copper width (mm).
+    pub width: f64,
+    /// Round pads and vias on the trace: centre and radius (mm).
+    pub pads: Vec<((f64, f64), f64)>,
+}
+
+/// A generated board.
+#[derive(Clone, Debug)]
+pub struct Board {
+    /// Board width and height (mm); the board is [0, width] × [0, height].
+    pub width: f64,
+    pub height: f64,
+    /// The traces.
+    pub traces: Vec<Trace>,
+    /// The pour rectangle: min and max corners (mm).
+    pub pour: ((f64, f64), (f64, f64)),
+    /// Antipad centres in the pour; each holds a via pad of radius [`POUR_VIA_R`].
+    pub antipads: Vec<(f64, f64)>,
+}
+
+impl Board {
+    /// A board with `n` traces (at least one), laid out from `seed`.
+    pub fn generate(n: usize, seed: u64) -> Board {
+        let n = n.max(1);
+        let mut rng = Rng(seed ^ 0x5eed_b0a2_d000_0001);
+        // A trace spans about 8 mm of its lane: a square board of `lanes` lanes holds
+        // lanes × (lanes × LANE / 8) traces.
+        let lanes = ((8.0 * n as f64 / LANE).sqrt().ceil() as usize).max(1);
+        let lane_len = (n as f64 / lanes as f64 * 8.4).max(10.0);
+        let margin = 2.0;
+        let pour_h = (lanes as f64 * LANE * 0.1).clamp(4.0, 40.0);
+        let y0 = margin + pour_h + margin;
+        let mut traces = Vec::with_capacity(n);
+        let mut lane = 0;
+        let mut x = margin;
+        let mut width_used: f64 = 0.0;
+        while traces.len() < n {
+            let w = (rng.range(0.1, 0.5) * 100.0).round() / 100.0;
+            let yc = y0 + LANE * (lane as f64 + 0.5);
+            // jog levels stay inside the lane with room for the vias
+            let a = 0.35 - w / 2.0;
+            let pad_r = rng.range(w / 2.0 + 0.05, 0.55);
+            let segs = rng.int(3, 8);
+            let mut pts = vec![(x + pad_r, yc)];
+            let mut level = 0.0f64;
+            for s in 0..segs {
+                let (px, py) = *pts.last().unwrap();
+                let last = s + 1 == segs;
+                let target = if last {
+                    0.0
+                } else {
+                    [-a, 0.0, a][rng.int(0, 2)]
+                };
+                let dy = target - level;
+                // a jog at 45 degrees, or a straight run
+                let dx = if dy != 0.0 {
+                    dy.abs()
+                } else {
+                    rng.range(0.5, 2.0)
+                };
+                pts.push((px + dx, py + dy));
+                level = target;
+            }
+            let end = *pts.last().unwrap();
+            let mut pads = vec![(pts[0], pad_r), (end, pad_r)];
+            for p in pts.iter().skip(1).take(pts.len() - 2) {
+                if rng.int(0, 3) == 0 {
+                    pads.push((*p, w / 2.0 + 0.1));
+                }
+            }
+            let right = end.0 + pad_r;
+            if right > margin + lane_len && x > margin {
+                // the lane is full: start the next one
+                lane += 1;
+                x = margin;
+                continue;
+            }
+            width_used = width_used.max(right);
+            traces.push(Trace {
+                points: pts,
+                width: w,
+                pads,
+            });
+            x = right + GAP;
+        }
+        let width = width_used.max(margin + lane_len) + margin;
+        let height = y0 + LANE * (lane as f64 + 1.0) + margin;
+        let pour = ((margin, margin), (width - margin, margin + pour_h));
+        let mut antipads = Vec::new();
+        let nx = ((pour.1 .0 - pour.0 .0 - 1.0) / ANTIPAD_PITCH).floor() as usize;
+        let ny = ((pour.1 .1 - pour.0 .1 - 1.0) / ANTIPAD_PITCH).floor() as usize;
+        for j in 0..ny {
+            for i in 0..nx {
+                if rng.int(0, 2) == 0 {
+                    antipads.push((
+                        pour.0 .0 + 0.5 + ANTIPAD_PITCH * (i as f64 + 0.5),
+                        pour.0 .1 + 0.5 + ANTIPAD_PITCH * (j as f64 + 0.5),
+                    ));
+                }
+            }
+        }
+        Board {
+            width,
+            height,
+            traces,
+            pour,
+            antipads,
+        }
+    }
+
+    /// Copper regions a correct union finds: one per trace (with its pads and vias), the
+    /// pour (one region with a hole per antipad) and one via pad per antipad.
+    pub fn copper_regions(&self) -> usize {
+        self.traces.len() + 1 + self.antipads.len()
+    }
+
+    /// Number of stroked track segments (the SVG's paths for traces).
+    pub fn segments(&self) -> usize {
+        self.traces.iter().map(|t| t.points.len() - 1).sum()
+    }
+
+    /// Board outline corners, counter-clockwise from the origin.
+    fn corners(&self) -> [(f64, f64); 4] {
+        [
+            (0.0, 0.0),
+            (self.width, 0.0),
+            (self.width, self.height),
+            (0.0, self.height),
+        ]
+    }
+
+    /// The outline as four separate segments, with a gap of [`OUTLINE_GAP`] at the end of
+    /// the first three.
+    pub fn outline_segments(&self) -> Vec<((f64, f64), (f64, f64))> {
+        let c = self.corners();
+        (0..4)
+            .map(|i| {
+                let (a, b) = (c[i], c[(i + 1) % 4]);
+                if i < 3 {
+                    let l = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+                    let t = 1.0 - OUTLINE_GAP / l;
+                    (a, (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t))
+                } else {
+                    (a, b)
+                }
+            })
+            .collect()
+    }
+
+    /// The copper layer as KiCad's SVG export writes it (y down, as SVG has it; the board
+    /// is not mirrored, only its coordinates are read in the SVG frame).
+    pub fn svg(&self) -> String {
+        let mut s = String::with_capacity(self.segments() * 120 + 4096);
+        let _ = writeln!(
+            s,
+            "<?xml version=\"1.0\" standalone=\"no\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" \
+             version=\"1.1\" width=\"{w}mm\" height=\"{h}mm\" viewBox=\"0 0 {w} {h}\">\n\
+             <title>generated board, {n} traces</title>",
+            w = f(self.width),
+            h = f(self.height),
+            n = self.traces.len()
+        );
+        // tracks: each segment its own stroked path, as KiCad writes them
+        let mut width = f64::NAN;
+        for t in &self.traces {
+            if t.width != width {
+                if !width.is_nan() {
+                    s.push_str("</g>\n");
+                }
+                width = t.width;
+                let _ = writeln!(
+                    s,
+                    "<g style=\"fill:none; stroke:#C83434; stroke-width:{}; stroke-opacity:1; \
+                     stroke-linecap:round; stroke-linejoin:round;\">",
+                    f(width)
+                );
+            }
+            for p in t.points.windows(2) {
+                let _ = writeln!(
+                    s,
+                    "<path d=\"M{},{}\nL{},{}\n\"/>",
+                    f(p[0].0),
+                    f(p[0].1),
+                    f(p[1].0),
+                    f(p[1].1)
+                );
+            }
+        }
+        if !width.is_nan() {
+            s.push_str("</g>\n");
+        }
+        // pads and vias: filled circles
+        s.push_str("<g style=\"fill:#C83434; fill-opacity:1.0; stroke:none;\">\n");
+        for t in &self.traces {
+            for &((x, y), r) in &t.pads {
+                let _ = writeln!(
+                    s,
+                    "<circle cx=\"{}\" cy=\"{}\" r=\"{}\"/>",
+                    f(x),
+                    f(y),
+                    f(r)
+                );
+            }
+        }
+        for &(x, y) in &self.antipads {
+            let _ = writeln!(
+                s,
+                "<circle cx=\"{}\" cy=\"{}\" r=\"{}\"/>",
+                f(x),
+                f(y),
+                f(POUR_VIA_R)
+            );
+        }
+        // the zone fill: outline and antipads as subpaths of one even-odd path
+        let ((x0, y0), (x1, y1)) = self.pour;
+        let _ = write!(
+            s,
+            "<path style=\"fill-rule:evenodd;\" d=\"M{},{} L{},{} L{},{} L{},{} Z",
+            f(x0),
+            f(y0),
+            f(x1),
+            f(y0),
+            f(x1),
+            f(y1),
+            f(x0),
+            f(y1)
+        );
+        for &(cx, cy) in &self.antipads {
+            for k in 0..ANTIPAD_SIDES {
+                let a = std::f64::consts::TAU * k as f64 / ANTIPAD_SIDES as f64;
+                let _ = write!(
+                    s,
+                    " {}{},{}",
+                    if k == 0 { "M" } else { "L" },
+                    f(cx + ANTIPAD_R * a.cos()),
+                    f(cy + ANTIPAD_R * a.sin())
+                );
+            }
+            s.push_str(" Z");
+        }
+        s.push_str("\"/>\n</g>\n");
+        // the outline, stroked segments
+        let _ = writeln!(
+            s,
+            "<g style=\"fill:none; stroke:#D0D2CD; stroke-width:{}; stroke-linecap:round;\">",
+            f(OUTLINE_WIDTH)
+        );
+        for (a, b) in self.outline_segments() {
+            let _ = writeln!(
+                s,
+                "<path d=\"M{},{}\nL{},{}\n\"/>",
+                f(a.0),
+                f(a.1),
+                f(b.0),
+                f(b.1)
+            );
+        }
+        s.push_str("</g>\n</svg>\n");
+        s
+    }
+
+    /// The board as a DXF (R2000 entities, no header): traces as LWPOLYLINEs with a
+    /// constant width, pads and vias as CIRCLEs on layer PADS, the pour as a closed
+    /// LWPOLYLINE with CIRCLE antipads and via pads on layer POUR, the outline as LINEs on
+    /// layer EDGE.
+    pub fn dxf(&self) -> String {
+        let mut s = String::with_capacity(self.segments() * 80 + 4096);
+        s.push_str("0\nSECTION\n2\nENTITIES\n");
+        for t in &self.traces {
+            let _ = write!(
+                s,
+                "0\nLWPOLYLINE\n8\nCOPPER\n90\n{}\n70\n0\n43\n{}\n",
+                t.points.len(),
+                f(t.width)
+            );
+            for &(x, y) in &t.points {
+                let _ = write!(s, "10\n{}\n20\n{}\n", f(x), f(y));
+            }
+            for &((x, y), r) in &t.pads {
+                circle(&mut s, "PADS", x, y, r);
+            }
+        }
+        let ((x0, y0), (x1, y1)) = self.pour;
+        let _ = write!(
+            s,
+            "0\nLWPOLYLINE\n8\nPOUR\n90\n4\n70\n1\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n",
+            f(x0),
+            f(y0),
+            f(x1),
+            f(y0),
+            f(x1),
+            f(y1),
+            f(x0),
+            f(y1)
+        );
+        for &(x, y) in &self.antipads {
+            circle(&mut s, "POUR", x, y, ANTIPAD_R);
+            circle(&mut s, "POUR", x, y, POUR_VIA_R);
+        }
+        for (a, b) in self.outline_segments() {
+            let _ = write!(
+                s,
+                "0\nLINE\n8\nEDGE\n10\n{}\n20\n{}\n11\n{}\n21\n{}\n",
+                f(a.0),
+                f(a.1),
+                f(b.0),
+                f(b.1)
+            );
+        }
+        s.push_str("0\nENDSEC\n0\nEOF\n");
+        s
+    }
+}
+
+/// A DXF CIRCLE.
+fn circle(s: &mut String, layer: &str, x: f64, y: f64, r: f64) {
+    let _ = write!(
+        s,
+        "0\nCIRCLE\n8\n{layer}\n10\n{}\n20\n{}\n40\n{}\n",
+        f(x),
+        f(y),
+        f(r)
+    );
+}
+
+/// A coordinate as KiCad writes it: four decimals, trailing zeros dropped.
+fn f(x: f64) -> String {
+    let s = format!("{x:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
