@@ -323,6 +323,8 @@ pub struct ModelBuilder {
     refine_points: Vec<RefinePoint>,
     /// Relative tolerance for an edge's curve end to reach its vertex.
     endpoint_tol: f64,
+    /// Skip the search for edges crossing away from a shared vertex.
+    skip_crossings: bool,
 }
 
 impl ModelBuilder {
@@ -452,6 +454,15 @@ impl ModelBuilder {
     pub fn refine_at(&mut self, at: P2, mcp: Mcp) {
         self.refine_points.push(RefinePoint { at, mcp });
     }
+    /// Skips the search for crossing edges in [`ModelBuilder::build`] (every other check
+    /// runs): for a caller rebuilding a model validated before from the same points, such as
+    /// healing's chain joining, whose joined edges run through exactly the points of the
+    /// edges they replace.
+    pub(crate) fn without_crossing_check(mut self) -> Self {
+        self.skip_crossings = true;
+        self
+    }
+
     /// Position of a vertex added so far.
     pub fn vertex_pos(&self, v: VertexId) -> P2 {
         self.vertices[v.0 as usize].pos
@@ -466,6 +477,7 @@ impl ModelBuilder {
             mut faces,
             refine_points,
             endpoint_tol,
+            skip_crossings,
         } = self;
         if vertices.is_empty() && edges.is_empty() {
             return Err(ModelError::Empty);
@@ -669,7 +681,9 @@ impl ModelBuilder {
                 });
             }
         }
-        if let Some((a, b, at)) = find_crossing(&curves, &edges, &vertices, scale) {
+        if skip_crossings {
+            // the caller vouches for planarity (see `without_crossing_check`)
+        } else if let Some((a, b, at)) = find_crossing(&curves, &edges, &vertices, scale) {
             return Err(ModelError::Crossing { a: a.0, b: b.0, at });
         }
         let sides = sides
@@ -701,24 +715,22 @@ fn use_ends(e: &Edge, forward: bool) -> (VertexId, VertexId) {
     }
 }
 
-/// Signed area of a loop, from its curves flattened finely (positive counter-clockwise).
+/// Signed area of a loop, exact for lines, polylines, arcs and elliptic arcs and by
+/// Gauss–Legendre quadrature on splines (positive counter-clockwise).
 pub(crate) fn loop_area(curves: &[Curve], edges: &[Edge], lp: &Loop) -> f64 {
-    let mut pts = Vec::new();
+    let Some(first) = lp.uses.first() else {
+        return 0.0;
+    };
+    // areas about a point of the loop, for conditioning far from the origin
+    let e0 = &edges[first.edge.0 as usize];
+    let o = curves[e0.curve.0 as usize].eval(e0.t0);
+    let mut a = 0.0;
     for u in &lp.uses {
         let e = &edges[u.edge.0 as usize];
-        let c = &curves[e.curve.0 as usize];
-        let tol = c.bbox().diagonal() * 1e-4;
-        let mut f: Vec<P2> = c
-            .flatten(e.t0, e.t1, tol)
-            .into_iter()
-            .map(|(_, p)| p)
-            .collect();
-        if !u.forward {
-            f.reverse();
-        }
-        pts.extend(f);
+        let x = crate::heal::curves::area2(&curves[e.curve.0 as usize], e.t0, e.t1, o);
+        a += if u.forward { x } else { -x };
     }
-    polygon_area(&pts)
+    0.5 * a
 }
 
 /// Signed area of a closed polygon (shoelace), positive counter-clockwise.

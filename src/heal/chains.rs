@@ -251,7 +251,8 @@ fn rebuild(
             }
         }
     }
-    let mut b = ModelBuilder::new();
+    // the joined edges run through exactly the points of the edges they replace: planar
+    let mut b = ModelBuilder::new().without_crossing_check();
     let mut vid: Vec<Option<VertexId>> = vec![None; model.vertices.len()];
     for (i, v) in model.vertices.iter().enumerate() {
         if removed[i] {

@@ -54,7 +54,7 @@
 
 mod arrange;
 pub mod chains;
-mod curves;
+pub(crate) mod curves;
 mod faces;
 mod index;
 mod intersect;
