@@ -42,6 +42,11 @@ fn face_areas(m: &Model) -> Vec<f64> {
 
 /// The faces a board must heal into: its copper regions and the outline's frame.
 fn check_regions(b: &Board, h: &Healed, name: &str) {
+    assert!(
+        h.report.warnings.is_empty(),
+        "{name}: {:?}",
+        h.report.warnings
+    );
     let faces = h.model.faces.len();
     assert_eq!(
         faces,
@@ -137,6 +142,24 @@ fn a_straight_trace_covers_its_exact_area() {
 fn pad_overlap_with_body(w: f64, r: f64) -> f64 {
     let h = w / 2.0;
     h * (r * r - h * h).sqrt() + r * r * (h / r).asin()
+}
+
+/// Where healing cannot make the arrangement consistent, it says so: the board of the
+/// ignored regression below heals with one face too many, and the heal report names the
+/// place where the regions' winding numbers disagree.
+#[test]
+fn a_board_healed_with_a_stray_face_says_where() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let b = Board::generate(450, 1);
+    let h = heal_svg(&b, dir.path(), "n450s1");
+    assert!(
+        h.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("winding numbers disagree")),
+        "{:?}",
+        h.report.warnings
+    );
 }
 
 /// A board whose heal still finds one face too many: a pad fragment left beside its trace

@@ -197,6 +197,34 @@ fn classify<'a>(
         }
     }
 
+    // the values must agree across every edge; where they do not, the arrangement is not
+    // planar there (curves meeting at grazing angles whose crossings were not all found)
+    // and a face's material may be wrong: said in the report with the first place
+    let value = |f: Option<usize>| f.and_then(|f| val[f].clone()).unwrap_or_default();
+    let mut disagree: Vec<usize> = Vec::new();
+    for (k, dl) in delta.iter().enumerate() {
+        let mut v = value(arr.face_of(2 * k));
+        for (&r, &m) in &dl.mult {
+            *v.wind.entry(r).or_default() -= m;
+        }
+        v.wind.retain(|_, x| *x != 0);
+        v.hole ^= dl.hole;
+        v.remove ^= dl.remove;
+        if v != value(arr.face_of(2 * k + 1)) {
+            disagree.push(k);
+        }
+    }
+    if let Some(&k) = disagree.first() {
+        let e = &aedges[k];
+        let at = e.curve.eval(0.5 * (e.t0 + e.t1));
+        report.warn(format!(
+            "{file}: the regions' winding numbers disagree across {} edge(s), first near ({:.9}, {:.9}): curves meet there at grazing angles closer than healing resolves, and a small face there may be given the wrong material",
+            disagree.len(),
+            at.x,
+            at.y
+        ));
+    }
+
     // material faces
     let mut mat = vec![Mat::No; ncyc];
     let mut region_of: Vec<Vec<usize>> = vec![Vec::new(); ncyc];
