@@ -97,6 +97,60 @@ fn boards_of_hundreds_of_traces_heal_into_their_copper_regions() {
     }
 }
 
+/// The same boards as DXF: wide LWPOLYLINE traces, donut pads and a hatched pour heal into
+/// the same copper regions (the outline's LINEs bound nothing: no frame).
+#[test]
+fn dxf_boards_heal_into_their_copper_regions() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (n, seed) in [(1, 0), (3, 1), (7, 2), (12, 3), (60, 0), (200, 1), (450, 1)] {
+        let b = Board::generate(n, seed);
+        let name = format!("DXF board n{n} seed {seed}");
+        let path = dir.path().join(format!("n{n}s{seed}.dxf"));
+        std::fs::write(&path, b.dxf()).expect("write DXF");
+        let d = read(&path, &ImportOptions::default()).expect("read the board's DXF");
+        let h = heal(&d, &HealOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(
+            h.model.faces.len(),
+            b.copper_regions(),
+            "{name}: one face per trace, the pour and a via pad per antipad"
+        );
+        let holes: usize = h.model.faces.iter().map(|f| f.holes.len()).sum();
+        assert_eq!(holes, b.antipads.len(), "{name}: a hole per antipad");
+        for (f, a) in face_areas(&h.model).iter().enumerate() {
+            assert!(*a > 0.0, "{name}: face {f} has no area");
+        }
+    }
+}
+
+/// A wide DXF polyline paints what AutoCAD draws: an L of width w with butt ends and a
+/// mitered corner covers w (L1 + L2) measured along its centre line, and a donut of width
+/// r on a circle of radius r/2 is the disk of radius r.
+#[test]
+fn a_wide_dxf_polyline_covers_its_exact_area() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("wide.dxf");
+    std::fs::write(
+        &path,
+        "0\nSECTION\n2\nENTITIES\n\
+         0\nLWPOLYLINE\n8\nCU\n90\n3\n70\n0\n43\n0.4\n10\n0\n20\n0\n10\n5\n20\n0\n10\n5\n20\n3\n\
+         0\nLWPOLYLINE\n8\nCU\n90\n2\n70\n1\n43\n1\n10\n9.5\n20\n9\n42\n1\n10\n10.5\n20\n9\n42\n1\n\
+         0\nENDSEC\n0\nEOF\n",
+    )
+    .expect("write");
+    let d = read(&path, &ImportOptions::default()).expect("read");
+    let h = heal(&d, &HealOptions::default()).expect("heal");
+    assert_eq!(h.model.faces.len(), 2, "the L and the disk");
+    let mut a = face_areas(&h.model);
+    a.sort_by(f64::total_cmp);
+    let pi = std::f64::consts::PI;
+    let (l, disk) = (0.4 * 8.0, pi);
+    // the lines exact; the disk's area measured on a flattening within 1e-6
+    assert!(
+        (a[0] - disk).abs() < 1e-5 * disk && (a[1] - l).abs() < 1e-9 * l,
+        "{a:?}"
+    );
+}
+
 /// A trace's copper area is what its stroke paints: a straight two-segment trace of width
 /// w and length L with round caps covers w L + π w²/4, and its end pad (a larger disk at
 /// one end) adds the disk less the half cap under it.
@@ -144,13 +198,15 @@ fn pad_overlap_with_body(w: f64, r: f64) -> f64 {
     h * (r * r - h * h).sqrt() + r * r * (h / r).asin()
 }
 
-/// Where healing cannot make the arrangement consistent, it says so: the board of the
-/// ignored regression below heals with one face too many, and the heal report names the
-/// place where the regions' winding numbers disagree.
+/// Where healing cannot make the arrangement consistent, it says so: on a board whose
+/// traces zigzag in segments shorter than their width, a trace's corner, a pad circle and a
+/// cap arc meet within 1e-3 mm at grazing angles, one face too many comes out (a pad
+/// fragment), and the heal report names the place where the regions' winding numbers
+/// disagree.
 #[test]
 fn a_board_healed_with_a_stray_face_says_where() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let b = Board::generate(450, 1);
+    let b = Board::generate_with(450, 1, true);
     let h = heal_svg(&b, dir.path(), "n450s1");
     assert!(
         h.report
@@ -168,7 +224,7 @@ fn a_board_healed_with_a_stray_face_says_where() {
 #[ignore = "known bug: n450 seed 1 heals into 465 faces instead of 464 (a pad fragment)"]
 fn regression_board_450_seed_1() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let b = Board::generate(450, 1);
+    let b = Board::generate_with(450, 1, true);
     let h = heal_svg(&b, dir.path(), "n450s1");
-    check_regions(&b, &h, "board n450 seed 1");
+    check_regions(&b, &h, "board n450 seed 1, back-to-back jogs");
 }

@@ -3,7 +3,7 @@
 //!
 //! A board of `n` traces is laid out in horizontal lanes 1.5 mm apart. Each trace is a
 //! polyline centre line of 3 to 8 segments that runs along its lane, jogging up and down at
-//! 45 degrees within it, with a width of 0.1–0.5 mm, round caps and joins, a round pad at
+//! 45 degrees within it (a straight run after every jog), with a width of 0.1–0.5 mm, round caps and joins, a round pad at
 //! each end and vias on some of its vertices. Traces never come closer than 0.2 mm to one
 //! another, so each trace with its pads and vias is one copper region. Below the lanes lies
 //! a ground pour: a rectangle with round antipads cut out of it, each holding a via pad that
@@ -13,9 +13,9 @@
 //! It is written as KiCad writes a copper layer to SVG (every track segment its own stroked
 //! path with round caps, pads and vias as filled circles, the zone fill as one filled path
 //! with its holes as subpaths, the outline as stroked segments) and as a DXF (each trace one
-//! LWPOLYLINE with a constant width, pads and vias as CIRCLEs, the pour as a closed
-//! LWPOLYLINE with CIRCLE antipads, the outline as LINEs). [`Board::copper_regions`] is what
-//! a correct union must find.
+//! LWPOLYLINE with a constant width, pads and vias as filled donuts, the pour as a solid
+//! HATCH with circular holes, the outline as LINEs). [`Board::copper_regions`] is what a
+//! correct union must find.
 
 #![allow(dead_code)]
 
@@ -87,6 +87,13 @@ pub struct Board {
 impl Board {
     /// A board with `n` traces (at least one), laid out from `seed`.
     pub fn generate(n: usize, seed: u64) -> Board {
+        Board::generate_with(n, seed, false)
+    }
+
+    /// As [`Board::generate`]; with `back_to_back_jogs` a jog may follow a jog (traces then
+    /// zigzag in segments shorter than their width, where a trace's corner, a via and a pad
+    /// meet at grazing angles).
+    pub fn generate_with(n: usize, seed: u64, back_to_back_jogs: bool) -> Board {
         let n = n.max(1);
         let mut rng = Rng(seed ^ 0x5eed_b0a2_d000_0001);
         // A trace spans about 8 mm of its lane: a square board of `lanes` lanes holds
@@ -109,14 +116,20 @@ impl Board {
             let segs = rng.int(3, 8);
             let mut pts = vec![(x + pad_r, yc)];
             let mut level = 0.0f64;
+            let mut jogged = false;
             for s in 0..segs {
                 let (px, py) = *pts.last().unwrap();
                 let last = s + 1 == segs;
-                let target = if last {
+                // a jog is followed by a straight run (as routers draw them), so no two
+                // jogs meet and the miters of a wide DXF polyline close without pockets
+                let target = if jogged && !back_to_back_jogs {
+                    level
+                } else if last {
                     0.0
                 } else {
                     [-a, 0.0, a][rng.int(0, 2)]
                 };
+                jogged = target != level;
                 let dy = target - level;
                 // a jog at 45 degrees, or a straight run
                 let dx = if dy != 0.0 {
@@ -126,6 +139,16 @@ impl Board {
                 };
                 pts.push((px + dx, py + dy));
                 level = target;
+            }
+            // the trace ends on its lane's centre line: a straight run after the last jog,
+            // then a jog back
+            if level != 0.0 && !back_to_back_jogs {
+                let (px, py) = *pts.last().unwrap();
+                if jogged {
+                    pts.push((px + rng.range(0.5, 2.0), py));
+                }
+                let (px, py) = *pts.last().unwrap();
+                pts.push((px + level.abs(), py - level));
             }
             let end = *pts.last().unwrap();
             let mut pads = vec![(pts[0], pad_r), (end, pad_r)];
@@ -325,10 +348,11 @@ impl Board {
         s
     }
 
-    /// The board as a DXF (R2000 entities, no header): traces as LWPOLYLINEs with a
-    /// constant width, pads and vias as CIRCLEs on layer PADS, the pour as a closed
-    /// LWPOLYLINE with CIRCLE antipads and via pads on layer POUR, the outline as LINEs on
-    /// layer EDGE.
+    /// The board as a DXF (entities only, no header): each trace one LWPOLYLINE with a
+    /// constant width on layer COPPER, pads and vias as filled donuts (closed two-vertex
+    /// LWPOLYLINEs of bulge 1 whose width is their radius, as AutoCAD's DONUT makes them),
+    /// the pour a solid HATCH with a circular hole per antipad on layer POUR, each holding
+    /// a via donut, the outline four LINEs with gaps on layer EDGE.
     pub fn dxf(&self) -> String {
         let mut s = String::with_capacity(self.segments() * 80 + 4096);
         s.push_str("0\nSECTION\n2\nENTITIES\n");
@@ -343,13 +367,18 @@ impl Board {
                 let _ = write!(s, "10\n{}\n20\n{}\n", f(x), f(y));
             }
             for &((x, y), r) in &t.pads {
-                circle(&mut s, "PADS", x, y, r);
+                donut(&mut s, "COPPER", x, y, r);
             }
         }
         let ((x0, y0), (x1, y1)) = self.pour;
         let _ = write!(
             s,
-            "0\nLWPOLYLINE\n8\nPOUR\n90\n4\n70\n1\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n",
+            "0\nHATCH\n8\nPOUR\n10\n0\n20\n0\n30\n0\n210\n0\n220\n0\n230\n1\n2\nSOLID\n70\n1\n71\n0\n91\n{}\n",
+            1 + self.antipads.len()
+        );
+        let _ = write!(
+            s,
+            "92\n3\n72\n0\n73\n1\n93\n4\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n10\n{}\n20\n{}\n97\n0\n",
             f(x0),
             f(y0),
             f(x1),
@@ -360,8 +389,17 @@ impl Board {
             f(y1)
         );
         for &(x, y) in &self.antipads {
-            circle(&mut s, "POUR", x, y, ANTIPAD_R);
-            circle(&mut s, "POUR", x, y, POUR_VIA_R);
+            let _ = write!(
+                s,
+                "92\n0\n93\n1\n72\n2\n10\n{}\n20\n{}\n40\n{}\n50\n0\n51\n360\n73\n1\n97\n0\n",
+                f(x),
+                f(y),
+                f(ANTIPAD_R)
+            );
+        }
+        s.push_str("75\n0\n76\n1\n98\n0\n");
+        for &(x, y) in &self.antipads {
+            donut(&mut s, "POUR", x, y, POUR_VIA_R);
         }
         for (a, b) in self.outline_segments() {
             let _ = write!(
@@ -378,14 +416,17 @@ impl Board {
     }
 }
 
-/// A DXF CIRCLE.
-fn circle(s: &mut String, layer: &str, x: f64, y: f64, r: f64) {
+/// A filled disk as AutoCAD's DONUT writes it: a closed LWPOLYLINE of two half circles
+/// (bulge 1) of radius r/2 whose width r fills it to the centre.
+fn donut(s: &mut String, layer: &str, x: f64, y: f64, r: f64) {
     let _ = write!(
         s,
-        "0\nCIRCLE\n8\n{layer}\n10\n{}\n20\n{}\n40\n{}\n",
-        f(x),
+        "0\nLWPOLYLINE\n8\n{layer}\n90\n2\n70\n1\n43\n{}\n10\n{}\n20\n{}\n42\n1\n10\n{}\n20\n{}\n42\n1\n",
+        f(r),
+        f(x - r / 2.0),
         f(y),
-        f(r)
+        f(x + r / 2.0),
+        f(y)
     );
 }
 

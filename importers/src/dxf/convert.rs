@@ -567,15 +567,39 @@ impl<'a> Converter<'a> {
             .iter()
             .map(|v| (P2::new(v.location.x, v.location.y), v.bulge))
             .collect();
+        let w = pl.constant_width;
+        let tapered = pl.vertices.iter().any(|v| {
+            (v.start_width != 0.0 && v.start_width != w) || (v.end_width != 0.0 && v.end_width != w)
+        });
+        if w > 0.0 && w.is_finite() && !tapered {
+            if let Some(loops) = wide_loops(&pts, pl.is_closed, w) {
+                return self.wide_region(&m, loops, meta, z);
+            }
+        }
         self.bulge_path(&m, &pts, pl.is_closed, meta)?;
-        if pl.constant_width != 0.0
-            || pl
-                .vertices
-                .iter()
-                .any(|v| v.start_width != 0.0 || v.end_width != 0.0)
-        {
+        if w != 0.0 || tapered {
             self.widths_ignored += 1;
         }
+        self.note_z(z);
+        Ok(())
+    }
+
+    /// Adds the area a wide polyline paints (loops in plane coordinates, mapped by `m`) as
+    /// a non-zero region; the loops overlap at joins and healing unites them.
+    fn wide_region(&mut self, m: &Affine2, loops: Vec<Vec<Curve>>, meta: &Meta, z: f64) -> Step {
+        let mut ids = Vec::with_capacity(loops.len());
+        for lp in loops {
+            let mut one = Vec::with_capacity(lp.len());
+            for c in lp {
+                one.push(self.push(c.transform(m), meta)?);
+            }
+            ids.push(one);
+        }
+        self.drawing.regions.push(Region {
+            loops: ids,
+            fill_rule: FillRule::NonZero,
+            meta: meta.clone(),
+        });
         self.note_z(z);
         Ok(())
     }
@@ -975,6 +999,116 @@ fn bulge_segments(pts: &[(P2, f64)], closed: bool, dropped: &mut usize) -> Vec<C
         out.push(bulge_segment(a.0, b.0, a.1));
     }
     out
+}
+
+/// The area a polyline of constant width `w` paints, as AutoCAD draws it: each segment a
+/// band of width `w` with square (butt) ends — a rectangle for a straight segment, an
+/// annular sector between radii `R ± w/2` for an arc — and at each vertex where two
+/// segments meet (and at the closing vertex of a closed polyline) the wedge between their
+/// outer sides, mitered up to twice the width from the vertex and bevelled beyond. An arc
+/// exactly as wide as its diameter is a sector (two such halves are AutoCAD's filled
+/// DONUT, how PCB exports write round pads). Exact lines and arcs; the loops overlap and are
+/// meant for the non-zero rule. `None` where an arc is tighter than half the width (its
+/// inner side would turn inside out) or no segment has length. Every loop runs
+/// counter-clockwise, so that overlaps add up under the non-zero rule.
+pub(crate) fn wide_loops(pts: &[(P2, f64)], closed: bool, w: f64) -> Option<Vec<Vec<Curve>>> {
+    let mut dropped = 0;
+    let segs = bulge_segments(pts, closed, &mut dropped);
+    if segs.is_empty() {
+        return None;
+    }
+    let h = 0.5 * w;
+    let mut loops = Vec::with_capacity(2 * segs.len());
+    // each segment's band, and the unit tangent at its start and end
+    let mut ends: Vec<(P2, P2, P2, P2)> = Vec::with_capacity(segs.len());
+    for c in &segs {
+        match c {
+            Curve::Line(l) => {
+                let d = l.b - l.a;
+                let t = d * (1.0 / d.norm());
+                let n = t.perp() * h;
+                let q = [l.a - n, l.b - n, l.b + n, l.a + n];
+                loops.push((0..4).map(|i| Curve::line(q[i], q[(i + 1) % 4])).collect());
+                ends.push((l.a, t, l.b, t));
+            }
+            Curve::Arc(a) => {
+                // a donut's width and vertices are rounded apart when written: an inner
+                // radius within 1 % of the half width either way is none
+                let inner_r = a.radius - h;
+                if inner_r.is_nan() || inner_r < -0.01 * h {
+                    return None;
+                }
+                let (s, e) = (c.start(), c.end());
+                // every loop counter-clockwise, so that overlapping loops of one polyline add
+                // up under the non-zero rule instead of cancelling
+                let (a0, sw) = if a.sweep < 0.0 {
+                    (a.start + a.sweep, -a.sweep)
+                } else {
+                    (a.start, a.sweep)
+                };
+                let outer = Curve::arc(a.center, a.radius + h, a0, sw);
+                if inner_r <= 0.01 * h {
+                    // as wide as its diameter (AutoCAD's DONUT with no hole): a sector
+                    let (o0, o1) = (outer.start(), outer.end());
+                    loops.push(vec![
+                        Curve::line(a.center, o0),
+                        outer,
+                        Curve::line(o1, a.center),
+                    ]);
+                } else {
+                    let inner = Curve::arc(a.center, inner_r, a0 + sw, -sw);
+                    let (o0, o1, i0, i1) = (outer.start(), outer.end(), inner.start(), inner.end());
+                    loops.push(vec![Curve::line(i1, o0), outer, Curve::line(o1, i0), inner]);
+                }
+                let tan = |t: f64| {
+                    let d = c.deriv(t);
+                    d * (1.0 / d.norm())
+                };
+                ends.push((s, tan(0.0), e, tan(1.0)));
+            }
+            _ => return None,
+        }
+    }
+    let n = ends.len();
+    let joins = if closed { n } else { n.saturating_sub(1) };
+    for i in 0..joins {
+        let (_, _, p, t1) = ends[i];
+        let (q, t2, _, _) = ends[(i + 1) % n];
+        if p.dist(q) > 1e-12 * (1.0 + p.norm()) {
+            continue;
+        }
+        let turn = t1.cross(t2);
+        if turn.abs() < 1e-12 {
+            continue;
+        }
+        // the outer side is right of a left turn
+        let side = if turn > 0.0 { -1.0 } else { 1.0 };
+        let (a, b) = (p + t1.perp() * (side * h), p + t2.perp() * (side * h));
+        // the miter point: where the two outer sides' lines meet
+        let cos = t1.dot(t2).clamp(-1.0, 1.0);
+        let half = (0.5 * (1.0 + cos)).sqrt(); // cos of half the turn
+        let mut ring = vec![p, a];
+        if half > 0.25 {
+            let bis = (a - p) + (b - p);
+            let len = bis.norm();
+            if len > 0.0 {
+                ring.push(p + bis * (h / half / len));
+            }
+        }
+        ring.push(b);
+        let area2: f64 = (0..ring.len())
+            .map(|k| ring[k].cross(ring[(k + 1) % ring.len()]))
+            .sum();
+        if area2 < 0.0 {
+            ring.reverse();
+        }
+        loops.push(
+            (0..ring.len())
+                .map(|k| Curve::line(ring[k], ring[(k + 1) % ring.len()]))
+                .collect(),
+        );
+    }
+    Some(loops)
 }
 
 /// The segment from `a` to `b` with bulge `bulge` (tan of a quarter of the included angle,
