@@ -313,6 +313,11 @@ pub enum ModelError {
     Empty,
 }
 
+/// How close an edge's curve end must come to its vertex, and how long an edge must be, as a
+/// fraction of the model's size: the resolution at which [`ModelBuilder::build`] tells
+/// points apart (healing's point resolution and shortest piece derive from it).
+pub(crate) const ENDPOINT_TOL: f64 = 1e-9;
+
 /// Builds a [`Model`] entity by entity; [`ModelBuilder::build`] validates it.
 #[derive(Clone, Debug, Default)]
 pub struct ModelBuilder {
@@ -331,7 +336,7 @@ impl ModelBuilder {
     /// An empty builder. Curve ends must reach their vertices within 1e-9 of the model size.
     pub fn new() -> Self {
         ModelBuilder {
-            endpoint_tol: 1e-9,
+            endpoint_tol: ENDPOINT_TOL,
             ..Default::default()
         }
     }

@@ -882,7 +882,7 @@ mod tests {
 
     #[test]
     fn lengths_by_quadrature_are_exact_to_rounding() {
-        // a rational quadratic quarter circle of radius 3, and an ellipse quarter
+        // a rational quadratic quarter circle of radius 3
         let w = std::f64::consts::FRAC_1_SQRT_2;
         let q = Curve::Nurbs(Nurbs {
             degree: 2,

@@ -307,12 +307,11 @@ pub(crate) fn build_model(
     // the arrangement built again without it
     let use_regions = o.use_regions && !d.regions.is_empty() && o.region_mode != RegionMode::All;
     if use_regions && o.union_regions {
+        let paints: Vec<_> = cl.region_of.iter().map(|r| paint(d, r)).collect();
         let inner: Vec<usize> = (0..bidx.len())
             .filter(|&k| match (cl.left(2 * k), cl.left(2 * k + 1)) {
                 (Some(a), Some(b)) => {
-                    cl.mat[a] != Mat::No
-                        && cl.mat[a] == cl.mat[b]
-                        && (a == b || paint(d, &cl.region_of[a]) == paint(d, &cl.region_of[b]))
+                    cl.mat[a] != Mat::No && cl.mat[a] == cl.mat[b] && paints[a] == paints[b]
                 }
                 _ => false,
             })

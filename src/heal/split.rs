@@ -371,13 +371,18 @@ fn collapse_short(
     raw: Vec<(usize, f64, f64, usize, usize)>,
 ) -> Vec<(usize, f64, f64, usize, usize)> {
     let min_len = SHORT * w.tol.extent;
+    // pieces no longer than the tolerance (ends that close first: the cheap test)
+    let short: Vec<bool> = raw
+        .iter()
+        .map(|&(ci, t0, t1, v0, v1)| {
+            w.verts[v0].pos.dist(w.verts[v1].pos) <= min_len
+                && w.curves[ci].curve.length(t0, t1) <= min_len
+        })
+        .collect();
     let mut dsu = super::work::Dsu::new(w.verts.len());
     let mut merged = false;
-    for &(ci, t0, t1, v0, v1) in &raw {
-        if v0 == v1 || w.verts[v0].pos.dist(w.verts[v1].pos) > min_len {
-            continue;
-        }
-        if w.curves[ci].curve.length(t0, t1) > min_len {
+    for (k, &(_, _, _, v0, v1)) in raw.iter().enumerate() {
+        if v0 == v1 || !short[k] {
             continue;
         }
         let (ra, rb) = (dsu.find(v0), dsu.find(v1));
@@ -403,21 +408,22 @@ fn collapse_short(
         }
     }
     raw.into_iter()
-        .filter_map(|(ci, t0, t1, v0, v1)| {
+        .zip(short)
+        .filter_map(|((ci, t0, t1, v0, v1), short)| {
             let (a, b) = (dsu.find(v0), dsu.find(v1));
-            if a == b && w.curves[ci].curve.length(t0, t1) <= min_len {
-                None
-            } else {
-                Some((ci, t0, t1, a, b))
-            }
+            // a piece whose ends became one vertex goes when it is short; its ends may have
+            // been farther apart than the tolerance (merged through a third vertex)
+            let gone = a == b && (short || w.curves[ci].curve.length(t0, t1) <= min_len);
+            (!gone).then_some((ci, t0, t1, a, b))
         })
         .collect()
 }
 
 /// The shortest piece the model takes, relative to the drawing's extent: its endpoint
-/// tolerance ([`ModelBuilder`](crate::model::ModelBuilder) checks edge ends and lengths to
-/// 1e-9 of the model's size, which is the drawing's extent unless healing drops a part).
-const SHORT: f64 = 1e-9;
+/// tolerance ([`ModelBuilder`](crate::model::ModelBuilder) checks edge ends and lengths
+/// against it, relative to the model's size, which is the drawing's extent unless healing
+/// drops a part).
+const SHORT: f64 = crate::model::ENDPOINT_TOL;
 
 /// Merges pieces that run between the same vertices within the snap tolerance; builds the
 /// edge list and each curve's edge sequence, then trims overshoots.

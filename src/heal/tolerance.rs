@@ -55,7 +55,7 @@ pub const MAX_REL_STATED_FILE: f64 = 1e-3;
 
 /// The model's point resolution relative to the extent: a tenth of the endpoint tolerance
 /// [`ModelBuilder`](crate::model::ModelBuilder) checks edges against.
-pub const POINT: f64 = 1e-10;
+pub const POINT: f64 = crate::model::ENDPOINT_TOL / 10.0;
 
 /// Relative snap tolerance (of the extent).
 pub const REL_SNAP: f64 = 1e-5;
@@ -137,6 +137,15 @@ fn check(option: &'static str, v: Option<f64>) -> Result<Option<f64>, HealError>
     }
 }
 
+/// The smallest finite size above `t`: the smallest feature a tolerance `t` leaves.
+fn smallest_above(sizes: &[f64], t: f64) -> Option<f64> {
+    sizes
+        .iter()
+        .copied()
+        .filter(|&l| l.is_finite() && l > t)
+        .min_by(|a, b| a.total_cmp(b))
+}
+
 /// Derives the tolerances (see the module documentation); `snap` and `gap` override.
 pub(crate) fn derive(
     s: &DrawingStats,
@@ -165,13 +174,7 @@ pub(crate) fn derive(
             let mut why = format!("snap = {REL_SNAP:e} x extent {extent:e}");
             // a drawing of many small features (a board of 0.1 mm traces over 250 mm) snaps
             // at a fraction of its smallest feature, not of its extent
-            if let Some(f) = s
-                .sizes
-                .iter()
-                .copied()
-                .filter(|&l| l.is_finite() && l > t)
-                .min_by(|a, b| a.total_cmp(b))
-            {
+            if let Some(f) = smallest_above(&s.sizes, t) {
                 if FEATURE_SNAP * f < t {
                     t = FEATURE_SNAP * f;
                     why = format!("snap = {FEATURE_SNAP:e} x smallest feature {f:e}");
@@ -206,12 +209,7 @@ pub(crate) fn derive(
             t
         }
     };
-    let smallest = s
-        .sizes
-        .iter()
-        .copied()
-        .filter(|&l| l.is_finite() && l > snap)
-        .min_by(|a, b| a.total_cmp(b));
+    let smallest = smallest_above(&s.sizes, snap);
     let gap = match gap_opt {
         Some(g) => {
             parts.push(format!("gap {g:e} given"));

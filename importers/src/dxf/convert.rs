@@ -572,7 +572,9 @@ impl<'a> Converter<'a> {
             (v.start_width != 0.0 && v.start_width != w) || (v.end_width != 0.0 && v.end_width != w)
         });
         if w > 0.0 && w.is_finite() && !tapered {
-            if let Some(loops) = wide_loops(&pts, pl.is_closed, w) {
+            let mut dropped = 0;
+            if let Some(loops) = wide_loops(&pts, pl.is_closed, w, &mut dropped) {
+                self.zero_segments += dropped;
                 return self.wide_region(&m, loops, meta, z);
             }
         }
@@ -1010,10 +1012,15 @@ fn bulge_segments(pts: &[(P2, f64)], closed: bool, dropped: &mut usize) -> Vec<C
 /// DONUT, how PCB exports write round pads). Exact lines and arcs; the loops overlap and are
 /// meant for the non-zero rule. `None` where an arc is tighter than half the width (its
 /// inner side would turn inside out) or no segment has length. Every loop runs
-/// counter-clockwise, so that overlaps add up under the non-zero rule.
-pub(crate) fn wide_loops(pts: &[(P2, f64)], closed: bool, w: f64) -> Option<Vec<Vec<Curve>>> {
-    let mut dropped = 0;
-    let segs = bulge_segments(pts, closed, &mut dropped);
+/// counter-clockwise, so that overlaps add up under the non-zero rule. Zero-length segments
+/// are left out and counted in `dropped`, as [`bulge_segments`] does.
+pub(crate) fn wide_loops(
+    pts: &[(P2, f64)],
+    closed: bool,
+    w: f64,
+    dropped: &mut usize,
+) -> Option<Vec<Vec<Curve>>> {
+    let segs = bulge_segments(pts, closed, dropped);
     if segs.is_empty() {
         return None;
     }

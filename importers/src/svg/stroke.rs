@@ -155,34 +155,31 @@ fn capsules(shape: &SvgShape, st: &SvgStroke) -> Option<Vec<Vec<Curve>>> {
     if !straight {
         return None;
     }
-    // joins matter only where two segments of non-zero length meet
-    let joins = shape.user.iter().any(|sp| {
-        let mut from = sp.start;
-        let mut n = 0;
-        for sg in &sp.segs {
-            if sg.end() != from {
-                n += 1;
+    // each subpath's distinct points, closed ones back to their start
+    let polylines: Vec<Vec<P2>> = shape
+        .user
+        .iter()
+        .map(|sp| {
+            let mut pts = vec![sp.start];
+            for sg in &sp.segs {
+                let p = sg.end();
+                if p != *pts.last().unwrap() {
+                    pts.push(p);
+                }
             }
-            from = sg.end();
-        }
-        n > 1 || (sp.closed && n > 0)
-    });
-    if joins && st.join != LineJoin::Round {
+            if sp.closed && pts.len() > 1 && pts[0] != *pts.last().unwrap() {
+                pts.push(pts[0]);
+            }
+            pts
+        })
+        .collect();
+    // joins matter only where two segments of non-zero length meet
+    if st.join != LineJoin::Round && polylines.iter().any(|pts| pts.len() > 2) {
         return None;
     }
     let h = 0.5 * st.width;
     let mut loops = Vec::new();
-    for sp in &shape.user {
-        let mut pts = vec![sp.start];
-        for sg in &sp.segs {
-            let p = sg.end();
-            if p != *pts.last().unwrap() {
-                pts.push(p);
-            }
-        }
-        if sp.closed && pts.len() > 1 && pts[0] != *pts.last().unwrap() {
-            pts.push(pts[0]);
-        }
+    for pts in polylines {
         if pts.len() == 1 {
             // a dot: the round cap's disk
             loops.push(vec![Curve::circle(pts[0], h).transform(&shape.ctm)]);
@@ -191,8 +188,7 @@ fn capsules(shape: &SvgShape, st: &SvgStroke) -> Option<Vec<Vec<Curve>>> {
         for w in pts.windows(2) {
             let (a, b) = (w[0], w[1]);
             let d = b - a;
-            let len = d.norm();
-            if len.is_nan() || len <= 0.0 || !len.is_finite() {
+            if !d.norm().is_finite() {
                 return None;
             }
             // the right side's direction angle: the cap at b sweeps +π from it
