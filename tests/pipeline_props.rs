@@ -198,10 +198,13 @@ fn regression_four_lines_warp_merge() {
 }
 
 /// Found by the property test: three lines at 1e18 with jitters of 1e-10, `--mcp 3`, no
-/// merging: a cell side borders one triangle only ("hanging node or gap"). A known bug, not
-/// fixed yet.
+/// merging: a cell side bordered one triangle only ("hanging node or gap"); the same at 1e5
+/// and 1e-10, not at 1 (rounding). A block of exterior leaves was labelled as the face: the
+/// point located on a shared side lay within rounding of the line of the chord the ray was
+/// aimed at, the ray's target (rounded off that line) was taken to lie on it, and the ray
+/// passed the chord's end on the wrong side. The aimed-at chord is now tested exactly like
+/// the others.
 #[test]
-#[ignore = "known bug: a gap along a cell side, three jittered lines at 1e18"]
 fn regression_three_lines_gap_at_1e18() {
     let z = 0.0;
     let c = Case {
@@ -258,14 +261,12 @@ fn regression_lines_and_circles_gap() {
 
 /// Found by the property test after the tiny-chord fix: six lattice lines at unit scale
 /// (three jittered by up to 1e-9, one by 7.3e-5), automatic size, no merging: a cell side
-/// borders one triangle only ("hanging node or gap", on the grid line x = 2). A known bug,
-/// not fixed yet. Traced as far as: with the plain method the leaves [2, 2.0625] and
-/// [2.0625, 2.125] × [1.875, 1.9375] are neighbours with no curve between and get Face and
-/// Exterior; the line y = 4 − x, drawn 7e-10 off the lattice, runs along the second leaf's
-/// diagonal through its corners, yet the leaf has no chords; the first got its label through
-/// a 1e-9 piece of the line y = 2 (jittered, lying a hair from the grid line y = 2).
+/// bordered one triangle only ("hanging node or gap", on the grid line x = 2): the leaves
+/// [2, 2.0625] and [2.0625, 2.125] × [1.875, 1.9375] were neighbours with no curve between
+/// and got Face and Exterior. It meshes since healing snaps crossings within its point
+/// resolution and drops the pieces shorter than the endpoint tolerance (the 1e-9 piece of
+/// the jittered line y = 2 that labelled the first leaf is gone).
 #[test]
-#[ignore = "known bug: a gap along a cell side, six jittered lines at unit scale"]
 fn regression_six_lines_gap() {
     let z = 0.0;
     let c = Case {

@@ -27,7 +27,12 @@ pub fn check_conformity(mesh: &Mesh) -> Result<DirectedSides, String> {
     let bb = mesh.bbox();
     let on_box =
         |p: [f64; 2]| p[0] == bb[0][0] || p[0] == bb[1][0] || p[1] == bb[0][1] || p[1] == bb[1][1];
-    for &(a, b) in directed.keys() {
+    // the first offending side in triangle order, so the message is the same on every run
+    let open = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3])));
+    for (a, b) in open {
         if !directed.contains_key(&(b, a)) {
             let key = (a.min(b), a.max(b));
             let (pa, pb) = (mesh.nodes[a as usize], mesh.nodes[b as usize]);

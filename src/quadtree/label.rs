@@ -248,14 +248,17 @@ impl Tree {
                     if o1 == 0.0 {
                         continue 'target; // p on the chord's line: try another ray
                     }
-                    if j == i {
-                        let s = 1.0;
-                        if best.is_none_or(|(d, _)| s < d) {
-                            best = Some((s, j));
+                    let o2 = crate::predicates::orient(a, b, target);
+                    if j == i && o2 == 0.0 {
+                        // the ray ends on the chord it aims at
+                        if best.is_none_or(|(d, _)| 1.0 < d) {
+                            best = Some((1.0, j));
                         }
                         continue;
                     }
-                    let o2 = crate::predicates::orient(a, b, target);
+                    // otherwise even the aimed-at chord is tested exactly: the target is
+                    // rounded off its line, and when `p` lies within rounding of that line
+                    // the ray may miss it (or pass a chord end on the other side)
                     let o3 = crate::predicates::orient(p, target, a);
                     let o4 = crate::predicates::orient(p, target, b);
                     if o3 == 0.0 || o4 == 0.0 {
