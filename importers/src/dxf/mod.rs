@@ -128,8 +128,38 @@ pub fn read_dwg_keep_empty(path: &Path, opts: &ImportOptions) -> Result<Drawing,
     dwg_impl(path, opts, Empty::Keep)
 }
 
+/// Parses the bytes of a DXF file (ASCII or binary) into a [`Drawing`], as [`read_dxf`] reads
+/// a file; `source` names the file in errors and in [`Drawing::source`].
+pub fn parse_dxf(
+    data: Vec<u8>,
+    source: &Path,
+    opts: &ImportOptions,
+) -> Result<Drawing, ImportError> {
+    if data.len() as u64 > opts.max_file_size {
+        return Err(ImportError::invalid(
+            source,
+            None,
+            format!(
+                "file is {} bytes, more than the limit of {} bytes (--limit file-bytes=N raises it)",
+                data.len(),
+                opts.max_file_size
+            ),
+        ));
+    }
+    parse_impl(data, source, opts, Empty::Refuse)
+}
+
 fn dxf_impl(path: &Path, opts: &ImportOptions, empty: Empty) -> Result<Drawing, ImportError> {
     let data = read_capped(path, opts.max_file_size)?;
+    parse_impl(data, path, opts, empty)
+}
+
+fn parse_impl(
+    data: Vec<u8>,
+    path: &Path,
+    opts: &ImportOptions,
+    empty: Empty,
+) -> Result<Drawing, ImportError> {
     let scan = guard::prescan(path, &data)?;
     if scan.pairs == 0 {
         return Err(ImportError::invalid(
