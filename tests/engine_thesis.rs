@@ -5,7 +5,7 @@ mod common;
 use qdconvert::check::sanity_check;
 use qdconvert::model::{Loop, Use};
 use qdconvert::model::{Mcp, Model, ModelBuilder};
-use qdconvert::quadtree::MergeOptions;
+use qdconvert::quadtree::{MergeMode, MergeOptions};
 use qdconvert::triangulate::RefineOptions;
 use qdconvert::{mesh_model, MeshOptions, Meshed};
 use qdconvert_geom::{Affine2, Curve, P2};
@@ -329,4 +329,142 @@ fn removed_face_and_exterior() {
         .iter()
         .any(|g| g.name == "exterior_boundary"));
     assert!(r.mesh.physical_groups.iter().any(|g| g.name == "exterior"));
+}
+
+/// The exponential flare piece of a Vivaldi antenna (thesis Fig. 3.17), in the bounding box
+/// 113.74 × 113.74 of the thesis's flare: a straight top side, an exponential taper drawn as
+/// a polyline of 96 points (the thesis's discretised flare) from the full height at the left
+/// down to a tip 0.2 thick at the right, and the two straight ends. Returns the model and
+/// the taper's edge; `emcp` is the MCP of the taper and the top side, the face gets 2.
+fn vivaldi_flare(emcp: u8) -> (Model, qdconvert::model::EdgeId) {
+    let (l, h, tip): (f64, f64, f64) = (113.74, 113.74, 0.2);
+    let rate = (h / tip).ln() / l;
+    let taper: Vec<P2> = (0..96)
+        .map(|k| {
+            let x = l * k as f64 / 95.0;
+            P2::new(x, h - h * (-rate * x).exp())
+        })
+        .collect();
+    let mut b = ModelBuilder::new();
+    let v0 = b.vertex(taper[0]);
+    let v1 = b.vertex(*taper.last().unwrap());
+    let v2 = b.vertex(P2::new(l, h));
+    let v3 = b.vertex(P2::new(0.0, h));
+    let curve = b.edge(Curve::Polyline(taper), v0, v1);
+    let tip_side = b.line(v1, v2);
+    let top = b.line(v2, v3);
+    let left = b.line(v3, v0);
+    for e in [curve, top] {
+        b.edge_attrs(e).mcp = Some(Mcp::Depth(emcp));
+    }
+    let outer = Loop {
+        uses: [curve, tip_side, top, left]
+            .into_iter()
+            .map(|edge| Use {
+                edge,
+                forward: true,
+            })
+            .collect(),
+    };
+    // the air around, left out of the mesh, so that the flare's sides are not the root's
+    let air = square_loop(&mut b, -8.0, -8.0, l + 16.0);
+    let a = b.face(air, vec![outer.clone()]);
+    b.face_attrs(a).remove = true;
+    let f = b.face(outer, vec![]);
+    b.face_attrs(f).mcp = Some(Mcp::Depth(2));
+    (b.build().unwrap(), curve)
+}
+
+/// The flare's area: the polygon of the taper's points and the two top corners.
+fn flare_area(m: &Model) -> f64 {
+    let Curve::Polyline(pts) = m.edge_curve(qdconvert::model::EdgeId(0)) else {
+        panic!("the taper is edge 0")
+    };
+    let mut poly = pts.clone();
+    poly.push(P2::new(113.74, 113.74));
+    poly.push(P2::new(0.0, 113.74));
+    qdconvert::model::polygon_area(&poly).abs()
+}
+
+/// Thesis §3.5, Fig. 3.18: merging at m_t = 0.2 made the flare two shapes where its tip is
+/// thinner than the cells (eMCP 4: the sampled points on both sides of the tip merged to the
+/// same lattice nodes), and a finer eMCP (6) recovered it. Here a lattice node takes at most
+/// one boundary node and every merge keeps the cells around it valid, so the tip cannot be
+/// pinched: the flare is one piece with the model's area at both eMCPs, in the thesis's snap
+/// mode as in the warp mode (the full checker, topology included, passes). With the taper's
+/// own merge tolerance at 0 (Fig. 3.20 (b): conductor edges do not merge) its nodes stay on
+/// the taper even in snap mode.
+#[test]
+fn vivaldi_flare_stays_one_piece_when_merged() {
+    for mode in [MergeMode::Snap, MergeMode::Warp] {
+        for emcp in [4, 6] {
+            let (m, _) = vivaldi_flare(emcp);
+            let mut o = MeshOptions::default();
+            o.partition.merge = MergeOptions {
+                mode,
+                tolerance: 0.2,
+            };
+            o.check = true;
+            let r = run(&m, &o);
+            let area = flare_area(&m);
+            let meshed: f64 = r
+                .mesh
+                .triangles
+                .iter()
+                .map(|t| {
+                    let p = t
+                        .map(|v| P2::new(r.mesh.nodes[v as usize][0], r.mesh.nodes[v as usize][1]));
+                    qdconvert::geometry::tri_area(p[0], p[1], p[2])
+                })
+                .sum();
+            assert!(
+                (meshed - area).abs() < 0.01 * area,
+                "{mode:?} eMCP {emcp}: meshed {meshed} vs the flare's {area}"
+            );
+            assert!(
+                r.stats.merge.merged > 0,
+                "{mode:?} eMCP {emcp}: {:?}",
+                r.stats.merge
+            );
+        }
+    }
+    // the taper's merge tolerance 0: every node on it stays on the curve in snap mode,
+    // where with 0.2 some moved onto lattice nodes
+    let snap = |m: &Model| {
+        let mut o = MeshOptions::default();
+        o.partition.merge = MergeOptions {
+            mode: MergeMode::Snap,
+            tolerance: 0.2,
+        };
+        run(m, &o)
+    };
+    let (mut m, curve) = vivaldi_flare(4);
+    assert!(
+        off_taper(&m, &snap(&m)) > 0,
+        "snap merging moved no taper node"
+    );
+    m.edges[curve.0 as usize].attrs.merge_tol = Some(0.0);
+    assert_eq!(off_taper(&m, &snap(&m)), 0);
+}
+
+/// Nodes of the taper's line elements (curve tags follow the edges' order: the taper, edge
+/// 0, is curve 1) farther than 1e-9 of the flare's size from it.
+fn off_taper(m: &Model, r: &Meshed) -> usize {
+    let c = m.edge_curve(qdconvert::model::EdgeId(0));
+    let nodes: std::collections::BTreeSet<u32> = r
+        .mesh
+        .lines
+        .iter()
+        .zip(&r.mesh.line_curve)
+        .filter(|(_, &t)| t == 1)
+        .flat_map(|(l, _)| [l[0], l[1]])
+        .collect();
+    assert!(!nodes.is_empty(), "no line elements on the taper");
+    nodes
+        .into_iter()
+        .filter(|&n| {
+            let p = P2::new(r.mesh.nodes[n as usize][0], r.mesh.nodes[n as usize][1]);
+            c.closest(p).1 > 1e-9 * 113.74
+        })
+        .count()
 }
