@@ -29,7 +29,10 @@ pub fn check_topology(
     for (i, &s) in mesh.triangle_surface.iter().enumerate() {
         tris_of.entry(s).or_default().push(i);
     }
-    for (&tag, &fi) in &face_tags {
+    // in tag order, so the first error named is the same on every run
+    let mut in_order: Vec<(u32, usize)> = face_tags.iter().map(|(&t, &f)| (t, f)).collect();
+    in_order.sort_unstable();
+    for (tag, fi) in in_order {
         let Some(ts) = tris_of.get(&tag) else {
             return Err(format!("face {fi} (surface {tag}) has no triangles"));
         };
