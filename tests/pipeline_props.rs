@@ -263,9 +263,10 @@ fn regression_lines_and_circles_gap() {
 /// (three jittered by up to 1e-9, one by 7.3e-5), automatic size, no merging: a cell side
 /// bordered one triangle only ("hanging node or gap", on the grid line x = 2): the leaves
 /// [2, 2.0625] and [2.0625, 2.125] × [1.875, 1.9375] were neighbours with no curve between
-/// and got Face and Exterior. It meshes since healing snaps crossings within its point
-/// resolution and drops the pieces shorter than the endpoint tolerance (the 1e-9 piece of
-/// the jittered line y = 2 that labelled the first leaf is gone).
+/// and got Face and Exterior (the first labelled through a 1e-9 piece of the jittered line
+/// y = 2). It meshes at the commit that put it back in the suite; which earlier change fixed
+/// it was not traced (candidates: healing's crossings matched within its point resolution
+/// and pieces shorter than the endpoint tolerance merged).
 #[test]
 fn regression_six_lines_gap() {
     let z = 0.0;
