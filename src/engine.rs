@@ -161,6 +161,26 @@ pub enum EngineError {
     Check(String),
 }
 
+/// Cells the partition may make per triangle of the element budget: a leaf kept in the
+/// mesh gives at least two triangles and inner cells are a third of the leaves, so four
+/// leaves the exterior room to grade away from the model's finest places.
+const CELLS_PER_ELEMENT: usize = 4;
+
+/// The partition options with the cell budget derived from [`MeshOptions::max_elements`]
+/// (unless set already), so that a model needing a partition far beyond the element budget
+/// fails while the tree is built rather than after.
+fn budgeted(opts: &MeshOptions) -> PartitionOptions {
+    let mut p = opts.partition.clone();
+    if p.max_cells.is_none() {
+        let limit = opts
+            .max_elements
+            .unwrap_or_else(default_max_elements)
+            .min(1usize << 31);
+        p.max_cells = Some(limit.saturating_mul(CELLS_PER_ELEMENT).max(1024));
+    }
+    p
+}
+
 /// Refuses a partition whose predicted mesh exceeds [`MeshOptions::max_elements`].
 fn check_budget(model: &Model, tree: &Tree, opts: &MeshOptions) -> Result<(), EngineError> {
     let limit = opts
@@ -189,7 +209,7 @@ fn check_budget(model: &Model, tree: &Tree, opts: &MeshOptions) -> Result<(), En
 pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineError> {
     let t0 = Instant::now();
     opts.refine.validate().map_err(EngineError::Options)?;
-    let mut tree = Tree::build(model, &opts.partition, opts.exterior)?;
+    let mut tree = Tree::build(model, &budgeted(opts), opts.exterior)?;
     check_budget(model, &tree, opts)?;
     let t1 = Instant::now();
     let copts = ClassifyOptions {
@@ -295,7 +315,7 @@ pub struct Prediction {
 /// Predicts the size of the mesh of `model` by running the partition only (thesis §2.1.1).
 pub fn predict(model: &Model, opts: &MeshOptions) -> Result<Prediction, EngineError> {
     let t0 = Instant::now();
-    let tree = Tree::build(model, &opts.partition, opts.exterior)?;
+    let tree = Tree::build(model, &budgeted(opts), opts.exterior)?;
     let (triangles, nodes, lines) = crate::classify::predict_counts(model, &tree, opts.exterior);
     Ok(Prediction {
         triangles,

@@ -1,5 +1,6 @@
 //! Hostile sizes fail fast with an error naming the limit (issue "robustness"): a grid of
-//! crossing lines past the healing budget, a mesh request past `max_elements`, coordinates
+//! crossing lines past the healing budget, a mesh request past `max_elements` (predicted, or
+//! a partition growing past its share of the budget), coordinates
 //! beyond what the arithmetic holds; and a drawing meshes the same at any scale it accepts.
 
 use qdconvert::engine::EngineError;
@@ -82,6 +83,43 @@ fn a_mesh_past_max_elements_is_refused_before_it_is_made() {
     }
     opts.mesh.max_elements = Some(100_000);
     assert!(qdconvert::mesh_model(&p.model, &opts.mesh).is_ok());
+}
+
+/// Two long lines 1e-4 apart inside a square (ten times the healing's snap distance),
+/// automatic sizes: the partition refines along the whole gap (tens of thousands of cells).
+/// With an element budget of 5 000 it stops at four cells per allowed triangle and says
+/// where and what to change, instead of building the whole tree before the budget is
+/// checked.
+#[test]
+fn a_partition_past_the_budget_stops_while_it_is_built() {
+    let mut d = plate(1.0);
+    add(&mut d, Curve::line(P2::new(0.05, 0.5), P2::new(0.95, 0.5)));
+    add(
+        &mut d,
+        Curve::line(P2::new(0.05, 0.5001), P2::new(0.95, 0.5001)),
+    );
+    let mut opts = ConvertOptions {
+        sizing: pipeline::Sizing::Auto,
+        ..Default::default()
+    };
+    let p = pipeline::prepare(d, &opts, 0.0).unwrap();
+    opts.mesh.max_elements = Some(5_000);
+    let t = Instant::now();
+    match pipeline::mesh_and_write(&p, None, &opts) {
+        Ok(c) => panic!("meshed: {} triangles", c.stats.triangles),
+        Err(e) => {
+            let e = e.to_string();
+            assert!(
+                e.contains("20000 cells") && e.contains("--max-elements") && e.contains("near (0."),
+                "{e}"
+            );
+        }
+    }
+    assert!(t.elapsed() < Duration::from_secs(60), "{:?}", t.elapsed());
+    // with room for it, the same model meshes
+    opts.mesh.max_elements = Some(2_000_000);
+    let c = pipeline::mesh_and_write(&p, None, &opts).unwrap();
+    assert!(c.stats.triangles > 5_000, "{}", c.stats.triangles);
 }
 
 #[test]

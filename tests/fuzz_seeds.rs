@@ -1,7 +1,8 @@
 //! The fuzz targets' bodies (`fuzz/src/lib.rs`, issue "robustness") over their committed seed
 //! corpora (`fuzz/corpus/<target>/`) and the inputs fuzzing found (`fuzz/regressions/<target>/`,
 //! each a bug fixed since): every input must run through without a bug (module docs of
-//! `fuzz/src/lib.rs`). The fuzzers themselves run outside the suite (README "Fuzzing").
+//! `fuzz/src/lib.rs`), and a fixed bug's input must mesh (within the bodies' small budgets)
+//! unless its file name ends in `.refused`. The fuzzers themselves run outside the suite (README "Fuzzing").
 
 #[path = "../fuzz/src/lib.rs"]
 #[allow(dead_code)]
@@ -41,6 +42,13 @@ fn run(target: &str, body: fn(&[u8]) -> bodies::Outcome, done: usize) {
         let r = std::panic::catch_unwind(|| body(&data));
         match r {
             Ok(bodies::Outcome::Done) if k < seeds.len() => meshed += 1,
+            Ok(bodies::Outcome::Done) => {}
+            // a fixed bug's input meshes now, unless its name says it is refused cleanly
+            // (hostile input that used to crash); a timeout that became a refusal by a
+            // budget would hide the runaway it was
+            Ok(_) if k >= seeds.len() && !p.to_string_lossy().ends_with(".refused") => {
+                panic!("{}: refused, but it should mesh", p.display())
+            }
             Ok(_) => {}
             Err(_) => panic!("{}: the fuzz body found a bug", p.display()),
         }

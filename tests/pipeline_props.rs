@@ -143,6 +143,18 @@ fn assert_meshes(
     assert!(r.is_ok(), "{r:?}");
 }
 
+/// A case at automatic sizes, without merging, with the default region mode.
+fn auto_case(segs: Vec<([i8; 4], [f64; 4])>, circles: Vec<(i8, i8, u8)>, exp: i32) -> Case {
+    Case {
+        segs,
+        circles,
+        exp,
+        mcp: None,
+        merge: 0.0,
+        all_regions: false,
+    }
+}
+
 /// Found by the property test below: a soup of six lines and a circle through their
 /// crossings whose automatic mesh had a triangle with two corners at one point (the
 /// invariant checker refused it: an internal error) at scales 1e-12 to 1e-1. It meshes
@@ -226,6 +238,66 @@ fn regression_three_lines_gap_at_1e18() {
     assert!(r.is_ok(), "{r:?}");
 }
 
+/// Found by fuzzing (`fuzz/regressions/pipeline/line_tangent_to_circle`): a line along
+/// y = 0 tangent to the circle of radius 30 about (20, 30), with three more lines, at every
+/// MCP and the CLI's defaults: "conflicting face labels". The circle, ending at the tangent
+/// vertex on the grid line y = 0, had a second root there 4.5e-7 away (the double root
+/// split by rounding); the arc between the two lay along the line on one side only, over
+/// the line's own piece. A root beside an end on the line with the curve between within the
+/// lattice snap of the line is now that end.
+#[test]
+fn regression_line_tangent_to_circle() {
+    let segs = [[0, 0, 4, 0], [7, 1, 0, 0], [2, 3, 0, 0], [4, 0, 2, 7]];
+    for mcp in [None, Some(3), Some(4), Some(6)] {
+        for merge in [0.0, 0.2] {
+            assert_meshes(&segs, None, &[(2, 3, 12)], (1, mcp, merge));
+        }
+    }
+}
+
+/// Found by the property test twice: six lines (three jittered by up to 1e-9, one by
+/// 7.3e-5), automatic size, no merging: a cell side on the grid line x = 2 bordered one
+/// triangle only ("hanging node or gap"), the leaves below the corner (2, 2) labelled as the
+/// face. The face's corner poked 2e-10 into a cell below it, bounded there by a chord of
+/// 1.2e-6 of the cell's side and one of 8.7e-7; the shorter one was left out of the
+/// location of the neighbour below, and the ray aimed at the other found the face. Tiny
+/// chords are no longer aimed at but still stop a ray. (The first variant, with the fourth
+/// line ending at (2, 2), had stopped failing after an untraced change; the second, ending at
+/// (2, 3), still failed.)
+#[test]
+fn regression_face_tip_a_hair_into_a_cell() {
+    let z = 0.0;
+    for end in [2, 3] {
+        let segs = vec![
+            ([0, 4, 4, 0], [z, 7.145998698160831e-10, z, z]),
+            ([0, 2, 4, 2], [z, z, z, -9.75825365937898e-10]),
+            ([2, 1, 0, 3], [z, z, 7.295361935878968e-5, z]),
+            ([7, 0, 2, end], [z; 4]),
+            ([2, 0, 0, 4], [z, z, 2.877281540075133e-10, z]),
+            ([1, 3, 0, 5], [z; 4]),
+        ];
+        let r = run(&auto_case(segs, vec![], 0));
+        assert!(r.is_ok(), "fourth line to (2, {end}): {r:?}");
+    }
+}
+
+/// Found by the property test: a line along y = 4 tangent to the circle of radius 2 about
+/// (3, 6), with another line, at 1e14, automatic size: "conflicting face labels". The
+/// healer's tangent vertex lies 5.6e-11 (of the root side) beside the tangent point, which is
+/// a grid point; the circle crosses the grid line there within rounding of the line, so the
+/// circle's and the line's pieces from the vertex to that grid point joined the same two
+/// nodes, and each said a different label lay on the cell's side. Such a stack of pieces is
+/// now read as one segment (`src/quadtree/coincident.rs`).
+#[test]
+fn regression_tangent_vertex_beside_a_grid_point() {
+    let segs = vec![
+        ([1, 0, 4, 5], [0.0; 4]),
+        ([1, 4, 7, 4], [0.0, 0.0, 8.951671675791238e-10, 0.0]),
+    ];
+    let r = run(&auto_case(segs, vec![(3, 6, 8)], 14));
+    assert!(r.is_ok(), "{r:?}");
+}
+
 /// Found by the property test once circles came back into it: eight lattice lines (four
 /// jittered by up to 1e-9, one by 7.5e-5) and two circles at 1e-1, automatic size, no
 /// merging: a cell side bordered one triangle only ("hanging node or gap"). Two jittered
@@ -251,36 +323,6 @@ fn regression_lines_and_circles_gap() {
         ],
         circles: vec![(4, 1, 8), (1, 3, 2)],
         exp: -1,
-        mcp: None,
-        merge: 0.0,
-        all_regions: false,
-    };
-    let r = run(&c);
-    assert!(r.is_ok(), "{r:?}");
-}
-
-/// Found by the property test after the tiny-chord fix: six lattice lines at unit scale
-/// (three jittered by up to 1e-9, one by 7.3e-5), automatic size, no merging: a cell side
-/// bordered one triangle only ("hanging node or gap", on the grid line x = 2): the leaves
-/// [2, 2.0625] and [2.0625, 2.125] × [1.875, 1.9375] were neighbours with no curve between
-/// and got Face and Exterior (the first labelled through a 1e-9 piece of the jittered line
-/// y = 2). It meshes at the commit that put it back in the suite; which earlier change fixed
-/// it was not traced (candidates: healing's crossings matched within its point resolution
-/// and pieces shorter than the endpoint tolerance merged).
-#[test]
-fn regression_six_lines_gap() {
-    let z = 0.0;
-    let c = Case {
-        segs: vec![
-            ([0, 4, 4, 0], [z, 7.145998698160831e-10, z, z]),
-            ([0, 2, 4, 2], [z, z, z, -9.75825365937898e-10]),
-            ([2, 1, 0, 3], [z, z, 7.295361935878968e-5, z]),
-            ([7, 0, 2, 2], [z; 4]),
-            ([2, 0, 0, 4], [z, z, 2.877281540075133e-10, z]),
-            ([1, 3, 0, 5], [z; 4]),
-        ],
-        circles: vec![],
-        exp: 0,
         mcp: None,
         merge: 0.0,
         all_regions: false,

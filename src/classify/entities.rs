@@ -12,7 +12,8 @@ use super::*;
 
 /// The four chains of output nodes along the root's sides (south, east, north, west,
 /// counter-clockwise, each from its first corner to the next), or `None` when the model
-/// touches the root boundary.
+/// touches the root boundary. Points the quality refinement added on a root side (no model
+/// entity) are nodes of the box's curves like the lattice corners.
 pub(super) fn air_box_chains(ctx: &Ctx) -> Option<[Vec<u32>; 4]> {
     let tree = ctx.tree;
     let md = tree.opts.max_depth;
@@ -55,8 +56,12 @@ pub(super) fn air_box_chains(ctx: &Ctx) -> Option<[Vec<u32>; 4]> {
                 tree.perimeter(c, &mut perim);
                 for &(key, q) in &perim {
                     if q.coord(axis) == v {
-                        if matches!(key_kind(key), KeyKind::Special(_)) {
-                            return None;
+                        // a model node on the root side: the model touches the box;
+                        // a point the quality refinement put on it is the box's own
+                        if let KeyKind::Special(n) = key_kind(key) {
+                            if !matches!(tree.kinds[n as usize], NodeKind::Side) {
+                                return None;
+                            }
                         }
                         pts.push((q.coord(1 - axis), key));
                     }

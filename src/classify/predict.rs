@@ -63,7 +63,7 @@ pub(crate) fn predict_counts(model: &Model, tree: &Tree, exterior: bool) -> (usi
                     let l = if chords.is_empty() {
                         Some(cell.label)
                     } else {
-                        tree.locate(&chords, q)
+                        tree.locate(&chords, q, 0.0)
                     };
                     if l.is_some_and(|l| tags.surface(l) != 0) {
                         kept += 1;

@@ -3,15 +3,15 @@
 //! leaves whose label is known, locating a point of the shared side among a boundary
 //! cell's chords. A leaf that no located neighbour reaches is an error
 //! ([`PartitionError::Unlabelled`]), never a guess. Chords shorter than [`TINY_CHORD`] of
-//! their cell's side (between two crossings a hair apart) do not locate: their direction is
-//! rounding noise.
+//! their cell's side (between two crossings a hair apart) are not aimed at, their direction
+//! being rounding noise, but they stop a ray that crosses them like any other chord.
 
 use super::{on_segment, Dir, Label, Piece, Tree, DIRS};
 use crate::quadtree::PartitionError;
 use qdconvert_geom::P2;
 use std::collections::VecDeque;
 
-/// Chords shorter than this share of their cell's side are left out when a neighbour's
+/// Chords shorter than this share of their cell's side are not aimed at when a neighbour's
 /// label is located among a cell's chords (their direction is rounding noise).
 pub(crate) const TINY_CHORD: f64 = 1e-6;
 
@@ -19,6 +19,7 @@ impl Tree {
     /// Labels every leaf without chords (§2.1.1.5 sweep), by propagation across shared
     /// sides from leaves whose label is known.
     pub(crate) fn label_leaves(&mut self) -> Result<(), PartitionError> {
+        self.resolve_coincident();
         let leaves = self.leaves();
         let chordy: Vec<bool> = leaves.iter().map(|&c| self.has_chords(c)).collect();
         let mut queue = VecDeque::new();
@@ -114,7 +115,7 @@ impl Tree {
     /// The label on the side of piece `p` where point `q` lies.
     pub(crate) fn interior_side_label(&self, p: &Piece, q: P2) -> Label {
         let (a, b) = (self.nodes[p.a as usize], self.nodes[p.b as usize]);
-        let s = &self.edge_sides[p.edge as usize];
+        let s = self.sides(p);
         if crate::predicates::orient(a, b, q) > 0.0 {
             s[0]
         } else {
@@ -212,23 +213,27 @@ impl Tree {
             }
         }
         // a chord between two nodes a hair apart (two crossings of jittered curves) has no
-        // reliable direction: the side of it a point far away lies on is noise, so it does
-        // not locate anything
+        // reliable direction: the side of it a point far away lies on is noise, so no ray
+        // is aimed at it; it still stops a ray that crosses it (a face's tip poking a hair
+        // into the cell is bounded by such chords)
         let side = bc.size().x;
-        let mut chords = self.chords(c);
-        chords.retain(|ch| {
-            self.nodes[ch.a as usize].dist(self.nodes[ch.b as usize]) > TINY_CHORD * side
-        });
-        if chords.is_empty() {
+        let chords = self.chords(c);
+        let tiny = TINY_CHORD * side;
+        if chords.iter().all(|ch| self.chord_len(ch) <= tiny) {
             let l = self.cells[c as usize].label;
             return if l == Label::Unknown { None } else { Some(l) };
         }
-        self.locate(&chords, p)
+        self.locate(&chords, p, tiny)
+    }
+
+    fn chord_len(&self, ch: &Piece) -> f64 {
+        self.nodes[ch.a as usize].dist(self.nodes[ch.b as usize])
     }
 
     /// The label of the region, among the given chords, that holds point `p` (a ray from
-    /// `p` to a point on a chord; the first chord crossed tells the side).
-    pub(crate) fn locate(&self, chords: &[Piece], p: P2) -> Option<Label> {
+    /// `p` to a point on a chord no shorter than `min_target`; the first chord crossed, of
+    /// any length, tells the side).
+    pub(crate) fn locate(&self, chords: &[Piece], p: P2, min_target: f64) -> Option<Label> {
         let pos = |n: u32| self.nodes[n as usize];
         let mut order: Vec<usize> = (0..chords.len()).collect();
         let mid = |c: &Piece| pos(c.a).mid(pos(c.b));
@@ -240,6 +245,9 @@ impl Tree {
         });
         for f in [0.5, 0.3, 0.7, 0.1, 0.9] {
             'target: for &i in &order {
+                if self.chord_len(&chords[i]) <= min_target {
+                    continue;
+                }
                 let target = pos(chords[i].a).lerp(pos(chords[i].b), f);
                 let mut best: Option<(f64, usize)> = None;
                 for (j, ch) in chords.iter().enumerate() {

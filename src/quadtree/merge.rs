@@ -733,7 +733,7 @@ impl Tree {
             _ => None,
         };
         let m = perim.len();
-        let sides = self.edge_sides[pc.edge as usize];
+        let sides = self.sides(pc);
         // left and right of p → q in the piece's own sides
         let (left, right) = if pc.a == p {
             (sides[0], sides[1])
@@ -773,7 +773,7 @@ impl Tree {
         let m = special.len();
         let mut found: Option<Label> = None;
         for pc in &ct.pieces {
-            let sides = self.edge_sides[pc.edge as usize];
+            let sides = self.sides(pc);
             let l = if self.on_side(pc, &bb).is_some() {
                 Some(self.interior_side_label(pc, bb.center()))
             } else {

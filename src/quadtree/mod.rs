@@ -80,6 +80,7 @@
 //! hold no geometry at all: every implicit leaf is empty and lies in the block's face.
 
 mod cell;
+mod coincident;
 pub mod cracks;
 mod frame;
 mod inherit;
@@ -124,6 +125,12 @@ pub struct PartitionOptions {
     pub exterior_mcp: Option<Mcp>,
     /// Node merging on the finished partition (thesis §2.1.3, [`merge`]) [warp, m_t 0.3].
     pub merge: MergeOptions,
+    /// Most cells (leaves and inner cells) the partition may make before it fails with
+    /// [`PartitionError::TooManyCells`] [none; the engine sets four per triangle of its
+    /// element budget], so that geometry needing refinement far beyond the budget (two
+    /// curves a hair apart over a long run) fails in bounded time and memory instead of
+    /// building the whole tree first.
+    pub max_cells: Option<usize>,
 }
 
 impl Default for PartitionOptions {
@@ -137,6 +144,7 @@ impl Default for PartitionOptions {
             default_vertex_mcp: None,
             exterior_mcp: None,
             merge: MergeOptions::default(),
+            max_cells: None,
         }
     }
 }
@@ -160,6 +168,24 @@ pub enum PartitionError {
         side: f64,
         /// What could not be resolved.
         what: String,
+    },
+    /// The partition reached its cell budget ([`PartitionOptions::max_cells`]).
+    #[error(
+        "the partition needs more than {limit} cells (still refining near ({x}, {y}) at depth \
+         {depth}, cell side {side:e}): the mesh would exceed the element budget; raise \
+         --max-elements, or lower --max-depth or the sizes asked for"
+    )]
+    TooManyCells {
+        /// The budget.
+        limit: usize,
+        /// Where the refinement was going on, model units.
+        x: f64,
+        /// Where the refinement was going on, model units.
+        y: f64,
+        /// Depth of the cell being split.
+        depth: u8,
+        /// Its side, model units.
+        side: f64,
     },
     /// Labels from different chords disagree inside one cell (a bug; please report it).
     #[error("internal error: inconsistent face labels in the cell at ({x}, {y}); please report this with the input")]
@@ -201,6 +227,9 @@ pub struct Tree {
     pub(crate) edge_curve: Vec<u32>,
     /// Per edge: left and right labels.
     pub(crate) edge_sides: Vec<[Label; 2]>,
+    /// Labels of pieces stacked on one segment with pieces of other edges, keyed by (low
+    /// node, high node, edge), for the direction low → high ([`coincident`]).
+    coincident: FastMap<(u32, u32, u32), [Label; 2]>,
     /// Per edge, vertex, face: effective MCP depth.
     edge_mcp: Vec<u8>,
     vertex_mcp: Vec<u8>,
@@ -267,6 +296,7 @@ impl Tree {
         t.finish_lines();
         t.finish_blocks();
         t.merge_nodes();
+        t.resolve_coincident();
         t.leaf_order = t.leaves();
         Ok(t)
     }
@@ -297,6 +327,7 @@ impl Tree {
                 .iter()
                 .map(|s| [Label::from(s[0]), Label::from(s[1])])
                 .collect(),
+            coincident: FastMap::default(),
             edge_mcp,
             vertex_mcp,
             face_mcp,
@@ -428,18 +459,19 @@ impl Tree {
     }
 
     /// A piece of edge `edge` over `[ta, tb]` from special node `a` to `b`, with its
-    /// on-a-grid-line flags.
+    /// on-a-grid-line flags: both ends on the line and the curve between within the
+    /// lattice snap of it (a curve drawn along a grid line evaluates a few ulps beside it;
+    /// taken as crossing the cell, such a piece would enter and leave through one side and
+    /// refine the cell to the depth limit).
     pub(crate) fn make_piece(&self, edge: u32, ta: f64, tb: f64, a: u32, b: u32) -> Piece {
         let (pa, pb) = (self.nodes[a as usize], self.nodes[b as usize]);
         let mut line = 0u8;
-        if pa.x == pb.x || pa.y == pb.y {
-            let m = self.curves[self.edge_curve[edge as usize] as usize].eval(0.5 * (ta + tb));
-            if pa.x == pb.x && m.x == pa.x {
-                line |= 1;
-            }
-            if pa.y == pb.y && m.y == pa.y {
-                line |= 2;
-            }
+        let curve = self.edge_curve[edge as usize] as usize;
+        if pa.x == pb.x && self.hugs_line(curve, 0, pa.x, ta, tb) {
+            line |= 1;
+        }
+        if pa.y == pb.y && self.hugs_line(curve, 1, pa.y, ta, tb) {
+            line |= 2;
         }
         Piece {
             edge,

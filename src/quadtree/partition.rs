@@ -26,6 +26,18 @@ impl Tree {
             }
         }
         let bb = self.cell_box(c);
+        if let Some(limit) = self.opts.max_cells {
+            if self.cells.len() + 4 > limit {
+                let m = self.frame.to_model(bb.center());
+                return Err(PartitionError::TooManyCells {
+                    limit,
+                    x: m.x,
+                    y: m.y,
+                    depth,
+                    side: bb.size().x * self.frame.side,
+                });
+            }
+        }
         let (cx, cy) = (0.5 * (bb.min.x + bb.max.x), 0.5 * (bb.min.y + bb.max.y));
         let inherit = !self.has_chords(c);
         let content = self.cells[c as usize].content.take();

@@ -4,12 +4,17 @@
 //! node's side of the line is decided exactly from its stored coordinate (−1, 0 on the
 //! line, +1). Crossings come from the curve's analytic or isolated roots; roots within a
 //! relative 1e-12 of the parameter span of an end node that lies exactly on the line are
-//! that node (no duplicate crossing at a shared vertex). Every new crossing node gets the
+//! that node (no duplicate crossing at a shared vertex), and so is a root beside such an end
+//! when the curve between them stays within the lattice snap of the line: a curve tangent
+//! to the line at its end (a circle touching a line, a rounded corner meeting a grid line)
+//! has a double root there, which rounding turns into the end and a second root a hair
+//! away; as a crossing it would make a sub-piece that lies along the line on one side only,
+//! overlapping the edge that runs along it. Every new crossing node gets the
 //! bisector's coordinate bit for bit, so it lies exactly on the shared cell side. If two
 //! consecutive nodes lie strictly on opposite sides with no root between them (a root lost
 //! to rounding), the crossing is recovered by bisection. Each resulting sub-piece is
-//! tagged with its side; a sub-piece with both ends on the line whose middle is also on it
-//! runs along the line and belongs to both sides.
+//! tagged with its side; a sub-piece with both ends on the line whose curve stays within the
+//! lattice snap of it runs along the line and belongs to both sides.
 
 use super::{NodeKind, Piece, Tree};
 use crate::quadtree::PartitionError;
@@ -70,6 +75,14 @@ impl Tree {
             if (sa == 0 && at.dist(pa) <= snap) || (sb == 0 && at.dist(pb) <= snap) {
                 continue;
             }
+            // a curve tangent to the line at an end on it: rounding turns the double root
+            // into the end and a second root a hair away, with the curve between them
+            // within the snap of the line; that second root is the end too
+            if (sa == 0 && self.hugs_line(curve_idx, k, c, p.ta, t))
+                || (sb == 0 && self.hugs_line(curve_idx, k, c, t, p.tb))
+            {
+                continue;
+            }
             // a crossing within the lattice snap of a grid point is that grid point: a
             // hair beside a corner it would make a triangle without area in model units
             let q = clamp_to(
@@ -106,6 +119,8 @@ impl Tree {
                 s1
             } else if s2 != 0 {
                 s2
+            } else if self.hugs_line(curve_idx, k, c, t1, t2) {
+                0
             } else {
                 let m: P2 = self.curves[curve_idx].eval(0.5 * (t1 + t2));
                 side(m.coord(k), c)
@@ -113,6 +128,17 @@ impl Tree {
             out.push((self.make_piece(p.edge, t1, t2, n1, n2), s));
         }
         Ok(out)
+    }
+
+    /// Whether the curve between `t1` and `t2` stays within [`super::LATTICE_SNAP`] of
+    /// the line `coordinate k = c` (sampled at the quarter points): a root there is the
+    /// rounding of a tangency, not a crossing.
+    pub(crate) fn hugs_line(&self, curve: usize, k: usize, c: f64, t1: f64, t2: f64) -> bool {
+        let cv = &self.curves[curve];
+        [0.25, 0.5, 0.75].iter().all(|&f| {
+            let m = cv.eval(t1 + f * (t2 - t1));
+            (m.coord(k) - c).abs() <= super::LATTICE_SNAP
+        })
     }
 
     /// A parameter in `(t1, t2)` where the curve's coordinate `k` reaches `c`, given that

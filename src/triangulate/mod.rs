@@ -525,7 +525,7 @@ pub(crate) fn chord_regions(
                     } else {
                         continue;
                     };
-                    let l = tree.edge_sides[ch.edge as usize][side];
+                    let l = tree.sides(ch)[side];
                     match found {
                         None => found = Some(l),
                         Some(f) if f != l => {
@@ -717,7 +717,7 @@ pub(crate) fn cdt_leaf(
             }
         };
     for (ch, &[a, b]) in chords.iter().zip(&edges) {
-        let s = tree.edge_sides[ch.edge as usize];
+        let s = tree.sides(ch);
         if !seed_edge(a, b, s[0], s[1], &mut seeds) {
             return Err(cell_error(
                 tree,
