@@ -93,6 +93,13 @@ fn known_fuzz_bugs() {
         ),
         ("pipeline", bodies::pipeline),
     ] {
+        // no directory: no known bug of that target
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fuzz/known")
+            .join(target);
+        if !dir.is_dir() {
+            continue;
+        }
         for p in inputs("known", target) {
             let data = std::fs::read(&p).unwrap();
             if std::panic::catch_unwind(|| body(&data)).is_err() {

@@ -427,8 +427,90 @@ pub(crate) fn same_direction(a: &Curve, ar: (f64, f64), b: &Curve, br: (f64, f64
 
 /// Marks curves that run along another curve between the same vertices (within the snap
 /// tolerance) as its duplicates: the drawing's LINE under a hatch boundary, a CIRCLE drawn
-/// twice.
+/// twice. Closed curves are compared whatever their seam vertices: a circle drawn again as
+/// a full-turn arc that starts elsewhere is the same loop.
 pub(crate) fn merge_duplicate_curves(w: &mut Work) {
+    merge_duplicates_between_same_vertices(w);
+    merge_duplicate_loops(w);
+}
+
+/// Closed curves (seam at one vertex) that run along another closed curve within the snap
+/// tolerance, with their seams anywhere: candidates are the pairs whose boxes agree within
+/// the tolerance (a sweep over the boxes sorted by their left side).
+fn merge_duplicate_loops(w: &mut Work) {
+    let snap = w.tol.snap;
+    let mut loops: Vec<(qdconvert_geom::BBox, usize)> = w
+        .curves
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.live() && c.v[0] == c.v[1])
+        .map(|(i, c)| (c.curve.bbox(), i))
+        .collect();
+    if loops.len() < 2 {
+        return;
+    }
+    // the curve kept of a pair is the one the vertex groups would keep
+    loops.sort_by(|a, b| {
+        a.0.min
+            .x
+            .total_cmp(&b.0.min.x)
+            .then(rank_key(w, a.1).cmp(&rank_key(w, b.1)))
+    });
+    for ai in 0..loops.len() {
+        for bi in ai + 1..loops.len() {
+            let (ba, a) = loops[ai];
+            let (bb, b) = loops[bi];
+            if bb.min.x - ba.min.x > snap {
+                break;
+            }
+            if !w.curves[a].live() || !w.curves[b].live() {
+                continue;
+            }
+            let close = (ba.max.x - bb.max.x).abs() <= snap
+                && (ba.min.y - bb.min.y).abs() <= snap
+                && (ba.max.y - bb.max.y).abs() <= snap;
+            if !close {
+                continue;
+            }
+            let (k, i) = if rank_key(w, a) <= rank_key(w, b) {
+                (a, b)
+            } else {
+                (b, a)
+            };
+            let (ck, ci) = (&w.curves[k], &w.curves[i]);
+            let d = deviation(&ck.curve, ck.curve.range(), &ci.curve, ci.curve.range());
+            if d > w.tol.coincident(ck.length.min(ci.length)) {
+                continue;
+            }
+            let same = same_direction(&ci.curve, ci.curve.range(), &ck.curve, ck.curve.range());
+            mark_duplicate(w, i, k, same, d);
+        }
+    }
+}
+
+/// Marks curve `i` as a duplicate of `k` (running the same way when `same`, `d` apart):
+/// `k` takes over its boundary role, and the merge is reported.
+fn mark_duplicate(w: &mut Work, i: usize, k: usize, same: bool, d: f64) {
+    w.curves[i].dup = Some((k, same));
+    if w.curves[i].role == Role::Boundary {
+        w.curves[k].role = Role::Boundary;
+    }
+    let c = &w.curves[i].curve;
+    let (lo, hi) = c.range();
+    let at = c.eval(0.5 * (lo + hi));
+    let src = vec![w.curves[k].label.clone(), w.curves[i].label.clone()];
+    w.report
+        .act(ActionKind::Merge, Cause::Duplicate, at, d, src);
+}
+
+/// Which of two duplicates is kept: the simpler kind, then the earlier entity and curve.
+fn rank_key(w: &Work, i: usize) -> (u8, usize, usize) {
+    let c = &w.curves[i];
+    (kind_rank(&c.curve), c.entity.unwrap_or(usize::MAX), i)
+}
+
+/// Duplicates among curves with the same end vertices.
+fn merge_duplicates_between_same_vertices(w: &mut Work) {
     let mut groups: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
     for (i, c) in w.curves.iter().enumerate() {
         if c.live() {
@@ -467,16 +549,7 @@ pub(crate) fn merge_duplicate_curves(w: &mut Work) {
             }
             match hit {
                 Some((k, same, d)) => {
-                    w.curves[i].dup = Some((k, same));
-                    if w.curves[i].role == Role::Boundary {
-                        w.curves[k].role = Role::Boundary;
-                    }
-                    let c = &w.curves[i].curve;
-                    let (lo, hi) = c.range();
-                    let at = c.eval(0.5 * (lo + hi));
-                    let src = vec![w.curves[k].label.clone(), w.curves[i].label.clone()];
-                    w.report
-                        .act(ActionKind::Merge, Cause::Duplicate, at, d, src);
+                    mark_duplicate(w, i, k, same, d);
                 }
                 None => kept.push(i),
             }
