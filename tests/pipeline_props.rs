@@ -5,6 +5,7 @@
 //! drawing; none panics, and the same case gives the same mesh twice.
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use qdconvert::heal::RegionMode;
 use qdconvert::model::Mcp;
 use qdconvert::pipeline::{self, ConvertOptions, Sizing};
@@ -81,7 +82,7 @@ fn drawing(c: &Case) -> Drawing {
     d
 }
 
-fn options(c: &Case) -> ConvertOptions {
+fn options(c: &Case, max_elements: usize) -> ConvertOptions {
     let mut o = ConvertOptions::default();
     match c.mcp {
         Some(m) => o.mesh.partition.default_face_mcp = Some(Mcp::Depth(m)),
@@ -99,13 +100,19 @@ fn options(c: &Case) -> ConvertOptions {
         o.heal.region_mode = RegionMode::All;
     }
     o.mesh.check = true;
-    o.mesh.max_elements = Some(2_000_000);
+    o.mesh.max_elements = Some(max_elements);
     o
 }
 
 /// The mesh of a case, or its error message.
 fn run(c: &Case) -> Result<(usize, usize, Vec<u64>), String> {
-    let o = options(c);
+    run_within(c, 2_000_000)
+}
+
+/// [`run`] with an element budget: a case whose mesh would be larger is refused (cleanly,
+/// while the partition is built), which bounds the time a random case can take.
+fn run_within(c: &Case, max_elements: usize) -> Result<(usize, usize, Vec<u64>), String> {
+    let o = options(c, max_elements);
     let p = pipeline::prepare(drawing(c), &o, 0.0).map_err(|e| e.to_string())?;
     let m = pipeline::mesh_and_write(&p, None, &o).map_err(|e| e.to_string())?;
     let bits = m
@@ -298,6 +305,88 @@ fn regression_tangent_vertex_beside_a_grid_point() {
     assert!(r.is_ok(), "{r:?}");
 }
 
+/// Found by the property test: six lines and a circle at unit scale, MCP 0, no merging: a
+/// line element that is no side of a triangle (the line along y = 3 passed the end (4, 3)
+/// of another line without a node there), and before the partition's grid-line rule, a
+/// partition that refined along that line until the memory ran out. The end was 1.1e-10
+/// from the line, which crossed its line there, so healing left it to the crossing search;
+/// the line's start was then snapped onto a third line, which moved it 2e-12 past the end,
+/// and the search found no crossing. A curve end within the model's point resolution of
+/// another curve's interior is now a junction there.
+#[test]
+fn regression_end_a_hair_beside_a_line_after_a_snap() {
+    let z = 0.0;
+    let mut c = auto_case(
+        vec![
+            ([2, 4, 0, 1], [z, -1.447065273195259e-10, z, z]),
+            (
+                [1, 3, 5, 3],
+                [5.250692730735145e-10, -4.3868575514399283e-10, z, z],
+            ),
+            ([4, 3, 0, 0], [z; 4]),
+            ([6, 0, 0, 0], [z; 4]),
+            ([0, 2, 2, 4], [z; 4]),
+            ([6, 6, 2, 1], [z; 4]),
+        ],
+        vec![(2, 3, 9)],
+        0,
+    );
+    c.mcp = Some(0);
+    let r = run(&c);
+    assert!(r.is_ok(), "{r:?}");
+}
+
+/// Found by the property test: five lines and a circle at 1e1, automatic size: a line element
+/// that is no side of a triangle. The circle ends at the vertex it shares with a line, 1.8e-9
+/// beside the circle's own end point, which lies exactly on a grid line the vertex does not;
+/// the crossing recovered by bisection converged onto the end parameter, and the edge's line
+/// elements (in parameter order) put the vertex before the crossing. The recovered crossing
+/// is now strictly inside the piece.
+#[test]
+fn regression_crossing_recovered_at_an_end_parameter() {
+    let z = 0.0;
+    let c = auto_case(
+        vec![
+            ([0, 0, 4, 2], [-2.942477493037966e-10, z, z, z]),
+            ([4, 2, 0, 1], [z; 4]),
+            ([7, 6, 0, 0], [z, -6.577764390103287e-10, z, z]),
+            ([1, 0, 0, 1], [z, -7.162514029752149e-10, z, z]),
+            ([7, 6, 0, 6], [z; 4]),
+        ],
+        vec![(2, 6, 8)],
+        1,
+    );
+    let r = run(&c);
+    assert!(r.is_ok(), "{r:?}");
+}
+
+/// Found by the property test (not fixed yet): five lines and a circle at unit scale, MCP 0,
+/// no merging: a line element (2.3125, 4) → (2, 4) along the line y = 4 + 3.4e-11 (x - 1)/5
+/// that is no side of a triangle; the triangles have the lattice node (2.078125, 4) between
+/// its ends. Both ends were put on the grid line y = 4 (a vertex and a crossing within the
+/// lattice snap), while the line itself lies about 1e-12 of the root above it there. Not
+/// traced further: neither taking the piece as running along the line (four snaps instead
+/// of one) nor the repair changes it.
+#[test]
+#[ignore = "known bug, not fixed yet"]
+fn regression_line_along_a_grid_line_past_a_lattice_node() {
+    let z = 0.0;
+    let mut c = auto_case(
+        vec![
+            ([3, 1, 1, 7], [z; 4]),
+            ([1, 2, 6, 7], [z, 5.500136778965922e-5, z, z]),
+            ([0, 1, 7, 3], [z; 4]),
+            ([3, 3, 0, 4], [z; 4]),
+            ([6, 4, 1, 4], [z, 3.3786228792926037e-11, z, z]),
+        ],
+        vec![(2, 4, 10)],
+        0,
+    );
+    c.mcp = Some(0);
+    let r = run(&c);
+    assert!(r.is_ok(), "{r:?}");
+}
+
 /// Found by the property test once circles came back into it: eight lattice lines (four
 /// jittered by up to 1e-9, one by 7.5e-5) and two circles at 1e-1, automatic size, no
 /// merging: a cell side bordered one triangle only ("hanging node or gap"). Two jittered
@@ -331,25 +420,58 @@ fn regression_lines_and_circles_gap() {
     assert!(r.is_ok(), "{r:?}");
 }
 
+/// The property: a soup meshes or fails with a clean error naming the file, never a panic or
+/// an internal error, and the same way twice.
+fn check_soup(c: &Case, max_elements: usize) -> Result<(), TestCaseError> {
+    let first = std::panic::catch_unwind(|| run_within(c, max_elements));
+    prop_assert!(first.is_ok(), "panic on {c:?}");
+    let first = first.unwrap();
+    if let Err(e) = &first {
+        prop_assert!(
+            e.contains("soup.dxf"),
+            "error without the file: {e} ({c:?})"
+        );
+        prop_assert!(!e.contains("internal error"), "internal error: {e} ({c:?})");
+    }
+    // deterministic
+    let again = run_within(c, max_elements);
+    prop_assert_eq!(first, again);
+    Ok(())
+}
+
+proptest! {
+    // a fixed seed: the suite draws the same 2 000 soups on every run (the large-budget
+    // variant below draws new ones each time, to find more)
+    #![proptest_config(ProptestConfig {
+        cases: 2000,
+        rng_seed: RngSeed::Fixed(0x005e_ed50_u64),
+        ..ProptestConfig::default()
+    })]
+
+    /// The requirement: 2 000 random soups (self-intersecting, near-degenerate with jitters
+    /// of 1e-9 and 1e-4, coincident points, scales 1e-30 to 1e29, random MCPs, merge
+    /// tolerances and region modes) with an element budget of 20 000, so that every case is
+    /// bounded (larger meshes are refused while the partition is built, which is a clean
+    /// error); about 3 minutes in release. Each failure it finds becomes a named regression
+    /// test above. It belongs in the normal suite, but still finds a failure
+    /// (`regression_line_along_a_grid_line_past_a_lattice_node`), so it runs with
+    /// `--ignored` until that is fixed.
+    #[test]
+    #[ignore = "finds a known bug: regression_line_along_a_grid_line_past_a_lattice_node"]
+    fn segment_soups_mesh_or_fail_cleanly(c in case()) {
+        check_soup(&c, 20_000)?;
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
 
-    /// The requirement. It still finds internal errors on segment soups within a few hundred
-    /// cases (the ignored regressions above are two of them), so it runs with `--ignored`
-    /// until they are fixed: `cargo test --release --test pipeline_props -- --ignored`.
-    /// Each failure it finds becomes a named regression test above.
+    /// The same with room for meshes of up to 2 million elements, where deep automatic
+    /// refinement of near-degenerate soups is meshed instead of refused (about 15 minutes
+    /// in release): `cargo test --release --test pipeline_props -- --ignored`.
     #[test]
-    #[ignore = "finds known bugs: see the ignored regressions"]
-    fn segment_soups_mesh_or_fail_cleanly(c in case()) {
-        let first = std::panic::catch_unwind(|| run(&c));
-        prop_assert!(first.is_ok(), "panic on {c:?}");
-        let first = first.unwrap();
-        if let Err(e) = &first {
-            prop_assert!(e.contains("soup.dxf"), "error without the file: {e} ({c:?})");
-            prop_assert!(!e.contains("internal error"), "internal error: {e} ({c:?})");
-        }
-        // deterministic
-        let again = run(&c);
-        prop_assert_eq!(first, again);
+    #[ignore = "slow: the large-budget variant of segment_soups_mesh_or_fail_cleanly"]
+    fn segment_soups_mesh_or_fail_cleanly_large_budget(c in case()) {
+        check_soup(&c, 2_000_000)?;
     }
 }

@@ -56,7 +56,7 @@ mod arrange;
 pub mod chains;
 pub(crate) mod curves;
 mod faces;
-mod index;
+pub(crate) mod index;
 mod intersect;
 pub mod report;
 mod snap;

@@ -2,7 +2,7 @@
 //! parameter intervals of the same curve (never re-fitted), duplicate pieces merged into one
 //! edge, short overshoots beyond a crossing trimmed.
 
-use super::curves::{kind_rank, piece_bbox, pieces};
+use super::curves::{closest_in, kind_rank, piece_bbox, pieces};
 use super::index::BoxTree;
 use super::intersect::{meet, Piece};
 use super::report::{ActionKind, Cause};
@@ -231,6 +231,50 @@ pub(crate) fn split(
             }
         }
     }
+    // a curve's end within the model's point resolution of another curve's interior is a
+    // T-junction there, as an interior crossing that close to it would be: holding such an
+    // end on the curve is left to this search when the two curves crossed there, and the
+    // relaxation may since have moved them a hair apart (a line whose start was snapped
+    // onto a third curve, 2e-12 from the end it crossed before)
+    let point = w.tol.point;
+    let mut near_ends: Vec<(usize, f64, usize)> = Vec::new();
+    for (v, x) in w.verts.iter().enumerate() {
+        if !x.alive || w.inc[v].is_empty() {
+            continue;
+        }
+        tree.query(
+            BBox {
+                min: x.pos,
+                max: x.pos,
+            }
+            .inflate(point),
+            &mut hits,
+        );
+        let mut best: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
+        for &h in &hits {
+            let (cj, b0, b1) = ps[h as usize];
+            let c = &w.curves[cj];
+            if c.v[0] == v || c.v[1] == v || x.hosts.iter().any(|&(hc, _)| hc == cj) {
+                continue;
+            }
+            let (t, d) = closest_in(&c.curve, b0, b1, x.pos);
+            if d <= point && best.get(&cj).is_none_or(|b| d < b.1) {
+                best.insert(cj, (t, d));
+            }
+        }
+        for (cj, (t, _)) in best {
+            let (lo, hi) = w.curves[cj].curve.range();
+            let interior = t > lo && t < hi && {
+                let q = w.curves[cj].curve.eval(t);
+                let c = &w.curves[cj];
+                q.dist(w.verts[c.v[0]].pos) > point && q.dist(w.verts[c.v[1]].pos) > point
+            };
+            if interior && !events.iter().any(|&(ec, _, ev)| ec == cj && ev == v) {
+                near_ends.push((cj, t, v));
+            }
+        }
+    }
+    events.extend(near_ends);
     // vertices for interior crossings: an existing vertex within `same` (the model's point
     // resolution), or a new one
     let same = w.tol.point;

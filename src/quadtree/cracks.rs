@@ -17,11 +17,11 @@
 
 use super::frame::root_frame;
 use super::inherit::{merge_tolerances, Effective};
-use super::FastMap;
 use super::PartitionOptions;
+use crate::heal::index::BoxTree;
 use crate::model::{Model, Side};
 use crate::sizing::seg_seg2;
-use qdconvert_geom::P2;
+use qdconvert_geom::{BBox, P2};
 use std::collections::BTreeMap;
 
 /// What [`crack_width`] found.
@@ -34,21 +34,26 @@ pub struct Cracks {
     /// The smallest merge distance `m_t × side` over the model's edges: the largest snap
     /// tolerance that erases nothing a cell resolves.
     pub limit: f64,
-    /// False when the search stopped at its budget of [`MAX_PAIR_TESTS`] pieces or pairs:
-    /// there may be more cracks.
+    /// False when the search stopped at its budget of [`MAX_PIECES`] pieces or
+    /// [`MAX_PAIR_TESTS`] pairs: there may be more cracks.
     pub complete: bool,
 }
 
 /// Most pairs of pieces the search compares.
 pub const MAX_PAIR_TESTS: usize = 50_000_000;
 
+/// Most pieces the boundary is cut into for the search (about 40 bytes each).
+pub const MAX_PIECES: usize = 5_000_000;
+
 /// The cracks of `model` under the partition options `opts` (module documentation) no
 /// wider than `max_width`, or `None` when a complete search found none.
 ///
 /// The boundary edges are flattened and cut into pieces at most `reach` long (the largest
-/// merge distance, or `max_width` when smaller), bucketed by midpoint in a grid of cell
-/// `reach`; a piece is compared with the pieces before it in the 5 × 5 cells around its
-/// own, which hold every piece within `reach` of it.
+/// merge distance, or `max_width` when smaller; at least 1/1024 of the root side, at most
+/// 2048 pieces per flattened segment), indexed in a box tree; a piece is compared with the
+/// earlier pieces whose boxes come within its edge's merge distance of its own. The search
+/// stops (and says so: [`Cracks::complete`]) at [`MAX_PIECES`] pieces or
+/// [`MAX_PAIR_TESTS`] comparisons.
 pub fn crack_width(
     model: &Model,
     opts: &PartitionOptions,
@@ -78,6 +83,10 @@ pub fn crack_width(
         return None;
     }
     let tol = frame.side * 1e-4;
+    // pieces no longer than the reach, or than 1/1024 of the root where the reach is
+    // smaller: a drawing with one stray point far away (a spike a million times its
+    // features) must not be cut into a billion pieces
+    let piece_len = reach.max(frame.side / 1024.0);
     let mut pieces: Vec<(u32, P2, P2)> = Vec::new();
     let mut complete = true;
     'edges: for (e, ed) in model.edges.iter().enumerate() {
@@ -87,55 +96,54 @@ pub fn crack_width(
         let pts = model.curves[ed.curve.0 as usize].flatten(ed.t0, ed.t1, tol);
         for w in pts.windows(2) {
             let (a, b) = (w[0].1, w[1].1);
-            let n = (a.dist(b) / reach).ceil().clamp(1.0, MAX_PAIR_TESTS as f64) as usize;
+            let n = (a.dist(b) / piece_len).ceil().clamp(1.0, 2048.0) as usize;
             for k in 0..n {
                 let (s, t) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
                 pieces.push((e as u32, a.lerp(b, s), a.lerp(b, t)));
             }
-            if pieces.len() > MAX_PAIR_TESTS {
+            if pieces.len() > MAX_PIECES {
                 complete = false;
                 break 'edges;
             }
         }
     }
-    let cell = |p: P2| {
-        (
-            ((p.x - frame.origin.x) / reach).floor() as i64,
-            ((p.y - frame.origin.y) / reach).floor() as i64,
-        )
-    };
-    let mut grid: FastMap<(i64, i64), Vec<u32>> = FastMap::default();
+    // each piece against the earlier pieces whose boxes come within its edge's merge
+    // distance of its own
+    let index = BoxTree::new(
+        pieces
+            .iter()
+            .enumerate()
+            .map(|(i, &(_, a, b))| (BBox::of_points([a, b]), i as u32))
+            .collect(),
+    );
     let mut best: BTreeMap<(u32, u32), f64> = BTreeMap::new();
     let mut tests = 0usize;
+    let mut near = Vec::new();
     'pieces: for (i, &(e, a, b)) in pieces.iter().enumerate() {
         let (ve, fe) = (&model.edges[e as usize], face_of(e as usize));
-        let (gx, gy) = cell(a.lerp(b, 0.5));
-        for x in gx - 2..=gx + 2 {
-            for y in gy - 2..=gy + 2 {
-                for &j in grid.get(&(x, y)).map_or(&[][..], |v| v.as_slice()) {
-                    tests += 1;
-                    let (f, c, d) = pieces[j as usize];
-                    let vf = &model.edges[f as usize];
-                    if f == e
-                        || face_of(f as usize) == fe
-                        || ve.start == vf.start
-                        || ve.start == vf.end
-                        || ve.end == vf.start
-                        || ve.end == vf.end
-                    {
-                        continue;
-                    }
-                    let d2 = seg_seg2(a, b, c, d);
-                    let m = dm[e as usize].min(dm[f as usize]).min(max_width);
-                    if d2 <= m * m {
-                        let k = (e.min(f), e.max(f));
-                        let g = d2.sqrt();
-                        best.entry(k).and_modify(|x| *x = x.min(g)).or_insert(g);
-                    }
-                }
+        let me = dm[e as usize].min(max_width);
+        index.query(BBox::of_points([a, b]).inflate(me), &mut near);
+        for &j in near.iter().take_while(|&&j| (j as usize) < i) {
+            tests += 1;
+            let (f, c, d) = pieces[j as usize];
+            let vf = &model.edges[f as usize];
+            if f == e
+                || face_of(f as usize) == fe
+                || ve.start == vf.start
+                || ve.start == vf.end
+                || ve.end == vf.start
+                || ve.end == vf.end
+            {
+                continue;
+            }
+            let d2 = seg_seg2(a, b, c, d);
+            let m = me.min(dm[f as usize]);
+            if d2 <= m * m {
+                let k = (e.min(f), e.max(f));
+                let g = d2.sqrt();
+                best.entry(k).and_modify(|x| *x = x.min(g)).or_insert(g);
             }
         }
-        grid.entry((gx, gy)).or_default().push(i as u32);
         if tests > MAX_PAIR_TESTS {
             complete = false;
             break 'pieces;

@@ -26,6 +26,17 @@ fn clamp_to(p: P2, b: &BBox) -> P2 {
     P2::new(p.x.clamp(b.min.x, b.max.x), p.y.clamp(b.min.y, b.max.y))
 }
 
+/// The neighbouring float of a finite `v` towards +∞ (`dir` 1) or −∞ (−1).
+fn next_float(v: f64, dir: i8) -> f64 {
+    if v == 0.0 {
+        return f64::from_bits(1) * f64::from(dir);
+    }
+    let b = v.to_bits();
+    // away from zero: one more unit in the magnitude; towards zero: one fewer
+    let away = (v > 0.0) == (dir > 0);
+    f64::from_bits(if away { b + 1 } else { b - 1 })
+}
+
 fn side(v: f64, c: f64) -> i8 {
     if v < c {
         -1
@@ -102,7 +113,13 @@ impl Tree {
             let (t1, _, s1) = stops[i];
             let (t2, _, s2) = stops[i + 1];
             if s1 * s2 == -1 {
+                // strictly between the two: where the curve's own end lies on the line but
+                // its end node (a vertex a hair off the curve) does not, the bisection
+                // converges onto the end parameter, and a crossing there would share it
+                // with the end (line elements follow edges in parameter order)
                 let t = self.bisect(curve_idx, k, c, t1, t2, s1);
+                let (lo, hi) = (next_float(t1, 1), next_float(t2, -1));
+                let t = if lo <= hi { t.clamp(lo, hi) } else { t };
                 let q = clamp_to(self.curves[curve_idx].eval(t).with_coord(k, c), cell);
                 let n = self.node(q, NodeKind::OnEdge(p.edge, t));
                 stops.insert(i + 1, (t, n, 0));
@@ -161,5 +178,21 @@ impl Tree {
             }
         }
         0.5 * (t1 + t2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_float;
+
+    #[test]
+    fn next_float_steps_one_unit_either_way() {
+        for v in [1.0, -1.0, 0.75, -3.5e-12, std::f64::consts::TAU] {
+            let (up, down) = (next_float(v, 1), next_float(v, -1));
+            assert!(up > v && down < v, "{v}");
+            assert_eq!(next_float(up, -1), v);
+            assert_eq!(next_float(down, 1), v);
+        }
+        assert!(next_float(0.0, 1) > 0.0 && next_float(0.0, -1) < 0.0);
     }
 }
