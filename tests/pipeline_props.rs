@@ -363,10 +363,15 @@ fn regression_crossing_recovered_at_an_end_parameter() {
 /// Found by the property test (not fixed yet): five lines and a circle at unit scale, MCP 0,
 /// no merging: a line element (2.3125, 4) → (2, 4) along the line y = 4 + 3.4e-11 (x - 1)/5
 /// that is no side of a triangle; the triangles have the lattice node (2.078125, 4) between
-/// its ends. Both ends were put on the grid line y = 4 (a vertex and a crossing within the
-/// lattice snap), while the line itself lies about 1e-12 of the root above it there. Not
-/// traced further: neither taking the piece as running along the line (four snaps instead
-/// of one) nor the repair changes it.
+/// its ends. Traced: the root's bisector y = 0.5 (model y = 4) cuts the line's piece from
+/// 1.8e-12 above it to the vertex (2, 4), which the lattice snap put on it; the piece goes
+/// to the upper half only. The bisector x = 0.375 later cuts it 8e-13 above the grid point
+/// (0.375, 0.5), and the crossing is snapped onto that point, so the sub-piece from it to
+/// the vertex runs along y = 0.5, held by the cell above alone: the finer cell below has a
+/// hanging node on that side which the piece does not pass through. Needs either pieces
+/// that come to lie along a cell side handed to the neighbour across it, or no snap of a
+/// crossing onto a grid line its piece is not on (taking the piece as along the line there
+/// does not fix it).
 #[test]
 #[ignore = "known bug, not fixed yet"]
 fn regression_line_along_a_grid_line_past_a_lattice_node() {
