@@ -360,20 +360,17 @@ fn regression_crossing_recovered_at_an_end_parameter() {
     assert!(r.is_ok(), "{r:?}");
 }
 
-/// Found by the property test (not fixed yet): five lines and a circle at unit scale, MCP 0,
-/// no merging: a line element (2.3125, 4) → (2, 4) along the line y = 4 + 3.4e-11 (x - 1)/5
-/// that is no side of a triangle; the triangles have the lattice node (2.078125, 4) between
-/// its ends. Traced: the root's bisector y = 0.5 (model y = 4) cuts the line's piece from
-/// 1.8e-12 above it to the vertex (2, 4), which the lattice snap put on it; the piece goes
-/// to the upper half only. The bisector x = 0.375 later cuts it 8e-13 above the grid point
-/// (0.375, 0.5), and the crossing is snapped onto that point, so the sub-piece from it to
-/// the vertex runs along y = 0.5, held by the cell above alone: the finer cell below has a
-/// hanging node on that side which the piece does not pass through. Needs either pieces
-/// that come to lie along a cell side handed to the neighbour across it, or no snap of a
-/// crossing onto a grid line its piece is not on (taking the piece as along the line there
-/// does not fix it).
+/// Found by the property test: five lines and a circle at unit scale, MCP 0, no merging: a
+/// line element (2.3125, 4) → (2, 4) along the line y = 4 + 3.4e-11 (x - 1)/5 that is no
+/// side of a triangle; the triangles have the lattice node (2.078125, 4) between its ends.
+/// The root's bisector y = 0.5 (model y = 4) cut the line's piece from 1.8e-12 above it to
+/// the vertex (2, 4), which the lattice snap had put on it; the piece went to the upper half
+/// only. The bisector x = 0.375 then cut it 8e-13 above the grid point (0.375, 0.5) and the
+/// crossing was snapped onto that point, so the sub-piece from it to the vertex ran along
+/// y = 0.5, held by the cell above alone, past the hanging node of the finer cell below. A
+/// crossing is no longer snapped onto a side of its cell that an end of its piece lies on,
+/// unless the piece runs along that side.
 #[test]
-#[ignore = "known bug, not fixed yet"]
 fn regression_line_along_a_grid_line_past_a_lattice_node() {
     let z = 0.0;
     let mut c = auto_case(
@@ -457,12 +454,9 @@ proptest! {
     /// of 1e-9 and 1e-4, coincident points, scales 1e-30 to 1e29, random MCPs, merge
     /// tolerances and region modes) with an element budget of 20 000, so that every case is
     /// bounded (larger meshes are refused while the partition is built, which is a clean
-    /// error); about 3 minutes in release. Each failure it finds becomes a named regression
-    /// test above. It belongs in the normal suite, but still finds a failure
-    /// (`regression_line_along_a_grid_line_past_a_lattice_node`), so it runs with
-    /// `--ignored` until that is fixed.
+    /// error); about 4 minutes in release. Each failure it finds becomes a named regression
+    /// test above.
     #[test]
-    #[ignore = "finds a known bug: regression_line_along_a_grid_line_past_a_lattice_node"]
     fn segment_soups_mesh_or_fail_cleanly(c in case()) {
         check_soup(&c, 20_000)?;
     }

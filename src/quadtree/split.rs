@@ -10,7 +10,10 @@
 //! has a double root there, which rounding turns into the end and a second root a hair
 //! away; as a crossing it would make a sub-piece that lies along the line on one side only,
 //! overlapping the edge that runs along it. Every new crossing node gets the
-//! bisector's coordinate bit for bit, so it lies exactly on the shared cell side. If two
+//! bisector's coordinate bit for bit, so it lies exactly on the shared cell side; its other
+//! coordinate is put on a grid line within the lattice snap, except onto a side of the cell
+//! that an end of the piece lies on when the piece does not run along that side (the
+//! sub-piece to that end would run along a side the cell across does not know of). If two
 //! consecutive nodes lie strictly on opposite sides with no root between them (a root lost
 //! to rounding), the crossing is recovered by bisection. Each resulting sub-piece is
 //! tagged with its side; a sub-piece with both ends on the line whose curve stays within the
@@ -96,10 +99,27 @@ impl Tree {
             }
             // a crossing within the lattice snap of a grid point is that grid point: a
             // hair beside a corner it would make a triangle without area in model units
-            let q = clamp_to(
+            let mut q = clamp_to(
                 super::snap_to_lattice(at.with_coord(k, c), self.opts.max_depth),
                 cell,
             );
+            // ...but not onto a side of this cell that an end of the piece lies on, unless
+            // the piece runs along that side: the sub-piece to that end would then run
+            // along the side, held by this cell only, past the nodes the cell across has
+            // on it
+            let o = 1 - k;
+            let along = if o == 1 {
+                p.line & 2 != 0
+            } else {
+                p.line & 1 != 0
+            };
+            if q.coord(o) != at.coord(o) && !along {
+                let v = q.coord(o);
+                let on_side = v == cell.min.coord(o) || v == cell.max.coord(o);
+                if on_side && (pa.coord(o) == v || pb.coord(o) == v) {
+                    q = clamp_to(q.with_coord(o, at.coord(o)), cell);
+                }
+            }
             let n = self.node(q, NodeKind::OnEdge(p.edge, t));
             if n == p.a || n == p.b || stops.last().is_some_and(|s| s.1 == n) {
                 continue;
