@@ -231,15 +231,17 @@ pub(crate) fn split(
             }
         }
     }
-    // a curve's end within the model's point resolution of another curve's interior is a
-    // T-junction there, as an interior crossing that close to it would be: holding such an
+    // a curve's free end within the model's point resolution of another curve's interior is
+    // a T-junction there, as an interior crossing that close to it would be: holding such an
     // end on the curve is left to this search when the two curves crossed there, and the
     // relaxation may since have moved them a hair apart (a line whose start was snapped
     // onto a third curve, 2e-12 from the end it crossed before)
     let point = w.tol.point;
     let mut near_ends: Vec<(usize, f64, usize)> = Vec::new();
     for (v, x) in w.verts.iter().enumerate() {
-        if !x.alive || w.inc[v].is_empty() {
+        // free ends only: where several curves meet, moving one more through the vertex
+        // can make it cross their pieces beside it (stroke outlines meeting at a join)
+        if !x.alive || w.inc[v].len() != 1 {
             continue;
         }
         tree.query(
