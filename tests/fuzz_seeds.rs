@@ -92,6 +92,8 @@ fn known_fuzz_bugs() {
             bodies::heal_soup as fn(&[u8]) -> bodies::Outcome,
         ),
         ("pipeline", bodies::pipeline),
+        ("dxf", bodies::dxf),
+        ("svg", bodies::svg),
     ] {
         // no directory: no known bug of that target
         let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
