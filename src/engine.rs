@@ -166,27 +166,32 @@ pub enum EngineError {
 /// leaves the exterior room to grade away from the model's finest places.
 const CELLS_PER_ELEMENT: usize = 4;
 
-/// The partition options with the cell budget derived from [`MeshOptions::max_elements`]
-/// (unless set already), so that a model needing a partition far beyond the element budget
-/// fails while the tree is built rather than after.
-fn budgeted(opts: &MeshOptions) -> PartitionOptions {
+/// The element budget of a run: [`MeshOptions::max_elements`], else
+/// [`default_max_elements`], and never more than 2³¹.
+fn element_limit(opts: &MeshOptions) -> usize {
+    opts.max_elements
+        .unwrap_or_else(default_max_elements)
+        .min(1usize << 31)
+}
+
+/// The partition options with the cell budget derived from the element budget `limit`
+/// (unless set already), so that a model needing a partition far beyond it fails while the
+/// tree is built rather than after.
+fn budgeted(opts: &MeshOptions, limit: usize) -> PartitionOptions {
     let mut p = opts.partition.clone();
     if p.max_cells.is_none() {
-        let limit = opts
-            .max_elements
-            .unwrap_or_else(default_max_elements)
-            .min(1usize << 31);
         p.max_cells = Some(limit.saturating_mul(CELLS_PER_ELEMENT).max(1024));
     }
     p
 }
 
-/// Refuses a partition whose predicted mesh exceeds [`MeshOptions::max_elements`].
-fn check_budget(model: &Model, tree: &Tree, opts: &MeshOptions) -> Result<(), EngineError> {
-    let limit = opts
-        .max_elements
-        .unwrap_or_else(default_max_elements)
-        .min(1usize << 31);
+/// Refuses a partition whose predicted mesh exceeds the element budget `limit`.
+fn check_budget(
+    model: &Model,
+    tree: &Tree,
+    opts: &MeshOptions,
+    limit: usize,
+) -> Result<(), EngineError> {
     let (triangles, nodes, _) = crate::classify::predict_counts(model, tree, opts.exterior);
     // second order adds a node per edge: about 1.5 per triangle
     let nodes = if opts.second_order {
@@ -209,8 +214,9 @@ fn check_budget(model: &Model, tree: &Tree, opts: &MeshOptions) -> Result<(), En
 pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineError> {
     let t0 = Instant::now();
     opts.refine.validate().map_err(EngineError::Options)?;
-    let mut tree = Tree::build(model, &budgeted(opts), opts.exterior)?;
-    check_budget(model, &tree, opts)?;
+    let limit = element_limit(opts);
+    let mut tree = Tree::build(model, &budgeted(opts, limit), opts.exterior)?;
+    check_budget(model, &tree, opts, limit)?;
     let t1 = Instant::now();
     let copts = ClassifyOptions {
         exterior: opts.exterior,
@@ -315,7 +321,7 @@ pub struct Prediction {
 /// Predicts the size of the mesh of `model` by running the partition only (thesis §2.1.1).
 pub fn predict(model: &Model, opts: &MeshOptions) -> Result<Prediction, EngineError> {
     let t0 = Instant::now();
-    let tree = Tree::build(model, &budgeted(opts), opts.exterior)?;
+    let tree = Tree::build(model, &budgeted(opts, element_limit(opts)), opts.exterior)?;
     let (triangles, nodes, lines) = crate::classify::predict_counts(model, &tree, opts.exterior);
     Ok(Prediction {
         triangles,

@@ -524,13 +524,7 @@ fn merge_duplicates_between_same_vertices(w: &mut Work) {
         if g.len() < 2 {
             continue;
         }
-        g.sort_by_key(|&i| {
-            (
-                kind_rank(&w.curves[i].curve),
-                w.curves[i].entity.unwrap_or(usize::MAX),
-                i,
-            )
-        });
+        g.sort_by_key(|&i| rank_key(w, i));
         let mut kept: Vec<usize> = Vec::new();
         for &i in &g {
             let mut hit = None;

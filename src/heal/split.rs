@@ -237,6 +237,7 @@ pub(crate) fn split(
     // relaxation may since have moved them a hair apart (a line whose start was snapped
     // onto a third curve, 2e-12 from the end it crossed before)
     let point = w.tol.point;
+    let cut_at: BTreeSet<(usize, usize)> = events.iter().map(|&(c, _, v)| (c, v)).collect();
     let mut near_ends: Vec<(usize, f64, usize)> = Vec::new();
     for (v, x) in w.verts.iter().enumerate() {
         // free ends only: where several curves meet, moving one more through the vertex
@@ -271,7 +272,7 @@ pub(crate) fn split(
                 let c = &w.curves[cj];
                 q.dist(w.verts[c.v[0]].pos) > point && q.dist(w.verts[c.v[1]].pos) > point
             };
-            if interior && !events.iter().any(|&(ec, _, ev)| ec == cj && ev == v) {
+            if interior && !cut_at.contains(&(cj, v)) {
                 near_ends.push((cj, t, v));
             }
         }

@@ -42,6 +42,7 @@ impl Tree {
     pub(crate) fn resolve_coincident(&mut self) {
         self.coincident.clear();
         let mut found = Vec::new();
+        let mut keyed: Vec<(u32, u32, usize)> = Vec::new();
         for c in self.leaves() {
             let Some(ct) = &self.cells[c as usize].content else {
                 continue;
@@ -49,12 +50,13 @@ impl Tree {
             if ct.pieces.len() < 2 {
                 continue;
             }
-            let mut keyed: Vec<(u32, u32, usize)> = ct
-                .pieces
-                .iter()
-                .enumerate()
-                .map(|(i, p)| (p.a.min(p.b), p.a.max(p.b), i))
-                .collect();
+            keyed.clear();
+            keyed.extend(
+                ct.pieces
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (p.a.min(p.b), p.a.max(p.b), i)),
+            );
             keyed.sort_unstable();
             let mut i = 0;
             while i < keyed.len() {

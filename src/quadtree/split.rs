@@ -108,11 +108,7 @@ impl Tree {
             // along the side, held by this cell only, past the nodes the cell across has
             // on it
             let o = 1 - k;
-            let along = if o == 1 {
-                p.line & 2 != 0
-            } else {
-                p.line & 1 != 0
-            };
+            let along = p.line & (1 << o) != 0; // bit 1: along x = const, bit 2: y = const
             if q.coord(o) != at.coord(o) && !along {
                 let v = q.coord(o);
                 let on_side = v == cell.min.coord(o) || v == cell.max.coord(o);
