@@ -16,6 +16,7 @@ pub mod check;
 mod classify;
 pub mod cleanup;
 pub mod engine;
+pub mod frame;
 pub mod geometry;
 pub mod heal;
 pub mod model;

@@ -217,7 +217,7 @@ pub enum ModelError {
         target: String,
     },
     /// An edge whose curve does not start or end at its vertices.
-    #[error("edge {edge}: curve {end} point {curve_point:?} is {distance:e} from vertex {vertex} at {vertex_pos:?}")]
+    #[error("edge {edge}: curve {end} point {curve_point} is {distance:e} from vertex {vertex} at {vertex_pos}")]
     EndpointMismatch {
         /// Edge index.
         edge: u32,
@@ -233,7 +233,7 @@ pub enum ModelError {
         distance: f64,
     },
     /// An edge of (practically) zero length.
-    #[error("edge {edge} has zero length ({length:e}) between {a:?} and {b:?}")]
+    #[error("edge {edge} has zero length ({length:e}) between {a} and {b}")]
     ZeroLength {
         /// Edge index.
         edge: u32,
@@ -281,7 +281,7 @@ pub enum ModelError {
         lp: usize,
     },
     /// Two edges cross or touch away from a shared vertex.
-    #[error("edges {a} and {b} cross or touch near {at:?}, not at a shared vertex")]
+    #[error("edges {a} and {b} cross or touch near {at}, not at a shared vertex")]
     Crossing {
         /// First edge.
         a: u32,

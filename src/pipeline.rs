@@ -6,6 +6,7 @@
 
 use crate::attrs::AttrsFile;
 use crate::engine::{mesh_model, EngineError, MeshOptions, MeshStats};
+use crate::frame::Frame;
 use crate::heal::{heal, HealError, HealOptions, HealReport};
 use crate::model::{Mcp, Model, RefinePoint};
 use crate::quality::QualityStats;
@@ -153,7 +154,8 @@ pub struct SurfaceStats {
     pub triangles: usize,
     /// Line elements on its boundary curves.
     pub lines: usize,
-    /// Area, model units squared.
+    /// Area in the output's units squared (`null` in JSON when it is beyond the
+    /// floating-point range, as for a drawing 1e200 or 1e-200 wide: see [`crate::frame`]).
     pub area: f64,
 }
 
@@ -227,6 +229,15 @@ pub enum ConvertError {
     /// Writing.
     #[error(transparent)]
     Export(#[from] ExportError),
+    /// An error whose places and lengths are in the model's units, not the drawing's
+    /// ([`crate::frame`]), and says so.
+    #[error("{source}{note}")]
+    InFrame {
+        /// The error.
+        source: Box<ConvertError>,
+        /// The note naming the units.
+        note: String,
+    },
     /// The output unit asked for cannot be reached from the input.
     #[error("{file}: {what}")]
     Units {
@@ -273,16 +284,30 @@ pub struct Prepared {
     pub attr_warnings: Vec<String>,
     /// Seconds spent importing and healing.
     pub times: (f64, f64),
+    /// The units `model` is in: the drawing's, or a power-of-two multiple of them for a
+    /// drawing outside the normal coordinate range ([`crate::frame`]).
+    pub frame: Frame,
 }
 
 /// Heals an already read drawing and applies the options' attributes and automatic sizes.
+///
+/// A drawing outside the normal coordinate range is healed in a power-of-two multiple of
+/// its units ([`Prepared::frame`], [`crate::frame`]); the heal report is in the drawing's
+/// own units.
 pub fn prepare(
     drawing: Drawing,
     opts: &ConvertOptions,
     import_secs: f64,
 ) -> Result<Prepared, ConvertError> {
     let t0 = Instant::now();
-    let (mut model, mut report, mut attr_warnings) = heal_and_size(&drawing, opts, &opts.heal)?;
+    let frame = Frame::for_drawing(&drawing)?;
+    let in_frame = |e: ConvertError| frame.wrap(e);
+    let md = frame.drawing(&drawing);
+    let heal_opts = frame.heal_options(&opts.heal);
+    let attrs = opts.attrs.as_ref().map(|a| frame.attrs(a));
+    let mesh_opts = frame.mesh_options(&opts.mesh);
+    let (mut model, mut report, mut attr_warnings) =
+        heal_and_size(&md, attrs.as_ref(), &opts.sizing, &heal_opts).map_err(in_frame)?;
     // cracks narrower than the merge distance: closed into shared edges on request (thesis
     // §3.7), else named when they are narrower than the healing gap tolerance too (which
     // also bounds the search)
@@ -293,7 +318,7 @@ pub fn prepare(
     };
     if let Some(c) = crate::quadtree::cracks::crack_width(
         &model,
-        &opts.mesh.partition,
+        &mesh_opts.partition,
         opts.mesh.exterior,
         widest,
     ) {
@@ -303,6 +328,8 @@ pub fn prepare(
         } else {
             " (the search for cracks stopped at its budget: there may be more)"
         };
+        // lengths in the messages in the drawing's units
+        let du = |x: f64| frame.to_drawing(x);
         if c.pairs == 0 {
             report.warnings.push(
                 "the search for cracks between faces stopped at its budget before finding one: \
@@ -310,34 +337,43 @@ pub fn prepare(
                     .to_string(),
             );
         } else if opts.close_cracks && need <= c.limit {
-            let heal_opts = HealOptions {
+            let reheal = HealOptions {
                 tolerance: Some(report.tolerance.max(need)),
                 gap: Some(report.gap_tolerance.max(need)),
-                ..opts.heal.clone()
+                ..heal_opts.clone()
             };
             let before = report.tolerance;
-            (model, report, attr_warnings) = heal_and_size(&drawing, opts, &heal_opts)?;
+            (model, report, attr_warnings) =
+                heal_and_size(&md, attrs.as_ref(), &opts.sizing, &reheal).map_err(in_frame)?;
             report.warnings.push(format!(
                 "closed {} crack(s) up to {:.3e} wide between faces, closer than the merge \
                  distance (m_t x cell side) of their edges (thesis 3.7): snap tolerance raised \
-                 from {before:.3e} to {need:.3e}{partial}",
-                c.pairs, c.width
+                 from {:.3e} to {:.3e}{partial}",
+                c.pairs,
+                du(c.width),
+                du(before),
+                du(need)
             ));
         } else if opts.close_cracks {
             report.warnings.push(format!(
                 "kept {} crack(s) up to {:.3e} wide between faces: closing them needs a snap \
                  tolerance above the merge distance of the finest edge ({:.3e}){partial}",
-                c.pairs, c.width, c.limit
+                c.pairs,
+                du(c.width),
+                du(c.limit)
             ));
         } else {
             report.warnings.push(format!(
                 "{} pair(s) of edges of different faces are only {:.3e} apart, closer than the \
                  merge distance of their cells: a crack the mesh keeps (--close-cracks makes \
                  the faces share an edge there, thesis 3.7){partial}",
-                c.pairs, c.width
+                c.pairs,
+                du(c.width)
             ));
         }
     }
+    drop(md);
+    frame.heal_report_to_drawing(&mut report);
     let heal_secs = t0.elapsed().as_secs_f64();
     Ok(Prepared {
         drawing,
@@ -345,23 +381,25 @@ pub fn prepare(
         heal_report: report,
         attr_warnings,
         times: (import_secs, heal_secs),
+        frame,
     })
 }
 
-/// Heals `drawing` with `heal_opts`, then applies the attribute file and the automatic
-/// sizes of `opts`.
+/// Heals `drawing` (in model units) with `heal_opts`, then applies the attribute file and
+/// the automatic sizes.
 fn heal_and_size(
     drawing: &Drawing,
-    opts: &ConvertOptions,
+    attrs: Option<&AttrsFile>,
+    sizing: &Sizing,
     heal_opts: &HealOptions,
 ) -> Result<(Model, HealReport, Vec<String>), ConvertError> {
     let healed = heal(drawing, heal_opts)?;
     let mut model = healed.model;
-    let attr_warnings = match &opts.attrs {
+    let attr_warnings = match attrs {
         Some(a) => a.apply(&mut model),
         None => Vec::new(),
     };
-    if opts.sizing == Sizing::Auto {
+    if *sizing == Sizing::Auto {
         apply_auto_sizes(&mut model);
     }
     Ok((model, healed.report, attr_warnings))
@@ -382,11 +420,20 @@ pub fn mesh_and_write(
 ) -> Result<Converted, ConvertError> {
     let t_start = Instant::now();
     let file = p.drawing.source.display().to_string();
-    let meshed = mesh_model(&p.model, &opts.mesh).map_err(|source| ConvertError::Engine {
-        file: file.clone(),
-        source,
+    let frame = p.frame;
+    let meshed = mesh_model(&p.model, &frame.mesh_options(&opts.mesh)).map_err(|source| {
+        frame.wrap(ConvertError::Engine {
+            file: file.clone(),
+            source,
+        })
     })?;
     let mut mesh = meshed.mesh;
+    let mut surfaces = surface_stats(&mesh);
+    if !frame.is_identity() {
+        for q in &mut mesh.nodes {
+            *q = q.map(|x| frame.to_drawing(x));
+        }
+    }
     mesh.unit = match p.drawing.unit {
         LengthUnit::Millimetre => "mm".into(),
         LengthUnit::Unitless => String::new(),
@@ -422,6 +469,10 @@ pub fn mesh_and_write(
     if let Some(f) = factor.filter(|&f| f != 1.0) {
         scale_mesh(&mut mesh, f);
     }
+    let f = factor.unwrap_or(1.0);
+    for s in &mut surfaces {
+        s.area = frame.area_to_drawing(s.area) * f * f;
+    }
     let t_write = Instant::now();
     let outputs: Vec<PathBuf> = match output {
         Some(o) => qdconvert_exporters::write(&mesh, o, &opts.write)?,
@@ -450,13 +501,13 @@ pub fn mesh_and_write(
         lines: ms.lines,
         leaves: ms.leaves,
         max_depth: ms.max_depth,
-        surfaces: surface_stats(&mesh),
+        surfaces,
         quality: ms.quality.clone(),
         merge: ms.merge.clone(),
         refine: ms.refine.clone(),
-        repair: ms.repair.clone(),
-        certificate: ms.certificate.clone(),
-        geometric_error: ms.geometric_error.clone(),
+        repair: frame.repair_to_drawing(&ms.repair),
+        certificate: frame.certificate_to_drawing(&ms.certificate),
+        geometric_error: frame.geometric_error_to_drawing(&ms.geometric_error),
         second_order: ms.second_order.clone(),
         heal: serde_json::to_value(&p.heal_report.counts).unwrap_or_default(),
         import: serde_json::to_value(&p.drawing.report).unwrap_or_default(),

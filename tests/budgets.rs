@@ -122,46 +122,108 @@ fn a_partition_past_the_budget_stops_while_it_is_built() {
     assert!(c.stats.triangles > 5_000, "{}", c.stats.triangles);
 }
 
+/// The plate at scales from 1e-200 to 1e200 (and a millimetre drawing, whose snap floor is
+/// an absolute length): the same faces, counts and qualities as at scale 1, node
+/// coordinates the unit mesh's times the scale, areas in the drawing's units (null in JSON
+/// once they pass the floating-point range); beyond 1e290 or below 1e-290, a clear refusal.
+/// Drawings outside 2^±64 are meshed in a power-of-two multiple of their units
+/// (`qdconvert::frame`), which the error messages name.
 #[test]
 fn the_same_mesh_at_any_accepted_scale_and_a_clear_error_beyond() {
     let opts = ConvertOptions {
         sizing: pipeline::Sizing::Auto,
         ..Default::default()
     };
-    let run = |s: f64| {
-        let p = pipeline::prepare(plate(s), &opts, 0.0).unwrap();
-        let c = pipeline::mesh_and_write(&p, None, &opts).unwrap();
-        (
-            c.stats.triangles,
-            c.stats.nodes,
-            c.stats.quality.q_min,
-            c.stats.quality.min_angle_deg,
-        )
-    };
-    let unit = run(1.0);
-    for s in [1e-57, 1e-20, 1e-3, 1e3, 1e20, 1e57] {
-        let r = run(s);
-        assert_eq!((r.0, r.1), (unit.0, unit.1), "scale {s}");
-        assert!(
-            (r.2 - unit.2).abs() < 1e-9,
-            "scale {s}: Q min {} vs {}",
-            r.2,
-            unit.2
-        );
-        assert!(
-            (r.3 - unit.3).abs() < 1e-9,
-            "scale {s}: min angle {} vs {}",
-            r.3,
-            unit.3
-        );
+    struct Run {
+        counts: (usize, usize, usize, usize),
+        q_min: f64,
+        min_angle: f64,
+        width: f64,
+        area: f64,
+        tolerance: f64,
     }
-    for s in [1e-200, 1e200] {
+    let run = |d: Drawing| {
+        let p = pipeline::prepare(d, &opts, 0.0).unwrap();
+        let c = pipeline::mesh_and_write(&p, None, &opts).unwrap();
+        let xs = c.mesh.nodes.iter().map(|n| n[0]);
+        let width = xs.clone().fold(f64::MIN, f64::max) - xs.fold(f64::MAX, f64::min);
+        Run {
+            counts: (
+                c.stats.triangles,
+                c.stats.nodes,
+                c.stats.lines,
+                c.stats.surfaces.len(),
+            ),
+            q_min: c.stats.quality.q_min,
+            min_angle: c.stats.quality.min_angle_deg,
+            width,
+            area: c.stats.surfaces.iter().map(|s| s.area).sum(),
+            tolerance: c.heal_report.tolerance,
+        }
+    };
+    for mm in [false, true] {
+        let drawing = |s: f64| {
+            let mut d = plate(s);
+            if mm {
+                d.unit = LengthUnit::Millimetre;
+            }
+            d
+        };
+        let unit = run(drawing(1.0));
+        for s in [
+            1e-200, 1e-100, 1e-57, 1e-20, 1e-3, 1e3, 1e20, 1e57, 1e100, 1e200,
+        ] {
+            let r = run(drawing(s));
+            let at = format!("scale {s}, millimetres {mm}");
+            assert_eq!(r.counts, unit.counts, "{at}");
+            assert!(
+                (r.q_min - unit.q_min).abs() < 1e-9,
+                "{at}: Q min {} vs {}",
+                r.q_min,
+                unit.q_min
+            );
+            assert!(
+                (r.min_angle - unit.min_angle).abs() < 1e-9,
+                "{at}: min angle {} vs {}",
+                r.min_angle,
+                unit.min_angle
+            );
+            assert!(
+                (r.width / s - unit.width).abs() < 1e-12,
+                "{at}: width {}",
+                r.width
+            );
+            // the snap rule: 1e-5 of the extent; a millimetre drawing snaps at no less than
+            // 1 nm, or 1e-4 of its extent when that is smaller
+            let extent = s * 2f64.sqrt();
+            let snap = if mm {
+                (1e-5 * extent).max((1e-4 * extent).min(1e-6))
+            } else {
+                1e-5 * extent
+            };
+            assert!(
+                (r.tolerance / snap - 1.0).abs() < 1e-9,
+                "{at}: tolerance {} vs {snap}",
+                r.tolerance
+            );
+            let area = unit.area * s * s;
+            if area.is_finite() && area > 1e-280 {
+                assert!(
+                    (r.area / area - 1.0).abs() < 1e-9,
+                    "{at}: area {} vs {area}",
+                    r.area
+                );
+            } else if area.is_infinite() {
+                assert!(r.area.is_infinite(), "{at}: area {}", r.area);
+            } else if area < 1e-300 {
+                assert!(r.area.is_nan(), "{at}: area {}", r.area);
+            }
+        }
+    }
+    for (s, why) in [(1e300, "beyond 1e290"), (1e-300, "below 1e-290")] {
         let e = pipeline::prepare(plate(s), &opts, 0.0)
             .unwrap_err()
             .to_string();
-        assert!(
-            e.contains("outside what qdconvert computes with exactly"),
-            "{e}"
-        );
+        assert!(e.contains("plate.dxf") && e.contains(why), "{e}");
     }
 }

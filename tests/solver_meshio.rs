@@ -105,3 +105,77 @@ fn meshio_reads_every_default_output_with_its_groups() {
         }
     }
 }
+
+/// The plate drawn 1e200 and 1e-200 times larger: meshed in a power-of-two multiple of its
+/// units (`qdconvert::frame`) and written back in its own, so meshio reads the unit plate's
+/// triangle count with coordinates at the drawing's scale, in `.msh` and `.vtu`.
+#[test]
+fn meshio_reads_a_drawing_at_1e200_and_1e_minus_200_in_its_own_units() {
+    const POINTS: &str = r#"
+import json, sys, meshio
+m = meshio.read(sys.argv[1])
+tri = sum(len(c.data) for c in m.cells if c.type == "triangle")
+print(json.dumps({"triangles": tri, "xmax": float(m.points[:, 0].max()), "ymax": float(m.points[:, 1].max())}))
+"#;
+    let py = common::python();
+    let dir = tempfile::tempdir().unwrap();
+    let scaled = |s: f64| {
+        // every number of the plate (coordinates and the radius) times s; DXF is pairs of
+        // a group code line and a value line
+        let lines: Vec<&str> = PLATE_DXF.lines().collect();
+        let mut out = String::new();
+        for pair in lines.chunks(2) {
+            let value = match (pair[0].trim(), pair.get(1)) {
+                ("10" | "20" | "11" | "21" | "40", Some(v)) => {
+                    format!("{:e}", v.trim().parse::<f64>().unwrap() * s)
+                }
+                (_, v) => v.unwrap_or(&"").to_string(),
+            };
+            out.push_str(&format!("{}\n{value}\n", pair[0]));
+        }
+        out
+    };
+    let mut unit_triangles = None;
+    for s in [1.0, 1e200, 1e-200] {
+        for ext in ["msh", "vtu"] {
+            let dxf = dir.path().join(format!("plate_{s:e}.dxf"));
+            std::fs::write(&dxf, scaled(s)).unwrap();
+            let out = dir.path().join(format!("plate_{s:e}.{ext}"));
+            Command::cargo_bin("qdconvert")
+                .unwrap()
+                .arg(&dxf)
+                .args(["--mcp", "5", "-q", "-o"])
+                .arg(&out)
+                .assert()
+                .success();
+            let r = std::process::Command::new(&py)
+                .arg("-c")
+                .arg(POINTS)
+                .arg(&out)
+                .output()
+                .expect("run the reference Python");
+            assert!(
+                r.status.success(),
+                "meshio cannot read {}: {}",
+                out.display(),
+                String::from_utf8_lossy(&r.stderr)
+            );
+            let text = String::from_utf8_lossy(&r.stdout);
+            let got: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+            let tri = got["triangles"].as_u64().unwrap();
+            assert!(tri > 100, "{got}");
+            assert_eq!(
+                *unit_triangles.get_or_insert(tri),
+                tri,
+                "scale {s:e}, .{ext}"
+            );
+            for (k, want) in [("xmax", 4.0 * s), ("ymax", 3.0 * s)] {
+                let v = got[k].as_f64().unwrap();
+                assert!(
+                    (v / want - 1.0).abs() < 1e-12,
+                    "scale {s:e}, .{ext}: {k} {v}"
+                );
+            }
+        }
+    }
+}

@@ -11,7 +11,9 @@
 //! has near zero. Accessor `min`/`max` are set for positions (and indices). The binary
 //! buffer is positions then indices, every view 4-byte aligned and the buffer padded to a
 //! multiple of 4 bytes; in a `.glb` the JSON chunk is padded with spaces and the BIN chunk
-//! with zeros. Coordinates are in model units (viewers assume metres). A mesh without
+//! with zeros. Coordinates are in model units (viewers assume metres); a mesh wider than
+//! [`F32_MAX_WIDTH`] or narrower than [`F32_MIN_WIDTH`] is refused with an error, since f32
+//! cannot hold it. A mesh without
 //! triangles gives a scene with one empty node and no buffer. Line elements are not written.
 
 use std::collections::BTreeMap;
@@ -77,6 +79,12 @@ pub fn write(
     files.commit()
 }
 
+/// Narrowest mesh written: its triangles a millionth of its width still differ in normal
+/// f32 numbers.
+pub const F32_MIN_WIDTH: f64 = 1e-30;
+/// Widest mesh written (f32 holds up to 3.4e38).
+pub const F32_MAX_WIDTH: f64 = 1e38;
+
 /// What goes into the buffer.
 struct Plan {
     /// Primitives: (material name, triangles).
@@ -120,6 +128,17 @@ impl Plan {
         } else {
             [0, 1, 2].map(|k| 0.5 * lo[k] + 0.5 * hi[k])
         };
+        // f32 positions hold a mesh between these widths with its detail: wider overflows,
+        // narrower rounds its smaller triangles to nothing
+        let width = 2.0 * (0..3).fold(0.0f64, |w, k| w.max(0.5 * hi[k] - 0.5 * lo[k]));
+        if !(m.nodes.is_empty() || width == 0.0 || (F32_MIN_WIDTH..=F32_MAX_WIDTH).contains(&width))
+        {
+            return Err(ExportError::BadOptions(format!(
+                "the mesh is {width:e} wide: glTF stores positions as 32-bit floats, which \
+                 hold meshes between {F32_MIN_WIDTH:e} and {F32_MAX_WIDTH:e} wide; write .msh, \
+                 .vtu or .obj, or rescale the output (--scale)"
+            )));
+        }
         let mut min = [f32::INFINITY; 3];
         let mut max = [f32::NEG_INFINITY; 3];
         for v in 0..m.nodes.len() {

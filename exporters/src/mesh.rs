@@ -140,6 +140,23 @@ pub struct Mesh {
 #[error("inconsistent mesh: {0}")]
 pub struct MeshError(pub String);
 
+/// Twice the signed area of `abc` in units of the power of two nearest above its largest
+/// coordinate difference: the sign of the true area for coordinates of any magnitude (a
+/// triangle 1e200 or 1e-200 wide, whose area itself over- or underflows).
+fn scaled_area2(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    let d = [b[0] - a[0], b[1] - a[1], c[0] - a[0], c[1] - a[1]];
+    let m = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let d = if m > 0.0 && m.is_finite() {
+        // the scale is a power of two, so dividing by it is exact
+        let e = ((m.to_bits() >> 52) & 0x7ff) as i32 - 1023;
+        let s = 2f64.powi(-e.clamp(-1000, 1000));
+        d.map(|x| x * s)
+    } else {
+        d
+    };
+    d[0] * d[3] - d[1] * d[2]
+}
+
 impl Mesh {
     /// Checks the invariants listed on [`Mesh`].
     pub fn validate(&self) -> Result<(), MeshError> {
@@ -219,7 +236,7 @@ impl Mesh {
                 ));
             }
             let [a, b, c] = t.map(|v| self.nodes[v as usize]);
-            let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            let area2 = scaled_area2(a, b, c);
             // Written so that a NaN area fails too.
             #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(area2 > 0.0) {
@@ -302,5 +319,20 @@ impl Mesh {
             }
         }
         b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::scaled_area2;
+
+    #[test]
+    fn orientation_at_any_magnitude() {
+        for s in [1.0, 1e-200, 1e200, 1e-300, 1e300] {
+            let (a, b, c) = ([0.0, 0.0], [s, 0.0], [s, s]);
+            assert!(scaled_area2(a, b, c) > 0.0, "scale {s}");
+            assert!(scaled_area2(a, c, b) < 0.0, "scale {s}");
+            assert_eq!(scaled_area2(a, b, [2.0 * s, 0.0]), 0.0, "scale {s}");
+        }
     }
 }

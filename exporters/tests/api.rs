@@ -103,6 +103,33 @@ fn options_a_format_cannot_honour_are_errors() {
     );
 }
 
+/// Every format takes a mesh 1e200 or 1e-200 wide except glTF, whose f32 positions cannot
+/// hold it: refused with the reason, and no file left.
+#[test]
+fn gltf_refuses_widths_f32_cannot_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    for s in [1e200, 1e-200] {
+        let mut mesh = common::meshes::two_triangles();
+        for p in &mut mesh.nodes {
+            *p = p.map(|x| x * s);
+        }
+        for f in Format::ALL {
+            let path = dir.path().join(format!("w{s:e}.{}", f.extension()));
+            let r = write(&mesh, &path, &WriteOptions::default());
+            if matches!(f, Format::Gltf | Format::Glb) {
+                let e = r.unwrap_err().to_string();
+                assert!(
+                    e.contains("32-bit floats") && e.contains("wide"),
+                    "{f:?}: {e}"
+                );
+                assert!(!path.exists());
+            } else {
+                r.unwrap_or_else(|e| panic!("{f:?} at {s:e}: {e}"));
+            }
+        }
+    }
+}
+
 /// Ways to break a valid mesh, each caught before anything is written.
 fn broken() -> Vec<(&'static str, Mesh)> {
     let good = common::meshes::square_with_hole;

@@ -12,6 +12,13 @@ pub struct P2 {
     pub y: f64,
 }
 
+/// `(x, y)`, each number in its shortest round-trip form: how messages name a place.
+impl std::fmt::Display for P2 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "({}, {})", self.x, self.y)
+    }
+}
+
 impl P2 {
     /// A point from its coordinates.
     pub const fn new(x: f64, y: f64) -> Self {

@@ -66,15 +66,16 @@ pub fn run(a: &InspectArgs) -> Result<()> {
             holes: f.holes.len(),
             edges: f.outer.uses.len() + f.holes.iter().map(|h| h.uses.len()).sum::<usize>(),
             embedded_edges: f.embedded_edges.len(),
-            area: face_area(m, i),
+            area: p.frame.area_to_drawing(face_area(m, i)),
             removed: f.attrs.remove,
         })
         .collect();
     // a model that heals but cannot be partitioned is still worth describing
-    let (prediction, prediction_error) = match qdconvert::engine::predict(m, &opts.mesh) {
-        Ok(p) => (Some(p), None),
-        Err(e) => (None, Some(e.to_string())),
-    };
+    let (prediction, prediction_error) =
+        match qdconvert::engine::predict(m, &p.frame.mesh_options(&opts.mesh)) {
+            Ok(p) => (Some(p), None),
+            Err(e) => (None, Some(format!("{e}{}", p.frame.note()))),
+        };
     let ins = Inspection {
         file: a.input.display().to_string(),
         unit: match p.drawing.unit {
@@ -103,9 +104,20 @@ pub fn run(a: &InspectArgs) -> Result<()> {
     }
     println!("file      {}", ins.file);
     println!("unit      {}", ins.unit);
+    let num = |x: f64| {
+        // plain decimals for ordinary drawings, exponents for astronomical or tiny ones
+        if x != 0.0 && !(1e-6..1e15).contains(&x.abs()) {
+            format!("{x:e}")
+        } else {
+            format!("{x}")
+        }
+    };
     println!(
         "extent    x {} .. {}, y {} .. {}",
-        ins.extent[0], ins.extent[2], ins.extent[1], ins.extent[3]
+        num(ins.extent[0]),
+        num(ins.extent[2]),
+        num(ins.extent[1]),
+        num(ins.extent[3])
     );
     if let Some(pl) = ins.plane {
         println!(

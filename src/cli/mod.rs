@@ -774,6 +774,16 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
+/// A coordinate for a table: six decimals for an ordinary drawing, an exponent for an
+/// astronomical or tiny one.
+fn coord(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e12).contains(&x.abs()) {
+        format!("{x:.6e}")
+    } else {
+        format!("{x:.6}")
+    }
+}
+
 fn summary_line(s: &pipeline::Stats) -> String {
     let outs = if s.outputs.is_empty() {
         String::new()
@@ -841,7 +851,15 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
             .worst
             .iter()
             .take(3)
-            .map(|w| format!("({:.6}, {:.6}) Q {:.4}: {}", w.x, w.y, w.q_min, w.why))
+            .map(|w| {
+                format!(
+                    "({}, {}) Q {:.4}: {}",
+                    coord(w.x),
+                    coord(w.y),
+                    w.q_min,
+                    w.why
+                )
+            })
             .collect();
         t.push(("weakest places".to_string(), places.join("; ")));
     }

@@ -122,6 +122,10 @@ pub struct HealOptions {
     /// Most pairs of curve pieces with overlapping boxes intersected (`--limit
     /// pair-tests=N`). Default 200 000 000.
     pub max_pair_tests: usize,
+    /// The units of the drawing handed to healing ([`crate::frame`]): the drawing as read
+    /// times `2^frame.exp`. Absolute lengths of the tolerance rule (the millimetre floor)
+    /// are scaled alike. Default: the drawing's own units.
+    pub frame: crate::frame::Frame,
 }
 
 impl Default for HealOptions {
@@ -139,6 +143,7 @@ impl Default for HealOptions {
             union_regions: true,
             max_crossings: split::MAX_CROSSINGS,
             max_pair_tests: split::MAX_PAIR_TESTS,
+            frame: crate::frame::Frame::IDENTITY,
         }
     }
 }
@@ -205,7 +210,7 @@ pub enum HealError {
         source: ModelError,
     },
     /// The drawing's coordinates are outside what the mesher computes with exactly.
-    #[error("{file}: {what}: outside what qdconvert computes with exactly (coordinates up to {max:e}, extents down to {min:e} drawing units); rescale the drawing", max = tolerance::MAX_COORD, min = tolerance::MIN_EXTENT)]
+    #[error("{file}: {what}; outside what qdconvert meshes, rescale the drawing")]
     OutOfRange {
         /// The drawing's file.
         file: String,
@@ -281,8 +286,15 @@ fn run(drawing: &Drawing, opts: &HealOptions) -> Result<Healed, HealError> {
         return Err(HealError::OutOfRange {
             file,
             what: format!(
-                "coordinates up to {:.3e} over an extent of {:.3e}",
-                st.max_coord, st.extent
+                "coordinates up to {:.3e} over an extent of {:.3e}: healing computes exactly \
+                 with coordinates up to {:e} and extents down to {:e} (the conversion \
+                 rescales any drawing into that range whose extent is at least {:e} of its \
+                 largest coordinate)",
+                st.max_coord,
+                st.extent,
+                tolerance::MAX_COORD,
+                tolerance::MIN_EXTENT,
+                tolerance::MIN_EXTENT
             ),
         });
     }

@@ -196,7 +196,7 @@ pub(crate) fn intake(
         extent,
         max_coord,
         sizes,
-        millimetre: d.unit == importers::LengthUnit::Millimetre,
+        millimetre: (d.unit == importers::LengthUnit::Millimetre).then(|| o.frame.to_model(1.0)),
         stated: d.tolerance,
     };
     Intake {

@@ -120,8 +120,8 @@ pub(crate) struct DrawingStats {
     pub max_coord: f64,
     /// Size of every curve: length, or diameter for a closed curve.
     pub sizes: Vec<f64>,
-    /// True when coordinates are millimetres.
-    pub millimetre: bool,
+    /// Drawing units per millimetre, when the coordinates are (scaled) millimetres.
+    pub millimetre: Option<f64>,
     /// The file's own tolerance.
     pub stated: Option<f64>,
 }
@@ -192,10 +192,12 @@ pub(crate) fn derive(
                     };
                 }
             }
-            let floor = MM_FLOOR.min(cap);
-            if s.millimetre && floor > t {
-                t = floor;
-                why = format!("snap = the millimetre floor {floor:e} mm");
+            if let Some(per_mm) = s.millimetre {
+                let floor = (MM_FLOOR * per_mm).min(cap);
+                if floor > t {
+                    t = floor;
+                    why = format!("snap = the millimetre floor {:e} mm", floor / per_mm);
+                }
             }
             if float_floor > t {
                 t = float_floor;
@@ -253,7 +255,7 @@ mod tests {
             extent,
             max_coord: extent,
             sizes: sizes.to_vec(),
-            millimetre: false,
+            millimetre: None,
             stated: None,
         }
     }
@@ -276,11 +278,15 @@ mod tests {
         s.stated = Some(1e-3);
         assert_eq!(derive(&s, None, None).unwrap().snap, 1e-3);
         let mut s = stats(0.05, &[0.02]);
-        s.millimetre = true;
+        s.millimetre = Some(1.0);
         assert_eq!(derive(&s, None, None).unwrap().snap, MM_FLOOR);
+        // the same drawing healed in units of 2^-10 mm (`crate::frame`): the floor is 1 nm
+        let mut s = stats(0.05 * 1024.0, &[0.02 * 1024.0]);
+        s.millimetre = Some(1024.0);
+        assert_eq!(derive(&s, None, None).unwrap().snap, MM_FLOOR * 1024.0);
         // a drawing smaller than the floor allows: the floor is held to 1e-4 of its extent
         let mut s = stats(0.001, &[0.0005]);
-        s.millimetre = true;
+        s.millimetre = Some(1.0);
         assert!((derive(&s, None, None).unwrap().snap - 1e-7).abs() < 1e-20);
         // a file claiming a tolerance as large as its drawing: clamped to 1e-3 of it
         let mut s = stats(1.0, &[0.5]);
