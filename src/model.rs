@@ -18,7 +18,6 @@
 
 use qdconvert_geom::{BBox, Curve, P2};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 
 /// Index of a vertex in [`Model::vertices`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -755,6 +754,9 @@ pub fn polygon_area(pts: &[P2]) -> f64 {
 /// Finds a pair of edges whose flattened polylines cross or touch away from a vertex they
 /// share. Flattening is fine (1e-6 of the model size) so near-tangent curves that do not
 /// meet may be reported; that is deliberate: the engine could not separate them either.
+/// Chords of two edges that share a vertex and cross are checked on the exact curves:
+/// curves tangent at the vertex (chords of the outer one dip under the inner one there at
+/// any flattening) pass when they meet nowhere else.
 fn find_crossing(
     curves: &[Curve],
     edges: &[Edge],
@@ -798,7 +800,9 @@ fn find_crossing(
     let g = ((segs.len() as f64).sqrt().ceil() as usize).clamp(1, 2048);
     let cell = side / g as f64;
     let idx = |v: f64, o: f64| (((v - o) / cell).floor().max(0.0) as usize).min(g - 1);
-    let mut grid: HashMap<(usize, usize), Vec<u32>> = HashMap::new();
+    // (cell, segment) for every cell a segment's box covers, sorted: the cells' lists in
+    // one array, in a fixed order
+    let mut cells: Vec<(u64, u32)> = Vec::with_capacity(segs.len() * 2);
     for (si, s) in segs.iter().enumerate() {
         let (x0, x1) = (
             idx(s.a.x.min(s.b.x), bb.min.x),
@@ -810,16 +814,14 @@ fn find_crossing(
         );
         for gx in x0..=x1 {
             for gy in y0..=y1 {
-                grid.entry((gx, gy)).or_default().push(si as u32);
+                cells.push((((gx as u64) << 32) | gy as u64, si as u32));
             }
         }
     }
-    let mut keys: Vec<_> = grid.keys().copied().collect();
-    keys.sort_unstable();
-    for k in keys {
-        let list = &grid[&k];
-        for (i, &s1) in list.iter().enumerate() {
-            for &s2 in &list[i + 1..] {
+    cells.sort_unstable();
+    for group in cells.chunk_by(|x, y| x.0 == y.0) {
+        for (i, &(_, s1)) in group.iter().enumerate() {
+            for &(_, s2) in &group[i + 1..] {
                 let (p, q) = (&segs[s1 as usize], &segs[s2 as usize]);
                 if p.edge == q.edge && (p.idx as i64 - q.idx as i64).abs() <= 1 {
                     continue;
@@ -840,6 +842,21 @@ fn find_crossing(
                     if shared {
                         continue;
                     }
+                    // chords of two curves that leave a shared vertex tangentially (a
+                    // circle touching another from inside) cross beside it however fine
+                    // the flattening: the exact curves decide
+                    let (ep, eq) = (&edges[p.edge as usize], &edges[q.edge as usize]);
+                    let shared: Vec<P2> = [ep.start, ep.end]
+                        .into_iter()
+                        .filter(|v| *v == eq.start || *v == eq.end)
+                        .map(|v| vertices[v.0 as usize].pos)
+                        .collect();
+                    if p.edge != q.edge
+                        && !shared.is_empty()
+                        && !meet_away(curves, ep, eq, &shared, scale)
+                    {
+                        continue;
+                    }
                     let (ea, eb) = (p.edge.min(q.edge), p.edge.max(q.edge));
                     return Some((EdgeId(ea), EdgeId(eb), at));
                 }
@@ -847,6 +864,23 @@ fn find_crossing(
         }
     }
     None
+}
+
+/// True when the curves of edges `a` and `b` meet (exactly: crossings, touches, end
+/// contacts) anywhere farther than the endpoint tolerance from every point of `shared`.
+fn meet_away(curves: &[Curve], a: &Edge, b: &Edge, shared: &[P2], scale: f64) -> bool {
+    use crate::heal::intersect::{meet, Piece};
+    let piece = |e: &Edge| Piece {
+        curve: &curves[e.curve.0 as usize],
+        t0: e.t0,
+        t1: e.t1,
+    };
+    let (pa, pb) = (piece(a), piece(b));
+    let exact = scale * 1e-12;
+    meet(pa, pb, exact, exact, 0.0).into_iter().any(|(s, _)| {
+        let q = pa.curve.eval(s);
+        shared.iter().all(|v| q.dist(*v) > ENDPOINT_TOL * scale)
+    })
 }
 
 /// If closed segments `ab` and `cd` share a point, one such point (an end point when they

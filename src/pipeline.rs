@@ -248,6 +248,17 @@ pub enum ConvertError {
     },
 }
 
+impl ConvertError {
+    /// The error itself, without the note on the units its places are in
+    /// ([`ConvertError::InFrame`]): what to match on.
+    pub fn root(&self) -> &ConvertError {
+        match self {
+            ConvertError::InFrame { source, .. } => source.root(),
+            e => e,
+        }
+    }
+}
+
 /// Multiplies every coordinate of `mesh` by `f` (nodes, and the origin of the plane the
 /// 3D coordinates are mapped through); connectivity, tags and qualities stay.
 fn scale_mesh(mesh: &mut Mesh, f: f64) {

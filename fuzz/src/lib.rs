@@ -222,9 +222,11 @@ pub fn pipeline(data: &[u8]) -> Outcome {
     o.mesh.refine.repair = mode & 2 == 0;
     match pipeline::prepare(d, &o, 0.0) {
         Ok(p) => mesh_prepared(&p, &o),
-        Err(ConvertError::Heal(e @ HealError::Invalid { .. })) => {
-            panic!("healer handed on an invalid model: {e}")
-        }
-        Err(e) => refuse_internal(&e.to_string()),
+        Err(e) => match e.root() {
+            ConvertError::Heal(HealError::Invalid { .. }) => {
+                panic!("healer handed on an invalid model: {e}")
+            }
+            _ => refuse_internal(&e.to_string()),
+        },
     }
 }

@@ -104,29 +104,32 @@ impl BoxTree {
         if q.is_empty() {
             return;
         }
-        // (level, node index)
-        let mut stack: Vec<(usize, u32)> = (0..top.len() as u32)
-            .map(|i| (self.levels.len() - 1, i))
-            .collect();
-        while let Some((lvl, i)) = stack.pop() {
-            let (b, s, e) = self.levels[lvl][i as usize];
-            if b.is_empty() || !b.overlaps(&q) {
-                continue;
-            }
-            if lvl == 0 {
-                for it in &self.items[s as usize..e as usize] {
-                    if !it.0.is_empty() && it.0.overlaps(&q) {
-                        out.push(it.1);
-                    }
-                }
-            } else {
-                for c in s..e {
-                    stack.push((lvl - 1, c));
-                }
-            }
+        let lvl = self.levels.len() - 1;
+        for i in 0..top.len() as u32 {
+            self.collect(lvl, i, &q, out);
         }
         out.sort_unstable();
         out.dedup();
+    }
+
+    /// Pushes the ids of the items under node `i` of level `lvl` whose boxes overlap `q`
+    /// (recursion as deep as the tree, a handful of levels: no allocation per query).
+    fn collect(&self, lvl: usize, i: u32, q: &BBox, out: &mut Vec<u32>) {
+        let (b, s, e) = self.levels[lvl][i as usize];
+        if b.is_empty() || !b.overlaps(q) {
+            return;
+        }
+        if lvl == 0 {
+            for it in &self.items[s as usize..e as usize] {
+                if !it.0.is_empty() && it.0.overlaps(q) {
+                    out.push(it.1);
+                }
+            }
+        } else {
+            for c in s..e {
+                self.collect(lvl - 1, c, q, out);
+            }
+        }
     }
 
     /// Ids of the items whose boxes hold `p`, sorted.

@@ -31,8 +31,12 @@ pub(crate) struct Piece<'a> {
 /// All meeting points of two pieces: `(s, t)` with `a.curve(s) ≈ b.curve(t)`, including
 /// touching end points. `exact` is the distance under which two points are one; `coincide`
 /// the distance under which two circles are taken as the same circle, and the farthest a
-/// crossing of nearly parallel curves may lie from an end contact and still be that contact.
-pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64) -> Vec<(f64, f64)> {
+/// crossing of nearly parallel curves may lie from an end contact and still be that contact;
+/// `touch` the widest gap at which a circle and a line or circle that pass each other
+/// without meeting touch (at their closest points: a fillet drawn tangent to a circle, a
+/// few 1e-9 off after rounding, which no partition could separate).
+pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64, touch: f64) -> Vec<(f64, f64)> {
+    let touch = touch.max(exact);
     let mut f = Found {
         a,
         b,
@@ -40,6 +44,7 @@ pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64) -> Vec<(f64, f
         contacts: 0,
         exact,
         cap: coincide,
+        touch,
     };
     // end contacts first: they carry exact end parameters
     for (t, p) in [(a.t0, a.curve.eval(a.t0)), (a.t1, a.curve.eval(a.t1))] {
@@ -66,7 +71,7 @@ pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64) -> Vec<(f64, f
             }
         }
         (Some((p0, p1)), None, _, Curve::Arc(arc)) => {
-            for (u, th) in seg_circle(p0, p1, arc.center, arc.radius, exact) {
+            for (u, th) in seg_circle(p0, p1, arc.center, arc.radius, exact, touch) {
                 let slack = slack_angle(exact, arc.radius);
                 for s in arc_params(arc.start, arc.sweep, th, b.t0, b.t1, slack) {
                     f.add_refined(a.t0 + u * (a.t1 - a.t0), s);
@@ -74,7 +79,7 @@ pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64) -> Vec<(f64, f
             }
         }
         (None, Some((q0, q1)), Curve::Arc(arc), _) => {
-            for (v, th) in seg_circle(q0, q1, arc.center, arc.radius, exact) {
+            for (v, th) in seg_circle(q0, q1, arc.center, arc.radius, exact, touch) {
                 let slack = slack_angle(exact, arc.radius);
                 for s in arc_params(arc.start, arc.sweep, th, a.t0, a.t1, slack) {
                     f.add_refined(s, b.t0 + v * (b.t1 - b.t0));
@@ -85,7 +90,8 @@ pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64) -> Vec<(f64, f
             let d = x.center.dist(y.center);
             if !(d <= coincide && (x.radius - y.radius).abs() <= coincide) {
                 let (sx, sy) = (slack_angle(exact, x.radius), slack_angle(exact, y.radius));
-                for (tx, ty) in circle_circle(x.center, x.radius, y.center, y.radius, exact) {
+                for (tx, ty) in circle_circle(x.center, x.radius, y.center, y.radius, exact, touch)
+                {
                     for s in arc_params(x.start, x.sweep, tx, a.t0, a.t1, sx) {
                         for u in arc_params(y.start, y.sweep, ty, b.t0, b.t1, sy) {
                             f.add_refined(s, u);
@@ -127,6 +133,8 @@ struct Found<'a> {
     contacts: usize,
     exact: f64,
     cap: f64,
+    /// Widest gap of a touch (see [`meet`]).
+    touch: f64,
 }
 
 impl Found<'_> {
@@ -172,7 +180,7 @@ impl Found<'_> {
             _ => (s, t),
         };
         let (pa, pb) = (a.curve.eval(s), b.curve.eval(t));
-        if pa.dist(pb) <= self.exact.max(1e-300) * 4.0 {
+        if pa.dist(pb) <= (self.exact.max(1e-300) * 4.0).max(self.touch) {
             self.add_crossing(s, t, pa);
         }
     }
@@ -421,8 +429,9 @@ fn seg_cross(a: P2, b: P2, c: P2, d: P2, exact: f64) -> Option<(f64, f64)> {
 }
 
 /// Where segment `p0 p1` meets the circle: `(segment parameter, angle)`; a tangent within
-/// `exact` gives one point.
-fn seg_circle(p0: P2, p1: P2, center: P2, r: f64, exact: f64) -> Vec<(f64, f64)> {
+/// `exact`, or a line passing outside the circle within `touch` of it, gives one point (the
+/// closest).
+fn seg_circle(p0: P2, p1: P2, center: P2, r: f64, exact: f64, touch: f64) -> Vec<(f64, f64)> {
     let d = p1 - p0;
     let l2 = d.dot(d);
     if !(l2 > 0.0) {
@@ -433,9 +442,9 @@ fn seg_circle(p0: P2, p1: P2, center: P2, r: f64, exact: f64) -> Vec<(f64, f64)>
     let foot = p0 + d * uf;
     let h = foot.dist(center);
     let mut us = Vec::new();
-    if h > r + exact {
+    if h > r + touch.max(exact) {
         return Vec::new();
-    } else if (h - r).abs() <= exact {
+    } else if h > r + exact || (h - r).abs() <= exact {
         us.push(uf);
     } else {
         let w = ((r - h) * (r + h)).max(0.0).sqrt() / len;
@@ -453,12 +462,32 @@ fn seg_circle(p0: P2, p1: P2, center: P2, r: f64, exact: f64) -> Vec<(f64, f64)>
         .collect()
 }
 
-/// Angles (on each circle) where two circles meet; a tangency within `exact` gives one.
-fn circle_circle(c1: P2, r1: f64, c2: P2, r2: f64, exact: f64) -> Vec<(f64, f64)> {
+/// Angles (on each circle) where two circles meet; a tangency within `exact` gives one, and
+/// so do two circles that pass each other within `touch` without meeting (their closest
+/// points, on the line of centres).
+fn circle_circle(c1: P2, r1: f64, c2: P2, r2: f64, exact: f64, touch: f64) -> Vec<(f64, f64)> {
     let dv = c2 - c1;
     let d = dv.norm();
-    if !(d > 0.0) || d > r1 + r2 + exact || d < (r1 - r2).abs() - exact {
+    if !(d > 0.0) {
         return Vec::new();
+    }
+    let apart = d - (r1 + r2);
+    let nested = (r1 - r2).abs() - d;
+    if apart > exact || nested > exact {
+        if apart.max(nested) > touch {
+            return Vec::new();
+        }
+        // outside each other: circle 1 towards circle 2 and back; one inside the other:
+        // both on the side the inner one is pushed to
+        let th = dv.y.atan2(dv.x);
+        let back = (-dv.y).atan2(-dv.x);
+        return vec![if apart > exact {
+            (th, back)
+        } else if r1 > r2 {
+            (th, th)
+        } else {
+            (back, back)
+        }];
     }
     let e = dv * (1.0 / d);
     let a = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
@@ -618,7 +647,7 @@ mod tests {
         Piece { curve: c, t0, t1 }
     }
     fn check(a: &Curve, b: &Curve, n: usize) -> Vec<(f64, f64)> {
-        let r = meet(whole(a), whole(b), 1e-12, 1e-12);
+        let r = meet(whole(a), whole(b), 1e-12, 1e-12, 1e-12);
         assert_eq!(r.len(), n, "{a:?} x {b:?}: {r:?}");
         for &(s, t) in &r {
             assert!(
@@ -681,6 +710,38 @@ mod tests {
         let q1 = Curve::arc(p(0., 0.), 1.0, 0.0, PI);
         let q2 = Curve::arc(p(0., 0.), 1.0, PI / 2.0, PI);
         check(&q1, &q2, 2);
+    }
+
+    /// Curves that pass each other within `touch` without meeting touch once, at their
+    /// closest points; farther apart they do not meet, and crossing curves still cross twice.
+    #[test]
+    fn near_misses_within_the_touch_reach_touch() {
+        let c = Curve::circle(p(0., 0.), 1.0);
+        let near = |a: &Curve, b: &Curve, touch: f64| meet(whole(a), whole(b), 1e-12, 1e-12, touch);
+        for (other, at) in [
+            // outside, 5e-9 apart
+            (Curve::circle(p(2.0 + 5e-9, 0.0), 1.0), p(1.0, 0.0)),
+            // inside, 5e-9 from the rim
+            (Curve::circle(p(0.5, 0.0), 0.5 - 5e-9), p(1.0, 0.0)),
+            // the big one around the small one
+            (Curve::circle(p(-0.5, 0.0), 1.5 + 5e-9), p(1.0, 0.0)),
+            // a line passing above
+            (
+                Curve::line(p(-2., 1.0 + 5e-9), p(2., 1.0 + 5e-9)),
+                p(0.0, 1.0),
+            ),
+        ] {
+            let r = near(&c, &other, 1e-8);
+            assert_eq!(r.len(), 1, "{other:?}: {r:?}");
+            let (s, t) = r[0];
+            assert!(c.eval(s).dist(at) < 1e-7, "{other:?}: {:?}", c.eval(s));
+            assert!(c.eval(s).dist(other.eval(t)) <= 1e-8, "{other:?}");
+            assert!(near(&c, &other, 1e-9).is_empty(), "{other:?}");
+        }
+        assert_eq!(
+            near(&c, &Curve::circle(p(2.0 - 5e-9, 0.0), 1.0), 1e-8).len(),
+            2
+        );
     }
 
     #[test]

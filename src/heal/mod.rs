@@ -57,7 +57,7 @@ pub mod chains;
 pub(crate) mod curves;
 mod faces;
 pub(crate) mod index;
-mod intersect;
+pub(crate) mod intersect;
 pub mod report;
 mod snap;
 mod split;

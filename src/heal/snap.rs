@@ -662,6 +662,7 @@ fn meeting_near(
                 },
                 w.tol.exact,
                 w.tol.exact,
+                w.tol.exact,
             );
             for (s, t) in hits2 {
                 let q = ca.eval(s);

@@ -113,6 +113,9 @@ pub(crate) fn split(
 ) -> Result<Edges, TooMany> {
     let exact = w.tol.exact;
     let snap = w.tol.snap;
+    // curves passing within half the model's endpoint tolerance touch: a vertex between
+    // them is within the tolerance of both
+    let touch = 0.5 * SHORT * w.tol.extent;
     // pieces of live curves
     let mut ps: Vec<(usize, f64, f64)> = Vec::new();
     let mut boxes = Vec::new();
@@ -172,6 +175,7 @@ pub(crate) fn split(
                 },
                 exact,
                 snap,
+                touch,
             ) {
                 if ci == cj {
                     let span = (ahi - alo).abs();
