@@ -176,9 +176,15 @@ fn element_limit(opts: &MeshOptions) -> usize {
 
 /// The partition options with the cell budget derived from the element budget `limit`
 /// (unless set already), so that a model needing a partition far beyond it fails while the
-/// tree is built rather than after.
+/// tree is built rather than after; with an area bound, cells in meshed regions no wider
+/// than [`AREA_CELLS`](crate::triangulate::refine::AREA_CELLS) sides `l_t` (eq. 2.2).
 fn budgeted(opts: &MeshOptions, limit: usize) -> PartitionOptions {
     let mut p = opts.partition.clone();
+    if let Some(a) = opts.refine.max_area {
+        let w = crate::triangulate::refine::AREA_CELLS
+            * crate::triangulate::refine::equilateral_side(a);
+        p.max_cell = Some(p.max_cell.map_or(w, |x| x.min(w)));
+    }
     if p.max_cells.is_none() {
         p.max_cells = Some(limit.saturating_mul(CELLS_PER_ELEMENT).max(1024));
     }
@@ -235,7 +241,12 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     let mut mesh = assemble(model, &tree, prepared, &copts);
     let t_rep = Instant::now();
     let repair = if opts.refine.repair {
-        crate::repair::repair(model, &tags, &mut mesh, opts.refine.min_angle)
+        let area = crate::triangulate::refine::AreaBound {
+            max: opts.refine.max_area,
+            rel: opts.refine.rel_area,
+            root: tree.frame.side,
+        };
+        crate::repair::repair(model, &tags, &mut mesh, opts.refine.min_angle, area)
     } else {
         crate::repair::RepairReport::default()
     };

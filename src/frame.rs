@@ -212,7 +212,7 @@ impl Frame {
         }
     }
 
-    /// Mesh options in model units (the MCP lengths the user gave).
+    /// Mesh options in model units (the MCP lengths and the area bound the user gave).
     pub fn mesh_options(self, o: &MeshOptions) -> MeshOptions {
         let mut o = o.clone();
         if self.is_identity() {
@@ -227,6 +227,10 @@ impl Frame {
         ] {
             *m = m.map(|x| self.mcp(x));
         }
+        o.refine.max_area = o
+            .refine
+            .max_area
+            .map(|a| ldexp(ldexp(a, self.exp), self.exp));
         o
     }
 

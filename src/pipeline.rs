@@ -515,7 +515,10 @@ pub fn mesh_and_write(
         surfaces,
         quality: ms.quality.clone(),
         merge: ms.merge.clone(),
-        refine: ms.refine.clone(),
+        refine: crate::triangulate::RefineReport {
+            max_area: ms.refine.max_area.map(|a| frame.area_to_drawing(a)),
+            ..ms.refine.clone()
+        },
         repair: frame.repair_to_drawing(&ms.repair),
         certificate: frame.certificate_to_drawing(&ms.certificate),
         geometric_error: frame.geometric_error_to_drawing(&ms.geometric_error),

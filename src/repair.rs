@@ -333,10 +333,19 @@ struct Ctx<'a> {
     line_of: &'a HashMap<(u32, u32), usize>,
     curves: &'a Curves<'a>,
     theta: f64,
+    /// The area bound of the leaves' refinement: no patch may leave a triangle above it.
+    area: crate::triangulate::refine::AreaBound,
 }
 
-/// Repairs `mesh` of `model` in place (module doc). `theta` is the angle bound in degrees.
-pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) -> RepairReport {
+/// Repairs `mesh` of `model` in place (module doc). `theta` is the angle bound in degrees;
+/// `area` the refinement's area bound, which every remeshed patch keeps.
+pub(crate) fn repair(
+    model: &Model,
+    tags: &Tags,
+    mesh: &mut Mesh,
+    theta: f64,
+    area: crate::triangulate::refine::AreaBound,
+) -> RepairReport {
     let mut report = RepairReport {
         min_angle: theta,
         ..RepairReport::default()
@@ -397,6 +406,7 @@ pub(crate) fn repair(model: &Model, tags: &Tags, mesh: &mut Mesh, theta: f64) ->
             line_of: &line_of,
             curves: &curves,
             theta,
+            area,
         };
         let mut taken = vec![false; mesh.triangles.len()];
         let mut reps: Vec<Replacement> = Vec::new();
@@ -965,6 +975,9 @@ fn remesh(
             .min_by(|&x, &y| d(&old[x]).total_cmp(&d(&old[y])).then(x.cmp(&y)))
             .unwrap_or(0);
         t.2 = mesh.triangle_depth[patch[o] as usize];
+        if ctx.area.active() && crate::geometry::tri_area(a, b, c).abs() > ctx.area.at_depth(t.2) {
+            return None;
+        }
     }
     // the changed line elements: every line with a piece here, its nodes in curve order
     let mut pieces: BTreeMap<usize, Vec<(usize, usize)>> = BTreeMap::new();

@@ -141,6 +141,83 @@ fn no_repair_keeps_the_cells_triangles() {
     );
 }
 
+/// `--refine`, `--max-area` and `--rel-area` on the bundled board: the statistics carry the
+/// bounds and nothing left above them, every triangle of the written mesh is within the
+/// absolute bound (read back from the `.msh`), and bad values are usage errors.
+#[test]
+fn area_bounds_from_the_command_line() {
+    let d = tmp();
+    let s = d.path().join("a.json");
+    let out = d.path().join("a.msh");
+    qd().arg(board())
+        .args([
+            "--refine",
+            "--max-area",
+            "4",
+            "--msh-version",
+            "2.2",
+            "-q",
+            "-o",
+        ])
+        .arg(&out)
+        .arg("--stats")
+        .arg(&s)
+        .assert()
+        .success();
+    let st = stats(&s);
+    let r = &st["refine"];
+    assert_eq!(r["max_area"].as_f64(), Some(4.0), "{r}");
+    assert_eq!(r["min_angle"].as_f64(), Some(28.0), "{r}");
+    assert_eq!(r["left_above_area"].as_u64(), Some(0), "{r}");
+    // MSH 2.2: $Nodes then $Elements; type 2 is a 3-node triangle
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let mut nodes = std::collections::HashMap::new();
+    while lines.next() != Some("$Nodes") {}
+    let n: usize = lines.next().unwrap().parse().unwrap();
+    for _ in 0..n {
+        let v: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
+        nodes.insert(v[0] as u64, (v[1], v[2]));
+    }
+    while lines.next() != Some("$Elements") {}
+    let m: usize = lines.next().unwrap().parse().unwrap();
+    let mut largest = 0.0f64;
+    let mut count = 0;
+    for _ in 0..m {
+        let v: Vec<u64> = lines
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
+        if v[1] == 2 {
+            let k = v.len();
+            let [a, b, c] = [v[k - 3], v[k - 2], v[k - 1]].map(|i| nodes[&i]);
+            let area = 0.5 * ((b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0));
+            largest = largest.max(area.abs());
+            count += 1;
+        }
+    }
+    assert_eq!(count, st["triangles"].as_u64().unwrap() as usize);
+    assert!(largest <= 4.0 * (1.0 + 1e-9), "a triangle of {largest}");
+    qd().arg(board())
+        .args(["--rel-area", "0.1", "-q", "--stats"])
+        .arg(&s)
+        .assert()
+        .success();
+    assert_eq!(stats(&s)["refine"]["left_above_area"].as_u64(), Some(0));
+    for bad in ["--max-area=-1", "--max-area=0", "--rel-area=2"] {
+        let o = qd().arg(board()).arg(bad).assert().code(2);
+        let e = String::from_utf8_lossy(&o.get_output().stderr).to_string();
+        assert!(e.contains("area"), "{e}");
+    }
+}
+
 /// Every reader and healer budget is set from the command line (`--limit NAME=N`), and a
 /// refusal names the option that raises it.
 #[test]

@@ -35,17 +35,7 @@ fn disk_in_box(map: &Affine2) -> Model {
 
 /// A 4 × 4 plate with a 6 × 6 grid of round holes: many boundary leaves.
 fn plate() -> Model {
-    let mut b = ModelBuilder::new();
-    let outer = square(&mut b, 0.0, 0.0, 4.0);
-    let mut holes = Vec::new();
-    for i in 0..6 {
-        for j in 0..6 {
-            let c = P2::new(0.4 + 0.64 * i as f64, 0.4 + 0.64 * j as f64);
-            holes.push(b.circle(c, 0.17 + 0.01 * ((i * 7 + j * 3) % 5) as f64));
-        }
-    }
-    b.face(outer, holes);
-    b.build().unwrap()
+    common::holes_plate(4.0, 6, 0.64, 0.17, 0.01)
 }
 
 fn opts(depth: u8, merge: MergeOptions, refine: RefineOptions) -> MeshOptions {

@@ -171,6 +171,18 @@ pub struct ModelArgs {
     /// 20].
     #[arg(long, value_name = "DEG", help_heading = "Quality")]
     pub min_angle: Option<f64>,
+    /// Delaunay refinement with Triangle-like bounds: --min-angle 28 unless given (cells
+    /// refined as quality meshers do; thesis §2.1.2.2).
+    #[arg(long, help_heading = "Quality")]
+    pub refine: bool,
+    /// Largest triangle area, in the drawing's units squared: larger triangles are refined,
+    /// and cells are kept no wider than 8 sides of the equilateral triangle of this area
+    /// (eq. 2.2), so the bound holds everywhere.
+    #[arg(long, value_name = "A", help_heading = "Quality")]
+    pub max_area: Option<f64>,
+    /// Largest triangle area as a fraction of its cell's area (thesis Fig. 3.25: 0.1).
+    #[arg(long, value_name = "R", help_heading = "Quality")]
+    pub rel_area: Option<f64>,
     /// Keep every cell's own triangles: no local remeshing across cell sides of the
     /// triangles still below --min-angle after the cells' refinement.
     #[arg(long, help_heading = "Quality")]

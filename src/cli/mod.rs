@@ -204,6 +204,18 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
             .validate()
             .map_err(|e| usage(format!("--min-angle {a}: {e}")))?;
     }
+    if m.refine && m.min_angle.is_none() {
+        mesh.refine.min_angle = REFINE_MIN_ANGLE;
+    }
+    mesh.refine.max_area = m.max_area;
+    mesh.refine.rel_area = m.rel_area;
+    if mesh.refine.active() && mesh.refine.max_rounds == 0 {
+        // an area bound with --min-angle 0: refinement by area alone
+        mesh.refine.max_rounds = qdconvert::triangulate::RefineOptions::default().max_rounds;
+    }
+    mesh.refine
+        .validate()
+        .map_err(|e| usage(format!("--max-area/--rel-area: {e}")))?;
     if m.no_repair {
         mesh.refine.repair = false;
     }
@@ -773,6 +785,10 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     qdconvert_exporters::write_atomic(path, bytes)
         .with_context(|| format!("writing {}", path.display()))
 }
+
+/// The angle bound `--refine` sets when `--min-angle` is not given (Triangle's `-q` is 20;
+/// 28 is what it reaches on almost every input and still ends).
+const REFINE_MIN_ANGLE: f64 = 28.0;
 
 /// A coordinate for a table: six decimals for an ordinary drawing, an exponent for an
 /// astronomical or tiny one.

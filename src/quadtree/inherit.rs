@@ -34,10 +34,12 @@ impl Effective {
     ) -> Effective {
         let md = opts.max_depth;
         let d = |m: Option<Mcp>| m.map_or(0, |m| m.depth(root_side, md));
+        // the floor of the largest cell, when one is set
+        let floor = d(opts.max_cell.map(Mcp::Length));
         let face: Vec<u8> = model
             .faces
             .iter()
-            .map(|f| d(f.attrs.mcp.or(opts.default_face_mcp)))
+            .map(|f| d(f.attrs.mcp.or(opts.default_face_mcp)).max(floor))
             .collect();
         let side_mcp = |s: Side| match s {
             Side::Face(f) => face[f.0 as usize],
@@ -70,7 +72,11 @@ impl Effective {
                 *m = (*m).max(face[fi]);
             }
         }
-        let exterior = if exterior { d(opts.exterior_mcp) } else { 0 };
+        let exterior = if exterior {
+            d(opts.exterior_mcp).max(floor)
+        } else {
+            0
+        };
         Effective {
             face,
             edge,

@@ -131,6 +131,10 @@ pub struct PartitionOptions {
     /// curves a hair apart over a long run) fails in bounded time and memory instead of
     /// building the whole tree first.
     pub max_cells: Option<usize>,
+    /// Largest side of a cell in a meshed region (every face, and the exterior when it is
+    /// meshed), model units [none]: a floor under every face's MCP, set by the engine from
+    /// an area bound of the refinement.
+    pub max_cell: Option<f64>,
 }
 
 impl Default for PartitionOptions {
@@ -145,6 +149,7 @@ impl Default for PartitionOptions {
             exterior_mcp: None,
             merge: MergeOptions::default(),
             max_cells: None,
+            max_cell: None,
         }
     }
 }

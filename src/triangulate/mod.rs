@@ -177,12 +177,17 @@ pub(crate) fn template_count(mids: u32) -> u32 {
     }
 }
 
+/// Most passes of the splits to `l_t` before an area-bounded refinement (each halves the
+/// longest segments; the refinement's size floor stops a side at 1/32 of its cell).
+const PRESPLIT_PASSES: usize = 8;
+
 /// Triangulates every materialised leaf that is not empty (empty leaves and uniform blocks
 /// are meshed from templates during classification), in parallel, with the quality
 /// refinement of [`refine`] in rounds: the sides and chords the leaves ask to split are
 /// split on the tree between rounds, and the leaves are triangulated again. `None` for
 /// empty leaves. Leaves are independent within a round and splits are applied in leaf
-/// order, so the result does not depend on the number of threads.
+/// order, so the result does not depend on the number of threads. With an area bound, the
+/// sides and chords longer than `l_t` (eq. 2.2) are split first ([`refine::long_segments`]).
 pub(crate) fn triangulate_tree(
     tree: &mut Tree,
     opts: &RefineOptions,
@@ -191,8 +196,33 @@ pub(crate) fn triangulate_tree(
     use rayon::prelude::*;
     let mut report = RefineReport {
         min_angle: opts.min_angle,
+        max_area: opts.max_area,
+        rel_area: opts.rel_area,
         ..RefineReport::default()
     };
+    let area_bounded = opts.max_area.is_some() || opts.rel_area.is_some();
+    if area_bounded {
+        // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
+        let bound = refine::AreaBound::unit(opts, tree);
+        for _ in 0..PRESPLIT_PASSES {
+            let mut splits = Vec::new();
+            for &c in &tree.leaf_order {
+                if !tree.cells[c as usize].empty {
+                    refine::long_segments(tree, c, &bound, &mut splits);
+                }
+            }
+            if splits.is_empty() {
+                break;
+            }
+            let (sides, chords, _) = tree.apply_splits(&splits);
+            report.side_splits += sides;
+            report.chord_splits += chords;
+            tree.leaf_order = tree.leaves();
+            if sides + chords == 0 {
+                break;
+            }
+        }
+    }
     type Outcome = (CellMesh, Vec<refine::Split>, refine::LeafRefinement);
     // results of the last round in its leaf order, and the leaves no split touched (by
     // cell, their position then): those are not triangulated again but moved over
@@ -279,8 +309,9 @@ pub(crate) fn triangulate_tree(
             if let Some((base_tree, base_meshes, base_score, _)) = first {
                 // refinement must not make the mesh worse: with more triangles below the
                 // bound, or a smallest angle less than half the unrefined one, the leaves
-                // are left as merging made them
-                if score.0 > base_score.0 || score.1 < 0.5 * base_score.1 {
+                // are left as merging made them (not with an area bound: the unrefined
+                // leaves would break it)
+                if !area_bounded && (score.0 > base_score.0 || score.1 < 0.5 * base_score.1) {
                     *tree = base_tree;
                     return Ok((
                         base_meshes,
@@ -300,6 +331,19 @@ pub(crate) fn triangulate_tree(
                 report.left_input_angle += st.input_angle as usize;
             }
             report.left_at_limit = score.0.saturating_sub(report.left_input_angle);
+            if area_bounded {
+                let bound = refine::AreaBound::unit(opts, t);
+                for (r, &c) in results.iter().zip(&t.leaf_order) {
+                    let Some((m, _, _)) = r else { continue };
+                    let a = bound.for_side(t.cell_box(c).size().x);
+                    for (tr, &l) in m.tris.iter().zip(&m.labels) {
+                        let [p, q, r] = tr.map(|k| key_pos_in(t, m, k));
+                        if kept(l) && crate::geometry::tri_area(p, q, r).abs() > a {
+                            report.left_above_area += 1;
+                        }
+                    }
+                }
+            }
             return Ok((
                 results.into_iter().map(|r| r.map(|x| x.0)).collect(),
                 report,
@@ -317,7 +361,13 @@ pub(crate) fn triangulate_tree(
         report.chord_splits += chords;
         // the splits may at most double the nodes the boundary leaves started with: past
         // that the refinement is running away near a small angle, and stops
-        let budget = first.as_ref().map_or(usize::MAX, |f| f.3);
+        // (with an area bound the splits are what the bound asks for; the size floor bounds
+        // them)
+        let budget = if area_bounded {
+            usize::MAX
+        } else {
+            first.as_ref().map_or(usize::MAX, |f| f.3)
+        };
         let over_budget = report.side_splits + report.chord_splits > budget;
         kept_from = tree
             .leaf_order

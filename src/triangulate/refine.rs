@@ -65,6 +65,66 @@ pub struct RefineOptions {
     /// After the mesh is assembled, remesh small patches across cell sides around the
     /// triangles still below the bound ([`crate::repair`]) [on].
     pub repair: bool,
+    /// Largest triangle area, model units squared (`--max-area`) [none]: larger triangles
+    /// are refined like those below the angle bound, and the partition's cells in meshed
+    /// regions are kept no wider than [`AREA_CELLS`] equilateral sides of this area (eq. 2.2,
+    /// `l_t = √(4/√3 · A_max)`), so that the bound can be met inside every cell.
+    pub max_area: Option<f64>,
+    /// Largest triangle area as a fraction of its cell's area (`--rel-area`; thesis Fig. 3.25
+    /// uses 0.1) [none].
+    pub rel_area: Option<f64>,
+}
+
+/// Cells in meshed regions are at most this many sides `l_t` of the equilateral triangle of
+/// area `max_area` wide: the refinement's size floor ([`SIZE_FLOOR`], 1/32 of the cell) then
+/// stays below the triangles the bound asks for, and a cell's Steiner points stay within its
+/// point limit.
+pub const AREA_CELLS: f64 = 8.0;
+
+/// `l_t` of eq. 2.2: the side of the equilateral triangle of area `a`.
+pub fn equilateral_side(a: f64) -> f64 {
+    (4.0 / 3f64.sqrt() * a).sqrt()
+}
+
+/// The area bound of a triangle by the cell it lies in (see [`RefineOptions::max_area`] and
+/// [`RefineOptions::rel_area`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct AreaBound {
+    /// Absolute bound.
+    pub max: Option<f64>,
+    /// Bound relative to the cell's area.
+    pub rel: Option<f64>,
+    /// Side of the root cell.
+    pub root: f64,
+}
+
+impl AreaBound {
+    /// The bound of `opts` in the unit frame of `tree`'s root cell (where leaves are
+    /// triangulated).
+    pub fn unit(opts: &RefineOptions, tree: &Tree) -> AreaBound {
+        let s = tree.frame.side;
+        AreaBound {
+            max: opts.max_area.map(|a| a / s / s),
+            rel: opts.rel_area,
+            root: 1.0,
+        }
+    }
+
+    /// True when there is a bound.
+    pub fn active(&self) -> bool {
+        self.max.is_some() || self.rel.is_some()
+    }
+
+    /// The largest area in a cell of side `side` (infinite without a bound).
+    pub fn for_side(&self, side: f64) -> f64 {
+        let a = self.max.unwrap_or(f64::INFINITY);
+        self.rel.map_or(a, |r| a.min(r * side * side))
+    }
+
+    /// The largest area in a cell at `depth`.
+    pub fn at_depth(&self, depth: u8) -> f64 {
+        self.for_side(self.root / f64::from(1u32 << depth.min(30)))
+    }
 }
 
 impl Default for RefineOptions {
@@ -73,6 +133,8 @@ impl Default for RefineOptions {
             min_angle: 20.0,
             max_rounds: 16,
             repair: true,
+            max_area: None,
+            rel_area: None,
         }
     }
 }
@@ -84,16 +146,34 @@ impl RefineOptions {
             min_angle: 0.0,
             max_rounds: 0,
             repair: false,
+            max_area: None,
+            rel_area: None,
         }
     }
 
-    /// Checks the bound: in `[0, 40]` degrees.
+    /// True when the leaves are refined at all (by angle or by area).
+    pub fn active(&self) -> bool {
+        self.min_angle > 0.0 || self.max_area.is_some() || self.rel_area.is_some()
+    }
+
+    /// Checks the bounds: an angle in `[0, 40]` degrees, a positive finite area, a relative
+    /// area in `(0, 1]`.
     pub fn validate(&self) -> Result<(), String> {
         if !(0.0..=40.0).contains(&self.min_angle) {
             return Err(format!(
                 "minimum angle {}° is outside [0, 40]",
                 self.min_angle
             ));
+        }
+        if let Some(a) = self.max_area {
+            if !(a > 0.0 && a.is_finite()) {
+                return Err(format!("maximum area {a} is not a positive finite area"));
+            }
+        }
+        if let Some(r) = self.rel_area {
+            if !(r > 0.0 && r <= 1.0) {
+                return Err(format!("relative area {r} is outside (0, 1]"));
+            }
         }
         Ok(())
     }
@@ -157,8 +237,18 @@ pub struct RefineReport {
     /// Triangles below the bound left because the round or point limit was reached.
     pub left_at_limit: usize,
     /// True when the refined mesh was worse (more triangles below the bound, or a smallest
-    /// angle less than half as large) than the unrefined one, which was kept instead.
+    /// angle less than half as large) than the unrefined one, which was kept instead (never
+    /// with an area bound, which the unrefined mesh would break).
     pub rolled_back: bool,
+    /// The absolute area bound, model units squared (`null`: none).
+    #[serde(default)]
+    pub max_area: Option<f64>,
+    /// The relative area bound (`null`: none).
+    #[serde(default)]
+    pub rel_area: Option<f64>,
+    /// Triangles left above their area bound (by the leaves' point or size limits).
+    #[serde(default)]
+    pub left_above_area: usize,
 }
 
 /// Refines the triangulation `base` of leaf `c` (at position `pos`): returns the refined
@@ -173,12 +263,19 @@ pub(crate) fn refine_leaf(
 ) -> Result<(CellMesh, Vec<Split>, LeafRefinement), TriangulateError> {
     let theta = opts.min_angle;
     let mut stats = LeafRefinement::default();
-    if !(theta > 0.0) {
+    if !opts.active() {
         return Ok((base, Vec::new(), stats));
     }
+    // the leaf's points are in the root's unit frame
+    let amax = AreaBound::unit(opts, tree).for_side(tree.cell_box(c).size().x);
+    // a triangle to refine: an angle below the bound, or an area above it
+    let worse = |ps: [P2; 3]| {
+        min_angle(ps[0], ps[1], ps[2]) < theta
+            || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax
+    };
     let bad = base.tris.iter().zip(&base.labels).any(|(t, &l)| {
-        let [a, b, cc] = t.map(|k| super::key_pos_in(tree, &base, k));
-        kept(l) && min_angle(a, b, cc) < theta
+        let ps = t.map(|k| super::key_pos_in(tree, &base, k));
+        kept(l) && worse(ps)
     });
     // the region (label) of a point of the leaf, from the unrefined triangulation
     let base_tris: Vec<([P2; 3], crate::quadtree::Label)> = base
@@ -273,7 +370,8 @@ pub(crate) fn refine_leaf(
                 P2::new(p.x, p.y)
             });
             let ang = min_angle(ps[0], ps[1], ps[2]);
-            if !(ang < theta) {
+            let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
+            if !(ang < theta || big) {
                 continue;
             }
             let mut key = idx;
@@ -286,7 +384,14 @@ pub(crate) fn refine_leaf(
                 (ps[0].y + ps[1].y + ps[2].y) / 3.0,
             );
             if point_in_polygon(centroid, &poly) && kept_at(centroid) {
-                bad.push((ang, key, idx, ps));
+                // angles first (smallest first), then areas (largest first)
+                let order = if ang < theta {
+                    ang
+                } else {
+                    theta
+                        + 1.0 / (1.0 + crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() / amax)
+                };
+                bad.push((order, key, idx, ps));
             }
         }
         if bad.is_empty() {
@@ -307,7 +412,9 @@ pub(crate) fn refine_leaf(
             let (apex, others) = smallest_corner(ps);
             let (ia, ib, ic) = (idx[apex], idx[others.0], idx[others.1]);
             let is_c = |u: usize, v: usize| constraint.contains(&(u.min(v), u.max(v)));
-            if is_c(ia, ib) && is_c(ia, ic) {
+            let sharp = min_angle(ps[0], ps[1], ps[2]) < theta;
+            let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
+            if sharp && !big && is_c(ia, ib) && is_c(ia, ic) {
                 skip.insert(key);
                 stats.input_angle += 1;
                 continue 'batch;
@@ -338,6 +445,19 @@ pub(crate) fn refine_leaf(
                     wanted.push(i);
                 }
             }
+            // a triangle above the area bound whose circumcentre cannot go in (it encroaches
+            // a segment or lies outside the leaf) gets its centroid: always inside it and the
+            // leaf, so the bound is met within the round, without waiting for splits (the
+            // sides and chords were split to l_t before, so this is rare)
+            let cc = if big && !wanted.is_empty() {
+                wanted.clear();
+                P2::new(
+                    (ps[0].x + ps[1].x + ps[2].x) / 3.0,
+                    (ps[0].y + ps[1].y + ps[2].y) / 3.0,
+                )
+            } else {
+                cc
+            };
             if wanted
                 .iter()
                 .any(|&i| pts[segs[i][0]].dist(pts[segs[i][1]]) < 2.0 * floor)
@@ -394,6 +514,42 @@ pub(crate) fn refine_leaf(
     }
     let mesh = cdt_leaf(tree, pos, c, &perim, &interior, &chords, label, &steiner)?;
     Ok((mesh, splits, stats))
+}
+
+/// With an area bound, the perimeter edges and chords of leaf `c` longer than the side
+/// `l_t` of the equilateral triangle of the leaf's largest area (eq. 2.2), as splits: the
+/// refinement's Steiner points then fall inside the leaf instead of encroaching its
+/// segments round after round. A side is split for both leaves that share it.
+pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Vec<Split>) {
+    let lt = equilateral_side(bound.for_side(tree.cell_box(c).size().x));
+    if !lt.is_finite() {
+        return;
+    }
+    let mut slots: Vec<Slot> = Vec::with_capacity(16);
+    tree.perimeter_slots(c, &mut slots);
+    let m = slots.len();
+    for i in 0..m {
+        let (s, t) = (&slots[i], &slots[(i + 1) % m]);
+        if s.pos.dist(t.pos) > lt {
+            out.push(Split::Side {
+                axis: s.axis,
+                line: s.line,
+                along: [s.along, s.next_along],
+                ends: [s.key, t.key],
+                pos: [s.pos, t.pos],
+            });
+        }
+    }
+    for ch in tree.chords(c) {
+        if tree.nodes[ch.a as usize].dist(tree.nodes[ch.b as usize]) > lt {
+            out.push(Split::Chord {
+                leaf: c,
+                edge: ch.edge,
+                a: ch.a,
+                b: ch.b,
+            });
+        }
+    }
 }
 
 /// A triangle below the bound: its smallest angle, its point indices sorted and in face

@@ -53,3 +53,27 @@ pub fn signature(r: &Meshed) -> (usize, usize, Vec<i64>) {
     q.sort_unstable();
     (r.mesh.nodes.len(), r.mesh.triangles.len(), q)
 }
+
+/// A square plate of side `side` with an `n` × `n` grid of round holes, centres
+/// `0.4 + pitch × (i, j)`, radii `r + dr × ((7i + 3j) mod 5)`: many boundary leaves.
+pub fn holes_plate(side: f64, n: usize, pitch: f64, r: f64, dr: f64) -> qdconvert::model::Model {
+    use qdconvert_geom::P2;
+    let mut b = qdconvert::model::ModelBuilder::new();
+    let outer = b
+        .polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(side, 0.0),
+            P2::new(side, side),
+            P2::new(0.0, side),
+        ])
+        .0;
+    let mut holes = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let c = P2::new(0.4 + pitch * i as f64, 0.4 + pitch * j as f64);
+            holes.push(b.circle(c, r + dr * ((i * 7 + j * 3) % 5) as f64));
+        }
+    }
+    b.face(outer, holes);
+    b.build().unwrap()
+}

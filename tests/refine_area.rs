@@ -1,0 +1,146 @@
+//! Area bounds of the Delaunay refinement per cell (thesis §2.1.2.2, eq. 2.2; issue
+//! "Delaunay refinement per cell"): with `max_area` every triangle of the mesh is at most
+//! that large, with `rel_area` at most that share of its cell; the mesh stays valid and
+//! conforming (the invariant checker), the refinement reports nothing left above its bound,
+//! and the output is the same for any thread count.
+
+mod common;
+use qdconvert::check::sanity_check;
+use qdconvert::model::{Mcp, Model, ModelBuilder};
+use qdconvert::triangulate::RefineOptions;
+use qdconvert::{mesh_model, MeshOptions, Meshed};
+use qdconvert_geom::P2;
+
+/// The thesis's disk in a box (Fig. 3.5): both regions are faces.
+fn disk_in_box() -> Model {
+    let mut b = ModelBuilder::new();
+    let outer = b
+        .polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, 1.0),
+            P2::new(0.0, 1.0),
+        ])
+        .0;
+    let disk = b.circle(P2::new(0.5, 0.5), 0.3);
+    b.face(outer, vec![disk.clone()]);
+    b.face(disk, vec![]);
+    b.build().unwrap()
+}
+
+/// A 4 × 4 plate with a 5 × 5 grid of round holes.
+fn plate() -> Model {
+    common::holes_plate(4.0, 5, 0.8, 0.2, 0.02)
+}
+
+fn opts(depth: u8, max_area: Option<f64>, rel_area: Option<f64>) -> MeshOptions {
+    let mut o = MeshOptions::default();
+    o.partition.default_face_mcp = Some(Mcp::Depth(depth));
+    o.refine = RefineOptions {
+        max_area,
+        rel_area,
+        ..RefineOptions::default()
+    };
+    o
+}
+
+fn run(m: &Model, o: &MeshOptions) -> Meshed {
+    let r = mesh_model(m, o).unwrap();
+    sanity_check(m, &r.mesh).unwrap_or_else(|e| panic!("{e}"));
+    r
+}
+
+/// Each triangle's area.
+fn areas(r: &Meshed) -> Vec<f64> {
+    let p = |v: u32| P2::new(r.mesh.nodes[v as usize][0], r.mesh.nodes[v as usize][1]);
+    r.mesh
+        .triangles
+        .iter()
+        .map(|t| 0.5 * (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])))
+        .collect()
+}
+
+#[test]
+fn every_triangle_is_within_the_absolute_bound() {
+    for (name, m, bounds) in [
+        ("disk", disk_in_box(), [1e-2, 1e-3, 1e-4]),
+        ("plate", plate(), [1e-1, 1e-2, 1e-3]),
+    ] {
+        let plain = run(&m, &opts(2, None, None));
+        for a in bounds {
+            let r = run(&m, &opts(2, Some(a), None));
+            let big = areas(&r).into_iter().fold(0.0f64, f64::max);
+            assert!(
+                big <= a * (1.0 + 1e-9),
+                "{name}, bound {a}: a triangle of {big}"
+            );
+            assert_eq!(r.stats.refine.left_above_area, 0, "{name}, bound {a}");
+            assert_eq!(r.stats.refine.max_area, Some(a));
+            // the bound is what sizes the mesh: about the area over the bound, at least
+            let total: f64 = areas(&r).iter().sum();
+            assert!(
+                r.mesh.triangles.len() as f64 >= total / a,
+                "{name}, bound {a}: {} triangles",
+                r.mesh.triangles.len()
+            );
+            assert!(r.mesh.triangles.len() > plain.mesh.triangles.len());
+        }
+    }
+}
+
+/// `rel_area` 0.1 (Fig. 3.25): every triangle at most a tenth of its cell.
+#[test]
+fn every_triangle_is_within_its_share_of_its_cell() {
+    for (name, m, depth) in [("disk", disk_in_box(), 4), ("plate", plate(), 4)] {
+        let r = run(&m, &opts(depth, None, Some(0.1)));
+        // the root cell is the model's bounding square (no margin)
+        let b = m.bbox();
+        let root = b.size().x.max(b.size().y);
+        for (i, a) in areas(&r).into_iter().enumerate() {
+            let side = root / f64::from(1u32 << r.mesh.triangle_depth[i]);
+            assert!(
+                a <= 0.1 * side * side * (1.0 + 1e-9),
+                "{name}: triangle {i} of {a} in a cell of side {side}"
+            );
+        }
+        assert_eq!(r.stats.refine.left_above_area, 0, "{name}");
+    }
+}
+
+#[test]
+fn area_bounded_mesh_is_identical_for_any_thread_count() {
+    let m = plate();
+    let o = opts(3, Some(2e-4), None);
+    let run_with = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| mesh_model(&m, &o).unwrap())
+    };
+    let one = run_with(1);
+    assert!(
+        one.mesh.triangles.len() > 50_000,
+        "big enough to split the work: {}",
+        one.mesh.triangles.len()
+    );
+    for t in [2, 8] {
+        let r = run_with(t);
+        assert_eq!(r.mesh.nodes, one.mesh.nodes, "{t} threads: nodes");
+        assert_eq!(r.mesh.triangles, one.mesh.triangles, "{t} threads");
+    }
+}
+
+#[test]
+fn bad_bounds_are_refused() {
+    let m = disk_in_box();
+    for (a, r) in [
+        (Some(-1.0), None),
+        (Some(f64::NAN), None),
+        (None, Some(0.0)),
+        (None, Some(1.5)),
+    ] {
+        let e = mesh_model(&m, &opts(2, a, r)).unwrap_err().to_string();
+        assert!(e.contains("area"), "{e}");
+    }
+}
