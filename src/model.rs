@@ -329,6 +329,9 @@ pub struct ModelBuilder {
     endpoint_tol: f64,
     /// Skip the search for edges crossing away from a shared vertex.
     skip_crossings: bool,
+    /// Smallest size the tolerances are relative to (see
+    /// [`ModelBuilder::tolerance_scale`]); 0 for the model's own.
+    scale_floor: f64,
 }
 
 impl ModelBuilder {
@@ -343,6 +346,14 @@ impl ModelBuilder {
     /// edge's curve must reach its end vertices.
     pub fn endpoint_tolerance(mut self, rel: f64) -> Self {
         self.endpoint_tol = rel;
+        self
+    }
+    /// Makes the tolerances relative to at least `size` (instead of the model's own
+    /// bounding-box diagonal alone): for a caller whose geometry was made at that size's
+    /// resolution, such as healing, which snaps and splits relative to the drawing's extent
+    /// and may then drop parts of the drawing, leaving a smaller model.
+    pub(crate) fn tolerance_scale(mut self, size: f64) -> Self {
+        self.scale_floor = if size.is_finite() { size.max(0.0) } else { 0.0 };
         self
     }
     /// Adds a vertex.
@@ -482,6 +493,7 @@ impl ModelBuilder {
             refine_points,
             endpoint_tol,
             skip_crossings,
+            scale_floor,
         } = self;
         if vertices.is_empty() && edges.is_empty() {
             return Err(ModelError::Empty);
@@ -506,7 +518,7 @@ impl ModelBuilder {
                 bbox = bbox.union(c.bbox());
             }
         }
-        let scale = bbox.diagonal().max(f64::MIN_POSITIVE);
+        let scale = bbox.diagonal().max(scale_floor).max(f64::MIN_POSITIVE);
         let tol = endpoint_tol * scale;
         for (i, e) in edges.iter().enumerate() {
             let what = format!("edge {i}");
@@ -976,6 +988,45 @@ mod tests {
         assert_eq!(m.sides[0], [Side::Face(f), Side::Exterior]);
         // hole edges were reversed: face on their right
         assert_eq!(m.sides[4], [Side::Exterior, Side::Face(f)]);
+    }
+
+    /// An edge ending 1.5e-8 from its vertex in a model 1.4 wide fails the endpoint check
+    /// (1e-9 of the size); with the tolerances relative to a size of 100 (healing's extent
+    /// before it dropped a far part) it passes.
+    #[test]
+    fn tolerances_relative_to_a_larger_size() {
+        let make = |scale: Option<f64>| {
+            let mut b = ModelBuilder::new();
+            if let Some(s) = scale {
+                b = b.tolerance_scale(s);
+            }
+            let v: Vec<VertexId> = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+                .iter()
+                .map(|&(x, y)| b.vertex(P2::new(x, y)))
+                .collect();
+            let e0 = b.edge(
+                Curve::line(P2::new(0.0, 0.0), P2::new(1.0 - 1.5e-8, 0.0)),
+                v[0],
+                v[1],
+            );
+            let rest: Vec<EdgeId> = (1..4).map(|i| b.line(v[i], v[(i + 1) % 4])).collect();
+            let lp = Loop {
+                uses: std::iter::once(e0)
+                    .chain(rest)
+                    .map(|e| Use {
+                        edge: e,
+                        forward: true,
+                    })
+                    .collect(),
+            };
+            b.face(lp, vec![]);
+            b.build()
+        };
+        assert!(matches!(
+            make(None),
+            Err(ModelError::EndpointMismatch { .. })
+        ));
+        assert!(make(Some(100.0)).is_ok());
     }
 
     #[test]

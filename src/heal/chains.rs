@@ -85,10 +85,12 @@ struct Chain {
 }
 
 /// Joins the smooth chains of `model` (module documentation), recording each in `report`.
-/// Returns the model unchanged when there is nothing to join.
+/// Returns the model unchanged when there is nothing to join. The rebuilt model's
+/// tolerances are relative to at least `scale` (healing's extent; 0 for the model's own).
 pub(crate) fn join_smooth_chains(
     model: Model,
     report: &mut HealReport,
+    scale: f64,
 ) -> Result<Model, ModelError> {
     let nv = model.vertices.len();
     let ne = model.edges.len();
@@ -228,7 +230,7 @@ pub(crate) fn join_smooth_chains(
     if chains.is_empty() {
         return Ok(model);
     }
-    rebuild(model, &pts, &chains, report)
+    rebuild(model, &pts, &chains, report, scale)
 }
 
 /// The model with every chain as one polyline edge.
@@ -237,6 +239,7 @@ fn rebuild(
     pts: &[Vec<P2>],
     chains: &[Chain],
     report: &mut HealReport,
+    scale: f64,
 ) -> Result<Model, ModelError> {
     let ne = model.edges.len();
     // chain of each edge and whether it runs along it
@@ -252,7 +255,9 @@ fn rebuild(
         }
     }
     // the joined edges run through exactly the points of the edges they replace: planar
-    let mut b = ModelBuilder::new().without_crossing_check();
+    let mut b = ModelBuilder::new()
+        .without_crossing_check()
+        .tolerance_scale(scale);
     let mut vid: Vec<Option<VertexId>> = vec![None; model.vertices.len()];
     for (i, v) in model.vertices.iter().enumerate() {
         if removed[i] {
@@ -401,7 +406,7 @@ mod tests {
         let m = bowed_square(12, 0.1);
         assert_eq!(m.edges.len(), 15);
         let mut r = HealReport::default();
-        let j = join_smooth_chains(m.clone(), &mut r).unwrap();
+        let j = join_smooth_chains(m.clone(), &mut r, 0.0).unwrap();
         // three straight sides and the bowed one; the square's corners stay
         assert_eq!(j.edges.len(), 4);
         assert_eq!(j.vertices.len(), 4);
@@ -432,18 +437,18 @@ mod tests {
         // sharp bow: turns of about 40 degrees are corners
         let m = bowed_square(4, 1.5);
         let mut r = HealReport::default();
-        let j = join_smooth_chains(m.clone(), &mut r).unwrap();
+        let j = join_smooth_chains(m.clone(), &mut r, 0.0).unwrap();
         assert_eq!(j.edges.len(), m.edges.len());
         // three segments are fewer than CHAIN_MIN_EDGES
         let m = bowed_square(3, 0.05);
-        let j = join_smooth_chains(m.clone(), &mut r).unwrap();
+        let j = join_smooth_chains(m.clone(), &mut r, 0.0).unwrap();
         assert_eq!(j.edges.len(), m.edges.len());
         // a layer change splits the chain
         let mut m = bowed_square(12, 0.1);
         for e in 2..8 {
             m.edges[e].origin.layer = Some("A".into());
         }
-        let j = join_smooth_chains(m, &mut r).unwrap();
+        let j = join_smooth_chains(m, &mut r, 0.0).unwrap();
         assert_eq!(j.edges.len(), 5, "6 + 6 segments on two layers");
     }
 
@@ -466,7 +471,7 @@ mod tests {
         b.face(outer, vec![hole]);
         let m = b.build().unwrap();
         let mut r = HealReport::default();
-        let j = join_smooth_chains(m.clone(), &mut r).unwrap();
+        let j = join_smooth_chains(m.clone(), &mut r, 0.0).unwrap();
         assert_eq!(j.faces[0].holes[0].uses.len(), 1);
         let e = &j.edges[j.faces[0].holes[0].uses[0].edge.0 as usize];
         assert_eq!(e.start, e.end);

@@ -626,10 +626,15 @@ pub(crate) fn build_model(
         }
         face_ids.push(id);
     }
-    let model = b.build().map_err(|source| HealError::Invalid {
-        file: file.clone(),
-        source,
-    })?;
+    // tolerances of the drawing's extent, the healer's own resolution, even when parts
+    // of the drawing were dropped
+    let model = b
+        .tolerance_scale(w.tol.extent)
+        .build()
+        .map_err(|source| HealError::Invalid {
+            file: file.clone(),
+            source,
+        })?;
     let c = &mut w.report.counts;
     c.vertices = model.vertices.len();
     c.edges = model.edges.len();

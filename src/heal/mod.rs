@@ -328,12 +328,13 @@ fn run(drawing: &Drawing, opts: &HealOptions) -> Result<Healed, HealError> {
     )?;
     let mut model = faces::build_model(&mut w, drawing, opts, &edges, &intake.entity_curve)?;
     if opts.join_chains {
-        model = chains::join_smooth_chains(model, &mut w.report).map_err(|source| {
-            HealError::Invalid {
-                file: file.clone(),
-                source,
-            }
-        })?;
+        model =
+            chains::join_smooth_chains(model, &mut w.report, w.tol.extent).map_err(|source| {
+                HealError::Invalid {
+                    file: file.clone(),
+                    source,
+                }
+            })?;
         w.report.counts.vertices = model.vertices.len();
         w.report.counts.edges = model.edges.len();
         w.report.counts.embedded_edges = model.faces.iter().map(|f| f.embedded_edges.len()).sum();
