@@ -895,6 +895,23 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
             if s.refine.rolled_back { ", rolled back" } else { "" }
         ),
     ));
+    if s.refine.max_area.is_some() || s.refine.rel_area.is_some() {
+        let mut bound = Vec::new();
+        if let Some(a) = s.refine.max_area {
+            bound.push(format!("area at most {a}"));
+        }
+        if let Some(r) = s.refine.rel_area {
+            bound.push(format!("at most {r} of the cell"));
+        }
+        t.push((
+            "area bound".to_string(),
+            format!(
+                "{}; {} triangles left above it",
+                bound.join(", "),
+                s.refine.left_above_area
+            ),
+        ));
+    }
     let r = &s.repair;
     t.push((
         "local repair".to_string(),
