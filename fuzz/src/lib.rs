@@ -193,7 +193,8 @@ pub fn heal_soup(data: &[u8]) -> Outcome {
 
 /// Fuzz target: a soup as in [`heal_soup`] meshed by the whole pipeline: the first byte
 /// picks the face MCP (automatic or 0–6), the second the merge mode and tolerance
-/// (0, 0.1, 0.2, 0.3; warp or the thesis's snap), the third the region mode.
+/// (0, 0.1, 0.2, 0.3; warp or the thesis's snap), the third the region mode (bit 0), the
+/// local repair (bit 1 off) and refinement by area (bit 2: at most 0.1 of each cell).
 pub fn pipeline(data: &[u8]) -> Outcome {
     let mut b = Bytes { data, at: 0 };
     let (mcp, merge, mode) = (b.u8(), b.u8(), b.u8());
@@ -220,6 +221,9 @@ pub fn pipeline(data: &[u8]) -> Outcome {
         o.heal.region_mode = RegionMode::All;
     }
     o.mesh.refine.repair = mode & 2 == 0;
+    if mode & 4 != 0 {
+        o.mesh.refine.rel_area = Some(0.1);
+    }
     match pipeline::prepare(d, &o, 0.0) {
         Ok(p) => mesh_prepared(&p, &o),
         Err(e) => match e.root() {
