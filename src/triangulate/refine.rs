@@ -516,7 +516,7 @@ pub(crate) fn refine_leaf(
     Ok((mesh, splits, stats))
 }
 
-/// With an area bound, the perimeter edges and chords of leaf `c` longer than the side
+/// With an area bound, the perimeter edges and curved chords of leaf `c` longer than the side
 /// `l_t` of the equilateral triangle of the leaf's largest area (eq. 2.2), as splits: the
 /// refinement's Steiner points then fall inside the leaf instead of encroaching its
 /// segments round after round. A side is split for both leaves that share it.
@@ -541,7 +541,14 @@ pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Ve
         }
     }
     for ch in tree.chords(c) {
-        if tree.nodes[ch.a as usize].dist(tree.nodes[ch.b as usize]) > lt {
+        // a straight chord is not split: its split nodes would lie on it only to rounding,
+        // and the flat triangles between its pieces and the old chord can turn over when
+        // the leaf goes back to model units; big triangles beside it get their centroids
+        let straight = matches!(
+            tree.curves[tree.edge_curve[ch.edge as usize] as usize],
+            qdconvert_geom::Curve::Line(_)
+        );
+        if !straight && tree.nodes[ch.a as usize].dist(tree.nodes[ch.b as usize]) > lt {
             out.push(Split::Chord {
                 leaf: c,
                 edge: ch.edge,
