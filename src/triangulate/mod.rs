@@ -187,7 +187,7 @@ const PRESPLIT_PASSES: usize = 8;
 /// split on the tree between rounds, and the leaves are triangulated again. `None` for
 /// empty leaves. Leaves are independent within a round and splits are applied in leaf
 /// order, so the result does not depend on the number of threads. With an area bound, the
-/// sides and chords longer than `l_t` (eq. 2.2) are split first ([`refine::long_segments`]).
+/// sides and curved chords longer than `l_t` (eq. 2.2) are split first ([`refine::long_segments`]).
 pub(crate) fn triangulate_tree(
     tree: &mut Tree,
     opts: &RefineOptions,
