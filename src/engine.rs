@@ -241,11 +241,7 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     let mut mesh = assemble(model, &tree, prepared, &copts);
     let t_rep = Instant::now();
     let repair = if opts.refine.repair {
-        let area = crate::triangulate::refine::AreaBound {
-            max: opts.refine.max_area,
-            rel: opts.refine.rel_area,
-            root: tree.frame.side,
-        };
+        let area = crate::triangulate::refine::AreaBound::model(&opts.refine, tree.frame.side);
         crate::repair::repair(model, &tags, &mut mesh, opts.refine.min_angle, area)
     } else {
         crate::repair::RepairReport::default()

@@ -31,7 +31,7 @@ use crate::heal::{HealError, HealOptions, HealReport};
 use crate::model::Mcp;
 use crate::pipeline::ConvertError;
 use crate::repair::RepairReport;
-use qdconvert_geom::{Affine2, P2};
+use qdconvert_geom::P2;
 use qdconvert_importers::{Drawing, Entity, PointEntity};
 use serde::Serialize;
 
@@ -153,6 +153,12 @@ impl Frame {
         }
     }
 
+    /// An area in drawing units, in model units (the frame keeps the model's areas within
+    /// f64, so this does not overflow for a bound that fits the model).
+    pub fn area_to_model(self, a: f64) -> f64 {
+        ldexp(ldexp(a, self.exp), self.exp)
+    }
+
     /// A point in model units, in drawing units.
     pub fn point_to_drawing(self, p: P2) -> P2 {
         P2::new(self.to_drawing(p.x), self.to_drawing(p.y))
@@ -164,9 +170,6 @@ impl Frame {
             return std::borrow::Cow::Borrowed(d);
         }
         let s = ldexp(1.0, self.exp);
-        let m = Affine2 {
-            m: [s, 0.0, 0.0, 0.0, s, 0.0],
-        };
         std::borrow::Cow::Owned(Drawing {
             source: d.source.clone(),
             unit: d.unit,
@@ -174,7 +177,7 @@ impl Frame {
                 .curves
                 .iter()
                 .map(|e| Entity {
-                    curve: e.curve.transform(&m),
+                    curve: e.curve.scaled(s),
                     meta: e.meta.clone(),
                 })
                 .collect(),
@@ -182,7 +185,7 @@ impl Frame {
                 .points
                 .iter()
                 .map(|p| PointEntity {
-                    at: m.apply(p.at),
+                    at: P2::new(p.at.x * s, p.at.y * s),
                     meta: p.meta.clone(),
                 })
                 .collect(),
@@ -227,10 +230,7 @@ impl Frame {
         ] {
             *m = m.map(|x| self.mcp(x));
         }
-        o.refine.max_area = o
-            .refine
-            .max_area
-            .map(|a| ldexp(ldexp(a, self.exp), self.exp));
+        o.refine.max_area = o.refine.max_area.map(|a| self.area_to_model(a));
         o
     }
 

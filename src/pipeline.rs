@@ -441,9 +441,8 @@ pub fn mesh_and_write(
     let mut mesh = meshed.mesh;
     let mut surfaces = surface_stats(&mesh);
     if !frame.is_identity() {
-        for q in &mut mesh.nodes {
-            *q = q.map(|x| frame.to_drawing(x));
-        }
+        // Exact: a power of two (before the plane is set, which is in drawing units).
+        scale_mesh(&mut mesh, frame.to_drawing(1.0));
     }
     mesh.unit = match p.drawing.unit {
         LengthUnit::Millimetre => "mm".into(),

@@ -5,10 +5,12 @@
 //! merged into their neighbours on the same curve) and model vertices stay, and the result
 //! is the same for any thread count.
 
+mod common;
+
 use qdconvert::check::sanity_check;
 use qdconvert::model::ModelBuilder;
 use qdconvert::pipeline::{self, ConvertOptions};
-use qdconvert::{mesh_model, MeshOptions};
+use qdconvert::MeshOptions;
 use qdconvert_geom::P2;
 use std::path::Path;
 
@@ -90,13 +92,7 @@ fn merging_is_deterministic_across_thread_counts() {
         ..MeshOptions::default()
     };
     o.partition.default_face_mcp = Some(qdconvert::model::Mcp::Depth(7));
-    let run = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| mesh_model(&model, &o).unwrap().mesh)
-    };
+    let run = |threads: usize| common::mesh_with_threads(&model, &o, threads).mesh;
     let one = run(1);
     sanity_check(&model, &one).unwrap();
     for t in [2, 8] {

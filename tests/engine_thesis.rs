@@ -149,13 +149,7 @@ fn identical_for_any_thread_count() {
     let o = uniform(6);
     let meshes: Vec<_> = [1usize, 2, 8]
         .iter()
-        .map(|&n| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .unwrap();
-            pool.install(|| mesh_model(&m, &o).unwrap().mesh)
-        })
+        .map(|&n| common::mesh_with_threads(&m, &o, n).mesh)
         .collect();
     assert_eq!(meshes[0], meshes[1]);
     assert_eq!(meshes[0], meshes[2]);

@@ -247,13 +247,7 @@ fn default_mesh_of_the_disk_has_no_sliver() {
 fn default_mesh_is_identical_for_any_thread_count() {
     let m = plate();
     let o = opts(7, MergeOptions::default(), RefineOptions::default());
-    let run_with = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| mesh_model(&m, &o).unwrap())
-    };
+    let run_with = |threads: usize| common::mesh_with_threads(&m, &o, threads);
     let one = run_with(1);
     sanity_check(&m, &one.mesh).unwrap();
     assert!(

@@ -111,13 +111,7 @@ fn every_triangle_is_within_its_share_of_its_cell() {
 fn area_bounded_mesh_is_identical_for_any_thread_count() {
     let m = plate();
     let o = opts(3, Some(2e-4), None);
-    let run_with = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| mesh_model(&m, &o).unwrap())
-    };
+    let run_with = |threads: usize| common::mesh_with_threads(&m, &o, threads);
     let one = run_with(1);
     assert!(
         one.mesh.triangles.len() > 50_000,

@@ -405,6 +405,30 @@ impl Curve {
         out
     }
 
+    /// The curve scaled by `s > 0` about the origin: every point and length times `s`, the
+    /// angles and parameters untouched. For a power of two (the frame change of a drawing
+    /// whose coordinates lie outside the normal range) this is exact to the bit and undone
+    /// exactly by `1/s`, where [`Curve::transform`] would recompute an arc's start angle.
+    pub fn scaled(&self, s: f64) -> Curve {
+        let p = |q: P2| P2::new(q.x * s, q.y * s);
+        match self {
+            Curve::Line(l) => Curve::line(p(l.a), p(l.b)),
+            Curve::Polyline(v) => Curve::Polyline(v.iter().map(|&q| p(q)).collect()),
+            Curve::Nurbs(n) => Curve::Nurbs(n.map_points(p)),
+            Curve::Arc(a) => Curve::Arc(Arc {
+                center: p(a.center),
+                radius: a.radius * s,
+                ..*a
+            }),
+            Curve::Elliptic(e) => Curve::Elliptic(EllipticArc {
+                center: p(e.center),
+                u: p(e.u),
+                v: p(e.v),
+                ..*e
+            }),
+        }
+    }
+
     /// Image of the curve under an affine map, exact for every kind: an arc under a
     /// non-similarity becomes an elliptic arc, and a mirror reverses an arc's sweep.
     pub fn transform(&self, m: &Affine2) -> Curve {
@@ -863,6 +887,38 @@ mod tests {
         for i in 0..=8 {
             let t = i as f64 / 8.0;
             assert!(e.eval(t).dist(m2.apply(a.eval(t))) < 1e-12);
+        }
+    }
+
+    #[test]
+    fn scaling_by_a_power_of_two_round_trips_to_the_bit() {
+        let curves = [
+            Curve::line(P2::new(0.1, -0.3), P2::new(7.0, 1e-3)),
+            Curve::arc(P2::new(1.0, 2.0), 2.0, 5.9, -3.1),
+            Curve::Elliptic(EllipticArc {
+                center: P2::new(-1.0, 0.5),
+                u: P2::new(3.0, 0.1),
+                v: P2::new(-0.2, 1.0),
+                start: 6.1,
+                sweep: 2.0,
+            }),
+            Curve::Polyline(vec![
+                P2::new(0.0, 0.0),
+                P2::new(0.3, 0.7),
+                P2::new(1.1, 0.2),
+            ]),
+        ];
+        let s = 2f64.powi(-700);
+        for c in &curves {
+            let d = c.scaled(s);
+            // The same angles, so the same shape at the new scale: the transform through
+            // atan2 gives the start angle back only to rounding, or shifted by 2π.
+            assert_eq!(d.scaled(1.0 / s), *c);
+            for i in 0..=4 {
+                let t = c.range().0 + (c.range().1 - c.range().0) * i as f64 / 4.0;
+                let (p, q) = (c.eval(t), d.eval(t));
+                assert_eq!((q.x / s, q.y / s), (p.x, p.y));
+            }
         }
     }
 

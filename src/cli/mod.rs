@@ -198,7 +198,8 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
     if let Some(a) = m.min_angle {
         mesh.refine.min_angle = a;
         if a == 0.0 {
-            mesh.refine = qdconvert::triangulate::RefineOptions::off();
+            // no angle bound and no repair toward one (an area bound still refines)
+            mesh.refine.repair = false;
         }
         mesh.refine
             .validate()
@@ -209,10 +210,6 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
     }
     mesh.refine.max_area = m.max_area;
     mesh.refine.rel_area = m.rel_area;
-    if mesh.refine.active() && mesh.refine.max_rounds == 0 {
-        // an area bound with --min-angle 0: refinement by area alone
-        mesh.refine.max_rounds = qdconvert::triangulate::RefineOptions::default().max_rounds;
-    }
     mesh.refine
         .validate()
         .map_err(|e| usage(format!("--max-area/--rel-area: {e}")))?;

@@ -99,14 +99,24 @@ pub(crate) struct AreaBound {
 }
 
 impl AreaBound {
+    /// The bound of `opts` in model units, for a root cell of side `root` (where the mesh
+    /// is repaired).
+    pub fn model(opts: &RefineOptions, root: f64) -> AreaBound {
+        AreaBound {
+            max: opts.max_area,
+            rel: opts.rel_area,
+            root,
+        }
+    }
+
     /// The bound of `opts` in the unit frame of `tree`'s root cell (where leaves are
     /// triangulated).
     pub fn unit(opts: &RefineOptions, tree: &Tree) -> AreaBound {
         let s = tree.frame.side;
         AreaBound {
             max: opts.max_area.map(|a| a / s / s),
-            rel: opts.rel_area,
             root: 1.0,
+            ..AreaBound::model(opts, s)
         }
     }
 

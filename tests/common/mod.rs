@@ -54,6 +54,20 @@ pub fn signature(r: &Meshed) -> (usize, usize, Vec<i64>) {
     (r.mesh.nodes.len(), r.mesh.triangles.len(), q)
 }
 
+/// `model` meshed with `opts` on a pool of `threads` worker threads (for the tests that the
+/// output does not depend on the thread count).
+pub fn mesh_with_threads(
+    model: &qdconvert::model::Model,
+    opts: &qdconvert::MeshOptions,
+    threads: usize,
+) -> Meshed {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(|| qdconvert::mesh_model(model, opts).expect("the model meshes"))
+}
+
 /// A square plate of side `side` with an `n` × `n` grid of round holes, centres
 /// `0.4 + pitch × (i, j)`, radii `r + dr × ((7i + 3j) mod 5)`: many boundary leaves.
 pub fn holes_plate(side: f64, n: usize, pitch: f64, r: f64, dr: f64) -> qdconvert::model::Model {
