@@ -28,10 +28,12 @@
 //!    of about unit size, so the result does not depend on the model's scale) and
 //!    refined: the worst triangle below the bound gets its circumcentre, unless that
 //!    encroaches a constraint (lies in its diametral circle): a line element is then split
-//!    at its curve's parameter midpoint (so every new node on a curve lies on the exact
-//!    curve), while a triangle whose circumcentre encroaches a fixed outer side is left
-//!    (and the next try grows the patch beyond that side); angles between two constraints
-//!    are input angles and are left. The surface of every new triangle comes from the
+//!    at the point of its curve as far from both its ends (so every new node on a curve
+//!    lies on the exact curve, and halves the element whatever the parametrisation),
+//!    (a circumcentre behind a constraint, seen from its triangle, encroaches it too, as
+//!    in Triangle), while a triangle whose circumcentre encroaches a fixed outer side is
+//!    left (and the next try grows the patch beyond that side); angles between two
+//!    constraints are input angles and are left. The surface of every new triangle comes from the
 //!    constraints' sides, spread across the other edges; a contradiction refuses the
 //!    patch;
 //! 5. the new triangles replace the patch only when they tile it exactly (their outer
@@ -210,10 +212,12 @@ struct Curves<'a> {
 }
 
 impl Curves<'_> {
-    /// The point of the curve of `tag` at the parameter midpoint of the nodes `a` (at the
-    /// edge's start when it is a model vertex) and `b` (at its end when it is one); `None`
-    /// for a tag without a model edge (the air box) or when the curve's point is not a
-    /// sensible midpoint.
+    /// The point of the curve of `tag` between the nodes `a` (at the edge's start when it
+    /// is a model vertex) and `b` (at its end when it is one) that is as far from both:
+    /// found by bisection on the parameter, so it halves the line element whatever the
+    /// parametrisation (a polyline's segments of very different lengths, a NURBS), where
+    /// the parameter midpoint can fall a hair from one end. `None` for a tag without a
+    /// model edge (the air box) or when the curve's point is not a sensible midpoint.
     fn midpoint(&self, tag: u32, pa: P2, a_vertex: bool, pb: P2, b_vertex: bool) -> Option<P2> {
         let chord = pa.mid(pb);
         let &e = self.edge_of.get(&tag)?;
@@ -230,7 +234,29 @@ impl Curves<'_> {
         } else {
             curve.closest(pb).0.clamp(lo, hi)
         };
-        let m = curve.eval(0.5 * (ta + tb));
+        // |P(t) - a|² - |P(t) - b|²: negative at a's end, positive at b's
+        let side = |t: f64| {
+            let p = curve.eval(t);
+            let (u, v) = (p - pa, p - pb);
+            u.dot(u) - v.dot(v)
+        };
+        let m = if side(ta) <= 0.0 && side(tb) >= 0.0 {
+            let (mut lo, mut hi) = (ta, tb);
+            for _ in 0..64 {
+                let mid = 0.5 * (lo + hi);
+                if mid == lo || mid == hi {
+                    break;
+                }
+                if side(mid) < 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            curve.eval(0.5 * (lo + hi))
+        } else {
+            curve.eval(0.5 * (ta + tb))
+        };
         let len = pa.dist(pb);
         let ok = m.x.is_finite()
             && m.y.is_finite()
@@ -560,6 +586,13 @@ fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
     patch.len() > before
 }
 
+/// True when the segments `p q` and `u w` cross at a point inside both.
+fn crosses(p: P2, q: P2, u: P2, w: P2) -> bool {
+    use crate::predicates::orient;
+    let apart = |x: f64, y: f64| (x > 0.0 && y < 0.0) || (x < 0.0 && y > 0.0);
+    apart(orient(u, w, p), orient(u, w, q)) && apart(orient(p, q, u), orient(p, q, w))
+}
+
 /// Remeshes `patch`: the new triangles and their smallest angle, when they are better than
 /// the patch's (module doc).
 fn remesh(
@@ -802,6 +835,17 @@ fn remesh(
                     (cc - u).dot(cc - w) < 0.0
                 })
                 .collect();
+            let enc = if enc.is_empty() {
+                // a circumcentre behind a constraint, seen from the triangle, encroaches
+                // it too (a vertex of the triangle lies in its diametral circle): as in
+                // Triangle, the constraint is split, not the point inserted beyond it
+                let g = (ps[0] + ps[1] + ps[2]) * (1.0 / 3.0);
+                (0..segs.len())
+                    .filter(|&i| crosses(g, cc, pts[segs[i].a].q, pts[segs[i].b].q))
+                    .collect()
+            } else {
+                enc
+            };
             if enc.is_empty() {
                 let inside = match cdt.locate(Point2::new(cc.x, cc.y)) {
                     PositionInTriangulation::OnFace(f) => lab[f.index()],
@@ -1359,6 +1403,44 @@ mod tests {
             left,
             right,
         }
+    }
+
+    /// A polyline edge whose first segment is 199 times its second: the parameter midpoint
+    /// of a line element from the first segment's middle to the edge's end falls a hair
+    /// from the end (and was refused, leaving an encroached element unsplit and a 14°
+    /// triangle on a KiCad board); the split point is the curve's point as far from both.
+    #[test]
+    fn a_line_element_is_split_halfway_along_its_curve() {
+        let mut b = crate::model::ModelBuilder::new();
+        let (a, e, c) = (
+            b.vertex(P2::new(0.0, 0.0)),
+            b.vertex(P2::new(2.0, 0.0)),
+            b.vertex(P2::new(1.0, 1.0)),
+        );
+        let poly = vec![P2::new(0.0, 0.0), P2::new(1.99, 0.0), P2::new(2.0, 0.0)];
+        let e0 = b.edge(qdconvert_geom::Curve::Polyline(poly), a, e);
+        let (e1, e2) = (b.line(e, c), b.line(c, a));
+        let uses = [e0, e1, e2]
+            .map(|edge| crate::model::Use {
+                edge,
+                forward: true,
+            })
+            .to_vec();
+        b.face(crate::model::Loop { uses }, vec![]);
+        let m = b.build().unwrap();
+        let curves = Curves {
+            model: &m,
+            edge_of: HashMap::from([(7, 0)]),
+        };
+        let (pa, pb) = (P2::new(1.0, 0.0), P2::new(2.0, 0.0));
+        let mid = curves.midpoint(7, pa, false, pb, true).unwrap();
+        assert!((mid.x - 1.5).abs() < 1e-12 && mid.y == 0.0, "{mid:?}");
+        // and from the end back, along a reversed element
+        let mid = curves
+            .midpoint(7, P2::new(0.0, 0.0), true, pa, false)
+            .unwrap();
+        assert!((mid.x - 0.5).abs() < 1e-12 && mid.y == 0.0, "{mid:?}");
+        assert_eq!(curves.midpoint(8, pa, false, pb, true), None);
     }
 
     #[test]

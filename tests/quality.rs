@@ -60,10 +60,9 @@ fn q_min(r: &Meshed) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn angles(r: &Meshed) -> Vec<f64> {
-    let p = |v: u32| P2::new(r.mesh.nodes[v as usize][0], r.mesh.nodes[v as usize][1]);
-    r.mesh
-        .triangles
+fn angles(mesh: &qdconvert_exporters::Mesh) -> Vec<f64> {
+    let p = |v: u32| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]);
+    mesh.triangles
         .iter()
         .map(|t| min_angle(p(t[0]), p(t[1]), p(t[2])))
         .collect()
@@ -222,7 +221,7 @@ fn default_mesh_of_the_disk_has_no_sliver() {
         &m,
         &opts(9, MergeOptions::default(), RefineOptions::default()),
     );
-    let worst = angles(&r).into_iter().fold(f64::INFINITY, f64::min);
+    let worst = angles(&r.mesh).into_iter().fold(f64::INFINITY, f64::min);
     eprintln!(
         "depth 9: plain Q min {:.4}, default Q min {:.4}, minimum angle {worst:.2}°, {} vs {} triangles",
         q_min(&plain),
@@ -231,8 +230,8 @@ fn default_mesh_of_the_disk_has_no_sliver() {
         plain.mesh.triangles.len()
     );
     assert!(q_min(&plain) < 0.01);
-    let below20 =
-        angles(&r).iter().filter(|&&a| a < 20.0).count() as f64 / r.mesh.triangles.len() as f64;
+    let below20 = angles(&r.mesh).iter().filter(|&&a| a < 20.0).count() as f64
+        / r.mesh.triangles.len() as f64;
     assert!(below20 <= 0.01, "{below20} of the triangles below 20°");
     assert!(worst >= 9.0, "minimum angle {worst}");
     assert!(q_min(&r) > 0.3);
@@ -350,9 +349,9 @@ fn repair_lifts_the_holes_plate_to_the_bound() {
         &m,
         &opts(8, MergeOptions::default(), RefineOptions::default()),
     );
-    let worst = |r: &Meshed| angles(r).into_iter().fold(f64::INFINITY, f64::min);
+    let worst = |r: &Meshed| angles(&r.mesh).into_iter().fold(f64::INFINITY, f64::min);
     let share = |r: &Meshed| {
-        angles(r).iter().filter(|&&a| a < 20.0).count() as f64 / r.mesh.triangles.len() as f64
+        angles(&r.mesh).iter().filter(|&&a| a < 20.0).count() as f64 / r.mesh.triangles.len() as f64
     };
     eprintln!(
         "cells alone: {:.2}° min, {:.3} % below 20°; repaired: {:.2}° min, {:.3} % below 20°, {:?}",
@@ -368,7 +367,7 @@ fn repair_lifts_the_holes_plate_to_the_bound() {
     assert!(r.stats.repair.patches > 0);
     assert_eq!(
         r.stats.repair.below_after,
-        angles(&r).iter().filter(|&&a| a < 20.0).count()
+        angles(&r.mesh).iter().filter(|&&a| a < 20.0).count()
     );
     for (i, e) in r.mesh.node_entity.iter().enumerate() {
         let p = r.mesh.nodes[i];
@@ -384,4 +383,29 @@ fn repair_lifts_the_holes_plate_to_the_bound() {
     o2.second_order = true;
     let q = mesh_model(&m, &o2).unwrap();
     q.mesh.validate().unwrap();
+}
+
+/// Two corpus drawings the local repair used to leave short of the quality target (at most
+/// 1 % of the triangles below 20° and a minimum angle of at least min(15°, Triangle's), which
+/// is 25.0° and 22.2° here): a KiCad copper layer, where a line element beside a pad's arc
+/// could not be split (the parameter midpoint of its polyline fell a hair from its end: 14.0°
+/// left), and a BricsCAD drawing, where a circumcentre behind a constraint was neither
+/// inserted nor taken as encroaching it (9.9° left). Both meet it with the defaults now.
+#[test]
+fn corpus_drawings_the_repair_used_to_miss_meet_the_target() {
+    use qdconvert::pipeline::{self, ConvertOptions};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
+    for rel in [
+        "dxf/fabconvert_test2-F_Cu.dxf",
+        "dxf/ezdxf_insert_bricscad_level_1.dxf",
+    ] {
+        let path = root.join(rel);
+        assert!(path.is_file(), "corpus file {} is missing", path.display());
+        let c = pipeline::convert(&path, None, &ConvertOptions::default()).unwrap();
+        let a = angles(&c.mesh);
+        let below = a.iter().filter(|&&x| x < 20.0).count() as f64 / a.len() as f64;
+        let min = a.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(min >= 15.0, "{rel}: minimum angle {min:.2}°");
+        assert!(below <= 0.01, "{rel}: {:.2} % below 20°", below * 100.0);
+    }
 }
