@@ -27,15 +27,14 @@
 //! 4. the kept points and constraints are triangulated (constrained Delaunay, in a frame
 //!    of about unit size, so the result does not depend on the model's scale) and
 //!    refined: the worst triangle below the bound gets its circumcentre, unless that
-//!    encroaches a constraint (lies in its diametral circle): a line element is then split
-//!    at the point of its curve as far from both its ends (so every new node on a curve
-//!    lies on the exact curve, and halves the element whatever the parametrisation),
-//!    (a circumcentre behind a constraint, seen from its triangle, encroaches it too, as
-//!    in Triangle), while a triangle whose circumcentre encroaches a fixed outer side is
-//!    left (and the next try grows the patch beyond that side); angles between two
-//!    constraints are input angles and are left. The surface of every new triangle comes from the
-//!    constraints' sides, spread across the other edges; a contradiction refuses the
-//!    patch;
+//!    encroaches a constraint (lies in its diametral circle, or behind it as seen from the
+//!    triangle, as Triangle treats it): a line element is then split at the point of its
+//!    curve as far from both its ends (so every new node on a curve lies on the exact
+//!    curve and halves the element whatever the parametrisation), while a triangle whose
+//!    circumcentre encroaches a fixed outer side is left (and the next try grows the patch
+//!    beyond that side); angles between two constraints are input angles and are left.
+//!    The surface of every new triangle comes from the constraints' sides, spread across
+//!    the other edges; a contradiction refuses the patch;
 //! 5. the new triangles replace the patch only when they tile it exactly (their outer
 //!    sides are its outer constraints) and are better: a smallest angle larger than the
 //!    patch's and no more triangles below the bound. Each takes the cell depth of the old
@@ -586,13 +585,6 @@ fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
     patch.len() > before
 }
 
-/// True when the segments `p q` and `u w` cross at a point inside both.
-fn crosses(p: P2, q: P2, u: P2, w: P2) -> bool {
-    use crate::predicates::orient;
-    let apart = |x: f64, y: f64| (x > 0.0 && y < 0.0) || (x < 0.0 && y > 0.0);
-    apart(orient(u, w, p), orient(u, w, q)) && apart(orient(p, q, u), orient(p, q, w))
-}
-
 /// Remeshes `patch`: the new triangles and their smallest angle, when they are better than
 /// the patch's (module doc).
 fn remesh(
@@ -837,11 +829,14 @@ fn remesh(
                 .collect();
             let enc = if enc.is_empty() {
                 // a circumcentre behind a constraint, seen from the triangle, encroaches
-                // it too (a vertex of the triangle lies in its diametral circle): as in
-                // Triangle, the constraint is split, not the point inserted beyond it
+                // it too: as in Triangle, the constraint is split, not the point inserted
+                // beyond it (or skipped when it lies outside the patch)
                 let g = (ps[0] + ps[1] + ps[2]) * (1.0 / 3.0);
                 (0..segs.len())
-                    .filter(|&i| crosses(g, cc, pts[segs[i].a].q, pts[segs[i].b].q))
+                    .filter(|&i| {
+                        let (u, w) = (pts[segs[i].a].q, pts[segs[i].b].q);
+                        crate::predicates::segments_conflict(g, cc, u, w)
+                    })
                     .collect()
             } else {
                 enc

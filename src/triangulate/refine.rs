@@ -115,8 +115,8 @@ impl AreaBound {
         let s = tree.frame.side;
         AreaBound {
             max: opts.max_area.map(|a| a / s / s),
+            rel: opts.rel_area,
             root: 1.0,
-            ..AreaBound::model(opts, s)
         }
     }
 
