@@ -44,7 +44,7 @@ mod lines;
 mod number;
 mod predict;
 mod tags;
-mod zorder;
+pub(crate) mod zorder;
 
 use block::*;
 use emit::*;

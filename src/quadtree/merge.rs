@@ -331,8 +331,12 @@ impl Tree {
             // warp merges must not lower the quality of the cells they touch; the thesis's
             // snap merges are made whenever they keep the cells valid (its bound, eq. 2.4,
             // is a property of the result)
-            let okv = cells.iter().all(|&c| self.cell_valid(c, Check::of(mode)))
-                && (mode == MergeMode::Snap || self.improves(&cells, before, qc));
+            let okv = self.accepts(
+                &cells,
+                Check::of(mode),
+                (mode == MergeMode::Warp).then_some(before),
+                qc,
+            );
             if okv && mode == MergeMode::Snap {
                 qc.forget(&cells);
             }
@@ -476,8 +480,7 @@ impl Tree {
             let k = line.partition_point(|e| e.0 < along);
             line.insert(k, (along, n));
             *self.slot_nodes.entry(n).or_insert(0) += 1;
-            let okv = leaves.iter().all(|&l| self.cell_valid(l, Check::WARP))
-                && self.improves(&leaves, before, qc);
+            let okv = self.accepts(&leaves, Check::WARP, Some(before), qc);
             if okv {
                 self.merge_report.onto_sides += 1;
                 for l in leaves {
@@ -639,11 +642,7 @@ impl Tree {
                     None => labelled = false,
                 }
             }
-            let okv = labelled
-                && leaves
-                    .iter()
-                    .all(|&l| self.cell_valid(l, Check::MOVED_CHORDS))
-                && self.improves(&leaves, before, qc);
+            let okv = labelled && self.accepts(&leaves, Check::MOVED_CHORDS, Some(before), qc);
             if okv {
                 self.merge_report.collapsed += 1;
                 count[e as usize] -= 1;
@@ -922,12 +921,37 @@ impl Tree {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// True when the smallest quality over `cells` now is at least `before` (less a
-    /// thousandth of it: a merge that moves a node by a hair beside a sliver another merge
-    /// removes does not count as lowering it); the new values go into the cache when it is
-    /// (the change is then kept), and stay out when it is not (the change is then undone).
-    fn improves(&self, cells: &[u32], before: f64, qc: &mut QualityCache) -> bool {
-        let now: Vec<f64> = cells.iter().map(|&c| self.leaf_quality(c)).collect();
+    /// True when every leaf of `cells` is valid now (`check`) and, with `before`, their
+    /// smallest quality now is at least `before` (less a thousandth of it: a merge that
+    /// moves a node by a hair beside a sliver another merge removes does not count as
+    /// lowering it); the new qualities go into the cache when the change is accepted (it
+    /// is then kept), and stay out when it is not (it is then undone). Each leaf is read
+    /// from the tree once for both tests.
+    fn accepts(
+        &self,
+        cells: &[u32],
+        check: Check,
+        before: Option<f64>,
+        qc: &mut QualityCache,
+    ) -> bool {
+        let mut now = Vec::with_capacity(cells.len());
+        let mut perim = Vec::new();
+        for &c in cells {
+            perim.clear();
+            self.perimeter(c, &mut perim);
+            let chords = self.chords(c);
+            let interior = self.interior_nodes(c);
+            if self.check_parts(&perim, &chords, &interior, check).is_err() {
+                return false;
+            }
+            if before.is_some() {
+                let q = crate::triangulate::parts_min_quality(self, c, &perim, &chords, &interior);
+                now.push(q.unwrap_or(-1.0));
+            }
+        }
+        let Some(before) = before else {
+            return true;
+        };
         let ok = now.iter().copied().fold(f64::INFINITY, f64::min) >= before * (1.0 - 1e-3);
         if ok {
             for (&c, q) in cells.iter().zip(now) {
@@ -952,18 +976,28 @@ impl Tree {
     fn check_cell(&self, c: u32, check: Check) -> Result<(), &'static str> {
         let mut perim = Vec::new();
         self.perimeter(c, &mut perim);
+        self.check_parts(&perim, &self.chords(c), &self.interior_nodes(c), check)
+    }
+
+    /// [`Tree::check_cell`] of a leaf from its perimeter, chords and interior nodes as
+    /// read from the tree.
+    fn check_parts(
+        &self,
+        perim: &[(Key, P2)],
+        chords: &[Piece],
+        interior: &[u32],
+        check: Check,
+    ) -> Result<(), &'static str> {
         let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
         if !is_simple_ccw(&poly) {
             return Err("perimeter not simple");
         }
-        let interior = self.interior_nodes(c);
         if interior
             .iter()
             .any(|&n| !point_in_polygon(self.nodes[n as usize], &poly))
         {
             return Err("interior node outside");
         }
-        let chords = self.chords(c);
         let m = poly.len();
         let index = |n: u32| perim.iter().position(|e| e.0 == special_key(n));
         for (ci, ch) in chords.iter().enumerate() {

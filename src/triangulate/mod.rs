@@ -82,6 +82,9 @@ impl CellMesh {
     /// Renames the local nodes to those of the leaf at position `pos` (the leaf order
     /// changed between rounds of the refinement).
     fn rekey(&mut self, pos: u32) {
+        if self.extra.is_empty() {
+            return;
+        }
         for t in &mut self.tris {
             for k in t.iter_mut() {
                 if let KeyKind::Local(_, i) = key_kind(*k) {
@@ -224,23 +227,24 @@ pub(crate) fn triangulate_tree(
         }
     }
     type Outcome = (CellMesh, Vec<refine::Split>, refine::LeafRefinement);
-    // results of the last round in its leaf order, and the leaves no split touched (by
-    // cell, their position then): those are not triangulated again but moved over
-    let mut prev: Vec<Option<Outcome>> = Vec::new();
-    let mut kept_from: crate::quadtree::FastMap<u32, usize> = crate::quadtree::FastMap::default();
+    // the latest outcome of every leaf, by cell, with the leaf position its local nodes are
+    // named after; a round triangulates only the leaves the last splits changed or made,
+    // so its cost follows the splits, not the tree
+    let mut by_cell: Vec<Option<(u32, Outcome)>> = Vec::new();
+    // the leaves whose outcome asks for splits (a split refused stays asked for)
+    let mut asking: Vec<u32> = Vec::new();
+    let mut todo: Vec<(u32, u32)> = tree
+        .leaf_order
+        .iter()
+        .enumerate()
+        .map(|(p, &c)| (p as u32, c))
+        .collect();
     let mut round = 0u32;
     // the tree and triangulation before any split, kept to fall back to
     let mut first: Option<Unrefined> = None;
     let mut plain: Vec<Option<CellMesh>> = Vec::new();
     loop {
         let t: &Tree = tree;
-        let todo: Vec<(u32, u32)> = t
-            .leaf_order
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| !kept_from.contains_key(c))
-            .map(|(p, &c)| (p as u32, c))
-            .collect();
         let keep_base = round == 0;
         type Fresh = Option<(Option<CellMesh>, Outcome)>;
         let fresh: Vec<Fresh> = todo
@@ -254,52 +258,70 @@ pub(crate) fn triangulate_tree(
                 refine::refine_leaf(t, p, c, base, opts, kept).map(|r| Some((copy, r)))
             })
             .collect::<Result<_, _>>()?;
-        let mut fresh = fresh.into_iter();
-        let results: Vec<Option<Outcome>> = t
-            .leaf_order
-            .iter()
-            .enumerate()
-            .map(|(p, c)| match kept_from.get(c) {
-                Some(&i) => prev[i].take().map(|mut r| {
-                    if i != p {
-                        r.0.rekey(p as u32);
-                    }
-                    r
-                }),
-                None => {
-                    let f = fresh.next().expect("one result per leaf to do");
-                    f.map(|(copy, r)| {
-                        if keep_base {
-                            plain.push(copy);
-                        }
-                        r
-                    })
+        by_cell.resize_with(t.cells.len(), || None);
+        for (&(p, c), f) in todo.iter().zip(fresh) {
+            let outcome = f.map(|(copy, r)| {
+                if keep_base {
+                    plain.push(copy);
                 }
-            })
-            .collect();
+                r
+            });
+            if outcome.as_ref().is_some_and(|r| !r.1.is_empty()) {
+                asking.push(c);
+            }
+            by_cell[c as usize] = outcome.map(|r| (p, r));
+        }
         if keep_base {
-            // the leaf order of round 0 has no cached leaf: `plain` lists the non-empty
-            // ones; put the empty ones back in their places
+            // `plain` lists the non-empty leaves of round 0 in leaf order; put the empty
+            // ones back in their places
             let mut it = std::mem::take(&mut plain).into_iter();
             plain = t
                 .leaf_order
                 .iter()
                 .map(|&c| {
-                    if t.cells[c as usize].empty {
-                        None
-                    } else {
-                        it.next().flatten()
-                    }
+                    by_cell[c as usize]
+                        .as_ref()
+                        .and_then(|_| it.next().flatten())
                 })
                 .collect();
         }
-        let splits: Vec<refine::Split> = results
+        // the splits in leaf order (the Z order of the leaves' lower-left corners)
+        asking.retain(|&c| {
+            t.cells[c as usize].is_leaf()
+                && by_cell[c as usize]
+                    .as_ref()
+                    .is_some_and(|r| !r.1 .1.is_empty())
+        });
+        asking.sort_unstable_by_key(|&c| (zorder(t, c), c));
+        asking.dedup();
+        let splits: Vec<refine::Split> = asking
             .iter()
-            .flatten()
-            .flat_map(|r| r.1.iter().copied())
+            .flat_map(|&c| {
+                let r = by_cell[c as usize]
+                    .as_ref()
+                    .expect("an asking leaf has an outcome");
+                r.1 .1.iter().copied()
+            })
             .collect();
         if splits.is_empty() || round >= opts.max_rounds {
             report.rounds = round;
+            if round > 0 {
+                tree.leaf_order = tree.leaves();
+            }
+            let t: &Tree = tree;
+            let results: Vec<Option<Outcome>> = t
+                .leaf_order
+                .iter()
+                .enumerate()
+                .map(|(p, &c)| {
+                    by_cell[c as usize].take().map(|(keyed, mut r)| {
+                        if keyed != p as u32 {
+                            r.0.rekey(p as u32);
+                        }
+                        r
+                    })
+                })
+                .collect();
             let score = angle_score(
                 t,
                 results.iter().flatten().map(|r| &r.0),
@@ -356,6 +378,7 @@ pub(crate) fn triangulate_tree(
             let budget = 64 + plain.iter().flatten().map(|m| m.tris.len()).sum::<usize>();
             first = Some((t.clone(), plain, score, budget));
         }
+        let cells_before = tree.cells.len();
         let (sides, chords, dirty) = tree.apply_splits(&splits);
         report.side_splits += sides;
         report.chord_splits += chords;
@@ -369,17 +392,17 @@ pub(crate) fn triangulate_tree(
             first.as_ref().map_or(usize::MAX, |f| f.3)
         };
         let over_budget = report.side_splits + report.chord_splits > budget;
-        kept_from = tree
-            .leaf_order
-            .iter()
-            .enumerate()
-            .map(|(p, &c)| (c, p))
+        // next round: the leaves the splits changed and the ones materialised for them
+        // (named after their cell until the final leaf order is known)
+        let t: &Tree = tree;
+        todo = dirty
+            .into_iter()
+            .chain(cells_before as u32..t.cells.len() as u32)
+            .filter(|&c| t.cells[c as usize].is_leaf())
+            .map(|c| (c, c))
             .collect();
-        for c in dirty {
-            kept_from.remove(&c);
-        }
-        prev = results;
-        tree.leaf_order = tree.leaves();
+        todo.sort_unstable_by_key(|&(_, c)| c);
+        todo.dedup();
         round += 1;
         if sides + chords == 0 || over_budget {
             // nothing could be split: the next round would be this one again
@@ -388,10 +411,34 @@ pub(crate) fn triangulate_tree(
     }
 }
 
+/// The place of leaf `c` in the leaf order: the Z-order index of its lower-left corner on
+/// the finest lattice ([`Tree::leaves`] lists leaves in this order).
+fn zorder(tree: &Tree, c: u32) -> u64 {
+    let cell = &tree.cells[c as usize];
+    let sh = tree.opts.max_depth - cell.depth;
+    crate::classify::zorder::morton(cell.ix << sh, cell.iy << sh)
+}
+
 /// The smallest quality Q (thesis eq. 3.1) of the triangles leaf `c` would get now, or
 /// `None` when it cannot be triangulated; used to accept or refuse a merge on the partition.
 pub(crate) fn leaf_min_quality(tree: &Tree, c: u32) -> Option<f64> {
-    let m = triangulate_leaf(tree, 0, c).ok()?;
+    let mut perim: Vec<(Key, P2)> = Vec::with_capacity(12);
+    tree.perimeter(c, &mut perim);
+    let chords = tree.chords(c);
+    let interior = tree.interior_nodes(c);
+    parts_min_quality(tree, c, &perim, &chords, &interior)
+}
+
+/// [`leaf_min_quality`] of leaf `c` from its perimeter, chords and interior nodes as read
+/// from the tree.
+pub(crate) fn parts_min_quality(
+    tree: &Tree,
+    c: u32,
+    perim: &[(Key, P2)],
+    chords: &[Piece],
+    interior: &[u32],
+) -> Option<f64> {
+    let m = triangulate_parts(tree, 0, c, perim, chords, interior).ok()?;
     let mut q = f64::INFINITY;
     for t in &m.tris {
         let [a, b, cc] = t.map(|k| key_pos_in(tree, &m, k));
@@ -411,18 +458,31 @@ pub(crate) fn triangulate_leaf(
     tree.perimeter(c, &mut perim);
     let chords = tree.chords(c);
     let interior = tree.interior_nodes(c);
+    triangulate_parts(tree, pos, c, &perim, &chords, &interior)
+}
+
+/// [`triangulate_leaf`] from the leaf's perimeter, chords and interior nodes as read from
+/// the tree.
+fn triangulate_parts(
+    tree: &Tree,
+    pos: u32,
+    c: u32,
+    perim: &[(Key, P2)],
+    chords: &[Piece],
+    interior: &[u32],
+) -> Result<CellMesh, TriangulateError> {
     let label = tree.cells[c as usize].label;
     if chords.is_empty() && interior.is_empty() {
-        if let Some(m) = template_leaf(tree, pos, c, &perim, label) {
+        if let Some(m) = template_leaf(tree, pos, c, perim, label) {
             return Ok(m);
         }
     }
     if interior.is_empty() {
-        if let Some(m) = convex_regions(tree, c, &perim, &chords, label)? {
+        if let Some(m) = convex_regions(tree, c, perim, chords, label)? {
             return Ok(m);
         }
     }
-    cdt_leaf(tree, pos, c, &perim, &interior, &chords, label, &[])
+    cdt_leaf(tree, pos, c, perim, interior, chords, label, &[])
 }
 
 /// The 8-slot template ring of a leaf (see [`template`]) when its perimeter holds its four
