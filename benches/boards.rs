@@ -13,7 +13,7 @@
 #[path = "../tests/common/board.rs"]
 mod board;
 
-use qdconvert::pipeline::{mesh_and_write, peak_memory, prepare, ConvertOptions};
+use qdconvert::pipeline::{mesh_and_write, peak_memory, prepare, ConvertOptions, Sizing};
 use qdconvert_importers::{read, ImportOptions};
 use std::time::Instant;
 
@@ -59,7 +59,11 @@ fn main() {
             std::fs::write(k.join(format!("board{n}.dxf")), b.dxf()).expect("write DXF");
         }
         let base = peak_memory();
-        let opts = ConvertOptions::default();
+        // the sizes the command line chooses when none is given
+        let opts = ConvertOptions {
+            sizing: Sizing::Auto,
+            ..ConvertOptions::default()
+        };
         let t0 = Instant::now();
         let d = read(&path, &ImportOptions::default()).expect("import");
         let t1 = Instant::now();

@@ -500,8 +500,9 @@ pub(crate) fn repair(
             report.dropped_curve_nodes += r.dropped;
         }
         if !reps.is_empty() {
-            apply(mesh, reps, &mut dropped);
-            bad = scan(mesh);
+            let rewritten = apply(mesh, reps, &mut dropped);
+            bad = rescan(mesh, &bad, &rewritten, cos_theta);
+            debug_assert_eq!(bad, scan(mesh), "the rescan after a repair round");
         }
     }
     report.below_after = bad.len();
@@ -1184,7 +1185,8 @@ fn split_in(
 /// slots of its old ones (extra ones appended, slots left over filled from the end), changed
 /// line elements in the place of the old ones. The nodes a patch no longer uses are added
 /// to `dropped` and removed at the end of the repair ([`remove_nodes`]).
-fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) {
+fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) -> Rewritten {
+    let mut rewritten = Rewritten::default();
     let mut holes: Vec<usize> = Vec::new();
     let mut changed: HashMap<usize, Vec<u32>> = HashMap::new();
     for rep in &reps {
@@ -1220,6 +1222,9 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) {
             }
             let [a, b, c] = t.map(|v| pos(mesh, v));
             let q = quality(a, b, c);
+            rewritten
+                .written
+                .push(slots.get(k).map_or(mesh.triangles.len(), |&i| i as usize));
             match slots.get(k) {
                 Some(&i) => {
                     let i = i as usize;
@@ -1238,6 +1243,7 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) {
                 }
             }
         }
+        rewritten.removed.extend(slots.iter().map(|&i| i as usize));
         holes.extend(slots.iter().skip(rep.tris.len()).map(|&i| i as usize));
         for (l, chain) in &rep.lines {
             changed.insert(*l, chain.iter().map(|&k| g[k]).collect());
@@ -1245,7 +1251,7 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) {
     }
     // slots left over: filled with the last triangles
     let (moves, n) = fill_holes(mesh.triangles.len(), holes);
-    for (from, to) in moves {
+    for &(from, to) in &moves {
         mesh.triangles[to] = mesh.triangles[from];
         mesh.triangle_surface[to] = mesh.triangle_surface[from];
         mesh.triangle_depth[to] = mesh.triangle_depth[from];
@@ -1278,6 +1284,45 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) {
         mesh.lines = lines;
         mesh.line_curve = curve;
     }
+    rewritten.moves = moves;
+    rewritten
+}
+
+/// Where [`apply`] changed the triangle array.
+#[derive(Default)]
+struct Rewritten {
+    /// Slots of the removed triangles (each now holds a new triangle, a moved one, or is
+    /// past the end).
+    removed: Vec<usize>,
+    /// Slots the new triangles were written to, before the moves.
+    written: Vec<usize>,
+    /// The moves (from, to) of the last triangles into the slots left open.
+    moves: Vec<(usize, usize)>,
+}
+
+/// The triangles below the bound after [`apply`], from those before it (`old`, in
+/// triangle order): the ones it kept, at their new places, and the new ones it made below
+/// the bound, in triangle order. The same list as a scan of the whole mesh, since no
+/// existing node moves, at the cost of what was rewritten.
+fn rescan(mesh: &Mesh, old: &[(f64, u32)], rw: &Rewritten, cos_theta: f64) -> Vec<(f64, u32)> {
+    let removed: HashSet<usize> = rw.removed.iter().copied().collect();
+    let moved: HashMap<usize, usize> = rw.moves.iter().copied().collect();
+    let at = |i: usize| moved.get(&i).copied().unwrap_or(i);
+    let mut out: Vec<(f64, u32)> = old
+        .iter()
+        .filter(|e| !removed.contains(&(e.1 as usize)))
+        .map(|&(ang, i)| (ang, at(i as usize) as u32))
+        .collect();
+    for &w in &rw.written {
+        let j = at(w);
+        let t = mesh.triangles[j];
+        if below(mesh, t, cos_theta) {
+            let [a, b, c] = t.map(|v| pos(mesh, v));
+            out.push((min_angle(a, b, c), j as u32));
+        }
+    }
+    out.sort_unstable_by_key(|e| e.1);
+    out
 }
 
 /// How to close the open slots `holes` of an array of `len` elements: the moves (from,

@@ -64,28 +64,40 @@ pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
 
 /// The cheap checks every run makes (module documentation): each triangle has positive
 /// area (counter-clockwise) in the output coordinates, and each line element is a side of a
-/// triangle. Linear in the triangles, with a table of the line elements only.
+/// triangle. Linear in the triangles (the areas in parallel; the first failing triangle is
+/// named, whatever the threads), with a table of the line elements only: a triangle side
+/// is looked up only when both its ends are ends of line elements.
 pub fn quick_check(mesh: &Mesh) -> Result<(), String> {
+    use rayon::prelude::*;
     let node = |v: u32| mesh.nodes[v as usize];
-    for (i, t) in mesh.triangles.iter().enumerate() {
+    let flat = mesh.triangles.par_iter().enumerate().find_first(|(_, t)| {
         let [a, b, c] = t.map(node);
         let a2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-        if !(a2 > 0.0) {
-            return Err(format!(
-                "triangle {i} {t:?} at {a:?}, {b:?}, {c:?} has no positive area (2A = {a2:e})"
-            ));
-        }
+        !(a2 > 0.0)
+    });
+    if let Some((i, t)) = flat {
+        let [a, b, c] = t.map(node);
+        let a2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+        return Err(format!(
+            "triangle {i} {t:?} at {a:?}, {b:?}, {c:?} has no positive area (2A = {a2:e})"
+        ));
     }
-    let key = |a: u32, b: u32| (a.min(b), a.max(b));
-    let mut found: HashMap<(u32, u32), bool> = mesh
-        .lines
-        .iter()
-        .map(|l| (key(l[0], l[1]), false))
-        .collect();
-    if !found.is_empty() {
-        for t in &mesh.triangles {
-            for k in 0..3 {
-                if let Some(f) = found.get_mut(&key(t[k], t[(k + 1) % 3])) {
+    if mesh.lines.is_empty() {
+        return Ok(());
+    }
+    let key = |a: u32, b: u32| ((a.min(b) as u64) << 32) | a.max(b) as u64;
+    let mut on_line = vec![false; mesh.nodes.len()];
+    let mut found: crate::quadtree::FastMap<u64, bool> = crate::quadtree::FastMap::default();
+    for l in &mesh.lines {
+        on_line[l[0] as usize] = true;
+        on_line[l[1] as usize] = true;
+        found.insert(key(l[0], l[1]), false);
+    }
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            if on_line[a as usize] && on_line[b as usize] {
+                if let Some(f) = found.get_mut(&key(a, b)) {
                     *f = true;
                 }
             }
