@@ -285,6 +285,9 @@ impl Tree {
         mode: MergeMode,
         qc: &mut QualityCache,
     ) -> Vec<Candidate> {
+        if mode == MergeMode::Warp {
+            self.measure_ahead(&cands, qc);
+        }
         let mut refused = Vec::new();
         for cd in cands {
             let key = corner_key(cd.i, cd.j);
@@ -356,6 +359,28 @@ impl Tree {
             }
         }
         refused
+    }
+
+    /// Puts into the cache, measured in parallel, the qualities of the ordinary leaves
+    /// around the candidates' lattice nodes that it does not hold. The values are those the
+    /// merges would measure when they first need them: a leaf changes only by an accepted
+    /// merge around it, which puts its new value into the cache, and the uniform blocks
+    /// that merges expand (left out here) do not change the leaves beside them.
+    fn measure_ahead(&self, cands: &[Candidate], qc: &mut QualityCache) {
+        use rayon::prelude::*;
+        let mut cells: Vec<u32> = cands
+            .iter()
+            .flat_map(|cd| self.around(cd.i, cd.j))
+            .flatten()
+            .filter(|&c| {
+                let cell = &self.cells[c as usize];
+                cell.target == cell.depth && !qc.0.contains_key(&c)
+            })
+            .collect();
+        cells.sort_unstable();
+        cells.dedup();
+        let qs: Vec<f64> = cells.par_iter().map(|&c| self.leaf_quality(c)).collect();
+        qc.0.extend(cells.into_iter().zip(qs));
     }
 
     /// Expands uniform blocks until the leaf holding `p` is an ordinary leaf.
@@ -797,18 +822,36 @@ impl Tree {
         found
     }
 
-    /// Every (lattice node, special node) pair within the merge distance.
+    /// Every (lattice node, special node) pair within the merge distance, by special node
+    /// (found in parallel; the order does not depend on the threads).
     fn merge_candidates(&self, mode: MergeMode) -> Vec<Candidate> {
+        use rayon::prelude::*;
+        const CHUNK: usize = 4096;
+        let chunks: Vec<Vec<Candidate>> = (0..self.nodes.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|k| {
+                let mut out = Vec::new();
+                let end = ((k + 1) * CHUNK).min(self.nodes.len());
+                for n in k * CHUNK..end {
+                    self.candidates_of(n, mode, &mut out);
+                }
+                out
+            })
+            .collect();
+        chunks.concat()
+    }
+
+    /// The merge candidates of special node `n` (see [`Tree::merge_candidates`]).
+    fn candidates_of(&self, n: usize, mode: MergeMode, out: &mut Vec<Candidate>) {
         let md = self.opts.max_depth;
         let scale = (1u64 << md) as f64;
         let lattice = |v: f64| (v * scale) as u32;
-        let mut out = Vec::new();
         let mut perim = Vec::new();
         let mut across = Vec::new();
-        for n in 0..self.nodes.len() {
+        {
             let mt = self.node_mt(n);
             if !(mt > 0.0) {
-                continue;
+                return;
             }
             let p = self.nodes[n];
             let l = self.find_leaf(p);
@@ -818,7 +861,7 @@ impl Tree {
             // (lattice i, j, distance, shared tree element's side)
             let mut near: Vec<(u32, u32, f64, f64)> = Vec::new();
             match (on_x, on_y) {
-                (true, true) => continue, // a cell corner already
+                (true, true) => return, // a cell corner already
                 (false, false) => {
                     let s = bb.size().x;
                     perim.clear();
@@ -903,7 +946,6 @@ impl Tree {
                 }
             }
         }
-        out
     }
 
     /// The smallest quality of the triangles the given leaves would get now (`-1` when one
