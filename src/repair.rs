@@ -384,13 +384,18 @@ pub(crate) fn repair(
         edge_of: tags.edge_of_tag(),
     };
     // every triangle below the bound with its smallest angle, in triangle order (in
-    // parallel; the order does not depend on the threads)
+    // parallel; the order does not depend on the threads); a triangle whose quality is
+    // above the most a triangle with an angle below the bound can have is not looked at
+    let q_cut = quality_ceiling(theta) * (1.0 + 1e-9);
     let scan = |mesh: &Mesh| -> Vec<(f64, u32)> {
         use rayon::prelude::*;
+        let known = mesh.triangle_quality.len() == mesh.triangles.len();
         mesh.triangles
             .par_iter()
             .enumerate()
-            .filter(|(_, &t)| below(mesh, t, cos_theta))
+            .filter(|&(i, &t)| {
+                !(known && mesh.triangle_quality[i] > q_cut) && below(mesh, t, cos_theta)
+            })
             .map(|(i, &t)| {
                 let [a, b, c] = t.map(|v| pos(mesh, v));
                 (min_angle(a, b, c), i as u32)
@@ -518,6 +523,16 @@ pub(crate) fn repair(
         .collect();
     remove_nodes(mesh, dropped);
     report
+}
+
+/// The largest quality Q (thesis eq. 3.1) of a triangle whose smallest angle is `theta`
+/// degrees (at most 60): the isosceles one with that apex, `√3 sin θ / (2 − cos θ)`. With
+/// angles α ≤ β ≤ γ, `Q = 2√3 sin α sin β sin γ / (sin²α + sin²β + sin²γ)`, which for a
+/// fixed α is largest at β = γ; and that is increasing in α, so a triangle above this
+/// quality has every angle above `theta`.
+fn quality_ceiling(theta: f64) -> f64 {
+    let t = theta.min(60.0).to_radians();
+    3f64.sqrt() * t.sin() / (2.0 - t.cos())
 }
 
 /// A triangle's nodes, sorted.
@@ -1505,6 +1520,46 @@ mod tests {
                 assert_eq!(below_at(s, cos20), a < 20.0, "{s:?}: {a}°");
             }
         }
+    }
+
+    #[test]
+    fn a_triangle_above_the_quality_ceiling_has_no_angle_below_the_bound() {
+        let mut x = 777u64;
+        let mut r = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % 100_000) as f64 / 10_000.0
+        };
+        for theta in [10.0, 20.0, 28.0, 34.0] {
+            let cut = quality_ceiling(theta);
+            let mut above = 0;
+            for _ in 0..100_000 {
+                let (a, b, c) = (P2::new(r(), r()), P2::new(r(), r()), P2::new(r(), r()));
+                let (a, c) = if (b - a).cross(c - a) < 0.0 {
+                    (c, a)
+                } else {
+                    (a, c)
+                };
+                if quality(a, b, c) > cut * (1.0 + 1e-9) {
+                    above += 1;
+                    assert!(min_angle(a, b, c) >= theta, "{a:?} {b:?} {c:?} at {theta}°");
+                }
+            }
+            assert!(
+                above > 1000,
+                "the test must see triangles above the ceiling"
+            );
+        }
+        // the isosceles triangle with that apex is at the ceiling
+        let t = 20f64.to_radians();
+        let (a, b, c) = (
+            P2::new(0.0, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(t.cos(), t.sin()),
+        );
+        assert!((quality(a, b, c) - quality_ceiling(20.0)).abs() < 1e-12);
+        assert!((quality_ceiling(60.0) - 1.0).abs() < 1e-12);
     }
 
     #[test]
