@@ -1498,15 +1498,20 @@ mod tests {
         assert_eq!(curves.midpoint(8, pa, false, pb, true), None);
     }
 
-    #[test]
-    fn the_cheap_angle_test_agrees_with_the_angle() {
-        let mut x = 12345u64;
-        let mut r = || {
+    /// Coordinates in `[0, 10)` on a grid of `1 / steps`, from a xorshift generator.
+    fn coordinates(seed: u64, steps: u64) -> impl FnMut() -> f64 {
+        let mut x = seed;
+        move || {
             x ^= x << 13;
             x ^= x >> 7;
             x ^= x << 17;
-            (x % 10_000) as f64 / 1000.0
-        };
+            (x % (10 * steps)) as f64 / steps as f64
+        }
+    }
+
+    #[test]
+    fn the_cheap_angle_test_agrees_with_the_angle() {
+        let mut r = coordinates(12345, 1000);
         let cos20 = 20f64.to_radians().cos();
         for _ in 0..10_000 {
             let t = [P2::new(r(), r()), P2::new(r(), r()), P2::new(r(), r())];
@@ -1524,13 +1529,7 @@ mod tests {
 
     #[test]
     fn a_triangle_above_the_quality_ceiling_has_no_angle_below_the_bound() {
-        let mut x = 777u64;
-        let mut r = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x % 100_000) as f64 / 10_000.0
-        };
+        let mut r = coordinates(777, 10_000);
         for theta in [10.0, 20.0, 28.0, 34.0] {
             let cut = quality_ceiling(theta);
             let mut above = 0;
