@@ -936,6 +936,16 @@ impl Model {
     pub fn edge_curve(&self, e: EdgeId) -> &Curve {
         &self.curves[self.edges[e.0 as usize].curve.0 as usize]
     }
+    /// Area of a face: its outer loop's less its holes', exact for lines, polylines, arcs
+    /// and elliptic arcs and by Gauss–Legendre quadrature on splines.
+    pub fn face_area(&self, f: FaceId) -> f64 {
+        let face = &self.faces[f.0 as usize];
+        // holes are clockwise: their signed areas are negative
+        std::iter::once(&face.outer)
+            .chain(&face.holes)
+            .map(|lp| loop_area(&self.curves, &self.edges, lp))
+            .sum()
+    }
     /// Bounding box of all vertices and edges.
     pub fn bbox(&self) -> BBox {
         let mut b = BBox::of_points(self.vertices.iter().map(|v| v.pos));
@@ -984,6 +994,7 @@ mod tests {
         let m = b.build().unwrap();
         assert!(loop_area(&m.curves, &m.edges, &m.faces[0].outer) > 0.0);
         assert!(loop_area(&m.curves, &m.edges, &m.faces[0].holes[0]) < 0.0);
+        assert!((m.face_area(f) - 15.0).abs() < 1e-12, "{}", m.face_area(f));
         // outer edge 0 runs forward: face on the left, exterior on the right
         assert_eq!(m.sides[0], [Side::Face(f), Side::Exterior]);
         // hole edges were reversed: face on their right

@@ -733,6 +733,9 @@ fn inspect_describes_the_model() {
         .success();
     let v: serde_json::Value = serde_json::from_slice(&j.get_output().stdout).unwrap();
     assert_eq!(v["faces"][0]["holes"], 2);
+    // the exact area of the face less its two holes
+    let area = v["faces"][0]["area"].as_f64().unwrap();
+    assert!(area.is_finite() && area > 0.0, "{area}");
 }
 
 #[test]

@@ -4,7 +4,6 @@
 use super::args::InspectArgs;
 use super::{options, read_input};
 use anyhow::Result;
-use qdconvert::model::Side;
 use qdconvert::pipeline;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -66,7 +65,9 @@ pub fn run(a: &InspectArgs) -> Result<()> {
             holes: f.holes.len(),
             edges: f.outer.uses.len() + f.holes.iter().map(|h| h.uses.len()).sum::<usize>(),
             embedded_edges: f.embedded_edges.len(),
-            area: p.frame.area_to_drawing(face_area(m, i)),
+            area: p
+                .frame
+                .area_to_drawing(m.face_area(qdconvert::model::FaceId(i as u32))),
             removed: f.attrs.remove,
         })
         .collect();
@@ -189,25 +190,4 @@ fn counts(m: &BTreeMap<String, usize>) -> String {
         .map(|(k, v)| format!("{k} {v}"))
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// Area of a face from its loops, flattened finely.
-fn face_area(m: &qdconvert::model::Model, f: usize) -> f64 {
-    let mut a = 0.0;
-    for (e, s) in m.sides.iter().enumerate() {
-        let edge = &m.edges[e];
-        let c = &m.curves[edge.curve.0 as usize];
-        let pts = c.flatten(edge.t0, edge.t1, c.bbox().diagonal() * 1e-5);
-        let mut w = 0.0;
-        for p in pts.windows(2) {
-            w += 0.5 * p[0].1.cross(p[1].1);
-        }
-        let me = Side::Face(qdconvert::model::FaceId(f as u32));
-        if s[0] == me && s[1] != me {
-            a += w;
-        } else if s[1] == me && s[0] != me {
-            a -= w;
-        }
-    }
-    a
 }
