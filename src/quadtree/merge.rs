@@ -848,102 +848,100 @@ impl Tree {
         let lattice = |v: f64| (v * scale) as u32;
         let mut perim = Vec::new();
         let mut across = Vec::new();
-        {
-            let mt = self.node_mt(n);
-            if !(mt > 0.0) {
-                return;
-            }
-            let p = self.nodes[n];
-            let l = self.find_leaf(p);
-            let bb = self.cell_box(l);
-            let on_x = p.x == bb.min.x || p.x == bb.max.x;
-            let on_y = p.y == bb.min.y || p.y == bb.max.y;
-            // (lattice i, j, distance, shared tree element's side)
-            let mut near: Vec<(u32, u32, f64, f64)> = Vec::new();
-            match (on_x, on_y) {
-                (true, true) => return, // a cell corner already
-                (false, false) => {
-                    let s = bb.size().x;
-                    perim.clear();
-                    self.perimeter(l, &mut perim);
-                    for &(k, q) in &perim {
-                        if let KeyKind::Corner(i, j) = key_kind(k) {
-                            near.push((i, j, p.dist(q), s));
-                        }
+        let mt = self.node_mt(n);
+        if !(mt > 0.0) {
+            return;
+        }
+        let p = self.nodes[n];
+        let l = self.find_leaf(p);
+        let bb = self.cell_box(l);
+        let on_x = p.x == bb.min.x || p.x == bb.max.x;
+        let on_y = p.y == bb.min.y || p.y == bb.max.y;
+        // (lattice i, j, distance, shared tree element's side)
+        let mut near: Vec<(u32, u32, f64, f64)> = Vec::new();
+        match (on_x, on_y) {
+            (true, true) => return, // a cell corner already
+            (false, false) => {
+                let s = bb.size().x;
+                perim.clear();
+                self.perimeter(l, &mut perim);
+                for &(k, q) in &perim {
+                    if let KeyKind::Corner(i, j) = key_kind(k) {
+                        near.push((i, j, p.dist(q), s));
                     }
                 }
-                _ => {
-                    let dir = if on_x {
-                        if p.x == bb.min.x {
-                            Dir::W
-                        } else {
-                            Dir::E
-                        }
-                    } else if p.y == bb.min.y {
-                        Dir::S
+            }
+            _ => {
+                let dir = if on_x {
+                    if p.x == bb.min.x {
+                        Dir::W
                     } else {
-                        Dir::N
-                    };
-                    let along = |b: &BBox| {
-                        if on_x {
-                            (b.min.y, b.max.y)
-                        } else {
-                            (b.min.x, b.max.x)
-                        }
-                    };
-                    let t = if on_x { p.y } else { p.x };
-                    let mut fine = bb;
-                    across.clear();
-                    self.across_leaves(l, dir, &mut across);
-                    for &x in &across {
-                        let xb = self.cell_box(x);
-                        let (lo, hi) = along(&xb);
-                        if lo <= t && t <= hi && xb.size().x < fine.size().x {
-                            fine = xb;
-                        }
+                        Dir::E
                     }
-                    let (lo, hi) = along(&fine);
-                    let s = fine.size().x;
-                    let at = |v: f64| {
-                        if on_x {
-                            (lattice(p.x), lattice(v))
-                        } else {
-                            (lattice(v), lattice(p.y))
-                        }
-                    };
-                    let (a, b) = (at(lo), at(hi));
-                    near.push((a.0, a.1, t - lo, s));
-                    near.push((b.0, b.1, hi - t, s));
-                }
-            }
-            for (i, j, d, shared) in near {
-                let q = self.lattice_pos(i, j);
-                if self
-                    .node_index
-                    .contains_key(&(q.x.to_bits(), q.y.to_bits()))
-                {
-                    continue; // a special node sits on it: it is no plain lattice node
-                }
-                // the root's corners never move, nodes on its sides only along them
-                let on_root_x = q.x == 0.0 || q.x == 1.0;
-                let on_root_y = q.y == 0.0 || q.y == 1.0;
-                let leaves_root = (on_root_x && p.x != q.x) || (on_root_y && p.y != q.y);
-                if (on_root_x && on_root_y) || leaves_root {
-                    continue;
-                }
-                let s = match mode {
-                    MergeMode::Warp => shared.min(self.finest_side_at(i, j)),
-                    _ => shared,
+                } else if p.y == bb.min.y {
+                    Dir::S
+                } else {
+                    Dir::N
                 };
-                let r = d / s;
-                if r <= mt {
-                    out.push(Candidate {
-                        r,
-                        i,
-                        j,
-                        node: n as u32,
-                    });
+                let along = |b: &BBox| {
+                    if on_x {
+                        (b.min.y, b.max.y)
+                    } else {
+                        (b.min.x, b.max.x)
+                    }
+                };
+                let t = if on_x { p.y } else { p.x };
+                let mut fine = bb;
+                across.clear();
+                self.across_leaves(l, dir, &mut across);
+                for &x in &across {
+                    let xb = self.cell_box(x);
+                    let (lo, hi) = along(&xb);
+                    if lo <= t && t <= hi && xb.size().x < fine.size().x {
+                        fine = xb;
+                    }
                 }
+                let (lo, hi) = along(&fine);
+                let s = fine.size().x;
+                let at = |v: f64| {
+                    if on_x {
+                        (lattice(p.x), lattice(v))
+                    } else {
+                        (lattice(v), lattice(p.y))
+                    }
+                };
+                let (a, b) = (at(lo), at(hi));
+                near.push((a.0, a.1, t - lo, s));
+                near.push((b.0, b.1, hi - t, s));
+            }
+        }
+        for (i, j, d, shared) in near {
+            let q = self.lattice_pos(i, j);
+            if self
+                .node_index
+                .contains_key(&(q.x.to_bits(), q.y.to_bits()))
+            {
+                continue; // a special node sits on it: it is no plain lattice node
+            }
+            // the root's corners never move, nodes on its sides only along them
+            let on_root_x = q.x == 0.0 || q.x == 1.0;
+            let on_root_y = q.y == 0.0 || q.y == 1.0;
+            let leaves_root = (on_root_x && p.x != q.x) || (on_root_y && p.y != q.y);
+            if (on_root_x && on_root_y) || leaves_root {
+                continue;
+            }
+            let s = match mode {
+                MergeMode::Warp => shared.min(self.finest_side_at(i, j)),
+                _ => shared,
+            };
+            let r = d / s;
+            if r <= mt {
+                out.push(Candidate {
+                    r,
+                    i,
+                    j,
+                    node: n as u32,
+                });
             }
         }
     }
