@@ -378,7 +378,6 @@ pub(crate) fn repair(
     if !(theta > 0.0) || mesh.triangles.is_empty() || mesh.is_quadratic() {
         return report;
     }
-    let cos_theta = theta.to_radians().cos();
     let curves = Curves {
         model,
         edge_of: tags.edge_of_tag(),
@@ -386,20 +385,12 @@ pub(crate) fn repair(
     // every triangle below the bound with its smallest angle, in triangle order (in
     // parallel; the order does not depend on the threads); a triangle whose quality is
     // above the most a triangle with an angle below the bound can have is not looked at
-    let q_cut = quality_ceiling(theta) * (1.0 + 1e-9);
+    let bound = Bound::new(theta);
     let scan = |mesh: &Mesh| -> Vec<(f64, u32)> {
         use rayon::prelude::*;
-        let known = mesh.triangle_quality.len() == mesh.triangles.len();
-        mesh.triangles
-            .par_iter()
-            .enumerate()
-            .filter(|&(i, &t)| {
-                !(known && mesh.triangle_quality[i] > q_cut) && below(mesh, t, cos_theta)
-            })
-            .map(|(i, &t)| {
-                let [a, b, c] = t.map(|v| pos(mesh, v));
-                (min_angle(a, b, c), i as u32)
-            })
+        (0..mesh.triangles.len())
+            .into_par_iter()
+            .filter_map(|i| bound.bad(mesh, i))
             .collect()
     };
     let mut bad = scan(mesh);
@@ -506,7 +497,7 @@ pub(crate) fn repair(
         }
         if !reps.is_empty() {
             let rewritten = apply(mesh, reps, &mut dropped);
-            bad = rescan(mesh, &bad, &rewritten, cos_theta);
+            bad = rescan(mesh, &bad, &rewritten, &bound);
             debug_assert_eq!(bad, scan(mesh), "the rescan after a repair round");
         }
     }
@@ -523,6 +514,37 @@ pub(crate) fn repair(
         .collect();
     remove_nodes(mesh, dropped);
     report
+}
+
+/// The angle bound of the repair and the test of a triangle against it.
+struct Bound {
+    /// Cosine of the bound.
+    cos_theta: f64,
+    /// Above this quality no triangle has an angle below the bound ([`quality_ceiling`],
+    /// with a margin for rounding).
+    q_cut: f64,
+}
+
+impl Bound {
+    fn new(theta: f64) -> Bound {
+        Bound {
+            cos_theta: theta.to_radians().cos(),
+            q_cut: quality_ceiling(theta) * (1.0 + 1e-9),
+        }
+    }
+
+    /// Triangle `i` with its smallest angle when that is below the bound; its stored
+    /// quality, where the mesh has one, spares the test when it is above the ceiling.
+    fn bad(&self, mesh: &Mesh, i: usize) -> Option<(f64, u32)> {
+        let high = mesh.triangle_quality.len() == mesh.triangles.len()
+            && mesh.triangle_quality[i] > self.q_cut;
+        let t = mesh.triangles[i];
+        if high || !below(mesh, t, self.cos_theta) {
+            return None;
+        }
+        let [a, b, c] = t.map(|v| pos(mesh, v));
+        Some((min_angle(a, b, c), i as u32))
+    }
 }
 
 /// The largest quality Q (thesis eq. 3.1) of a triangle whose smallest angle is `theta`
@@ -1237,12 +1259,10 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) -> Rew
             }
             let [a, b, c] = t.map(|v| pos(mesh, v));
             let q = quality(a, b, c);
-            rewritten
-                .written
-                .push(slots.get(k).map_or(mesh.triangles.len(), |&i| i as usize));
             match slots.get(k) {
                 Some(&i) => {
                     let i = i as usize;
+                    rewritten.written.push(i);
                     mesh.triangles[i] = t;
                     mesh.triangle_surface[i] = s;
                     mesh.triangle_depth[i] = d;
@@ -1250,6 +1270,7 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) -> Rew
                     mesh.triangle_quality[i] = q;
                 }
                 None => {
+                    rewritten.written.push(mesh.triangles.len());
                     mesh.triangles.push(t);
                     mesh.triangle_surface.push(s);
                     mesh.triangle_depth.push(d);
@@ -1319,7 +1340,7 @@ struct Rewritten {
 /// triangle order): the ones it kept, at their new places, and the new ones it made below
 /// the bound, in triangle order. The same list as a scan of the whole mesh, since no
 /// existing node moves, at the cost of what was rewritten.
-fn rescan(mesh: &Mesh, old: &[(f64, u32)], rw: &Rewritten, cos_theta: f64) -> Vec<(f64, u32)> {
+fn rescan(mesh: &Mesh, old: &[(f64, u32)], rw: &Rewritten, bound: &Bound) -> Vec<(f64, u32)> {
     let removed: HashSet<usize> = rw.removed.iter().copied().collect();
     let moved: HashMap<usize, usize> = rw.moves.iter().copied().collect();
     let at = |i: usize| moved.get(&i).copied().unwrap_or(i);
@@ -1328,14 +1349,7 @@ fn rescan(mesh: &Mesh, old: &[(f64, u32)], rw: &Rewritten, cos_theta: f64) -> Ve
         .filter(|e| !removed.contains(&(e.1 as usize)))
         .map(|&(ang, i)| (ang, at(i as usize) as u32))
         .collect();
-    for &w in &rw.written {
-        let j = at(w);
-        let t = mesh.triangles[j];
-        if below(mesh, t, cos_theta) {
-            let [a, b, c] = t.map(|v| pos(mesh, v));
-            out.push((min_angle(a, b, c), j as u32));
-        }
-    }
+    out.extend(rw.written.iter().filter_map(|&w| bound.bad(mesh, at(w))));
     out.sort_unstable_by_key(|e| e.1);
     out
 }

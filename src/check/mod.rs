@@ -70,17 +70,19 @@ pub fn sanity_check(model: &Model, mesh: &Mesh) -> Result<CheckReport, String> {
 pub fn quick_check(mesh: &Mesh) -> Result<(), String> {
     use rayon::prelude::*;
     let node = |v: u32| mesh.nodes[v as usize];
-    let flat = mesh.triangles.par_iter().enumerate().find_first(|(_, t)| {
-        let [a, b, c] = t.map(node);
-        let a2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-        !(a2 > 0.0)
-    });
-    if let Some((i, t)) = flat {
-        let [a, b, c] = t.map(node);
-        let a2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-        return Err(format!(
-            "triangle {i} {t:?} at {a:?}, {b:?}, {c:?} has no positive area (2A = {a2:e})"
-        ));
+    let flat =
+        mesh.triangles
+            .par_iter()
+            .enumerate()
+            .find_map_first(|(i, t)| {
+                let [a, b, c] = t.map(node);
+                let a2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+                (!(a2 > 0.0)).then(|| {
+            format!("triangle {i} {t:?} at {a:?}, {b:?}, {c:?} has no positive area (2A = {a2:e})")
+        })
+            });
+    if let Some(e) = flat {
+        return Err(e);
     }
     if mesh.lines.is_empty() {
         return Ok(());

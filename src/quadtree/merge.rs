@@ -830,10 +830,10 @@ impl Tree {
         let chunks: Vec<Vec<Candidate>> = (0..self.nodes.len().div_ceil(CHUNK))
             .into_par_iter()
             .map(|k| {
-                let mut out = Vec::new();
+                let (mut out, mut perim, mut across) = (Vec::new(), Vec::new(), Vec::new());
                 let end = ((k + 1) * CHUNK).min(self.nodes.len());
                 for n in k * CHUNK..end {
-                    self.candidates_of(n, mode, &mut out);
+                    self.candidates_of(n, mode, &mut out, &mut perim, &mut across);
                 }
                 out
             })
@@ -841,13 +841,19 @@ impl Tree {
         chunks.concat()
     }
 
-    /// The merge candidates of special node `n` (see [`Tree::merge_candidates`]).
-    fn candidates_of(&self, n: usize, mode: MergeMode, out: &mut Vec<Candidate>) {
+    /// The merge candidates of special node `n` (see [`Tree::merge_candidates`]), appended
+    /// to `out`; `perim` and `across` are scratch space.
+    fn candidates_of(
+        &self,
+        n: usize,
+        mode: MergeMode,
+        out: &mut Vec<Candidate>,
+        perim: &mut Vec<(Key, P2)>,
+        across: &mut Vec<u32>,
+    ) {
         let md = self.opts.max_depth;
         let scale = (1u64 << md) as f64;
         let lattice = |v: f64| (v * scale) as u32;
-        let mut perim = Vec::new();
-        let mut across = Vec::new();
         let mt = self.node_mt(n);
         if !(mt > 0.0) {
             return;
@@ -864,8 +870,8 @@ impl Tree {
             (false, false) => {
                 let s = bb.size().x;
                 perim.clear();
-                self.perimeter(l, &mut perim);
-                for &(k, q) in &perim {
+                self.perimeter(l, perim);
+                for &(k, q) in perim.iter() {
                     if let KeyKind::Corner(i, j) = key_kind(k) {
                         near.push((i, j, p.dist(q), s));
                     }
@@ -893,8 +899,8 @@ impl Tree {
                 let t = if on_x { p.y } else { p.x };
                 let mut fine = bb;
                 across.clear();
-                self.across_leaves(l, dir, &mut across);
-                for &x in &across {
+                self.across_leaves(l, dir, across);
+                for &x in across.iter() {
                     let xb = self.cell_box(x);
                     let (lo, hi) = along(&xb);
                     if lo <= t && t <= hi && xb.size().x < fine.size().x {
