@@ -989,3 +989,27 @@ fn occt_worker_limits_stop_the_read_cleanly() {
         .assert()
         .success();
 }
+
+#[test]
+fn long_version_names_the_open_cascade_it_reads_with() {
+    let o = qd().arg("--version").assert().success();
+    let text = String::from_utf8_lossy(&o.get_output().stdout).to_string();
+    assert!(text.contains(env!("CARGO_PKG_VERSION")), "{text}");
+    if cfg!(feature = "occt") {
+        // "Open CASCADE 7.6.3 (system, ...)" or "... 7.8.1 (built from source by occt-sys)"
+        let at = text
+            .find("Open CASCADE 7.")
+            .unwrap_or_else(|| panic!("{text}"));
+        let v: Vec<u32> = text[at + "Open CASCADE ".len()..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .split('.')
+            .map(|p| p.parse().unwrap())
+            .collect();
+        assert!(v.len() == 3 && v[0] == 7 && v[1] >= 6, "{text}");
+        assert!(text.contains('(') && text.contains(')'), "{text}");
+    } else {
+        assert!(text.contains("not built in"), "{text}");
+    }
+}

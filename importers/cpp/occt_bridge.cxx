@@ -1,5 +1,5 @@
-// Reading, healing and exploring STEP and IGES models with Open CASCADE 7.8.1 for
-// qdconvert-importers. See src/occt/mod.rs for what the Rust side guarantees; this file
+// Reading, healing and exploring STEP and IGES models with Open CASCADE (7.6 or later;
+// OCC_VERSION_HEX guards the places the API moved in 7.8) for qdconvert-importers. See src/occt/mod.rs for what the Rust side guarantees; this file
 // does the OCCT work and hands plain data back:
 //
 //   read_model   STEPCAFControl_Reader / IGESCAFControl_Reader into an XCAF document (units
@@ -20,6 +20,8 @@
 
 #include "qdconvert-importers/cpp/occt_bridge.hxx"
 #include "qdconvert-importers/src/occt/ffi.rs.h"
+
+#include <Standard_Version.hxx>
 
 #include <BRepAdaptor_Curve.hxx>
 #include <BRepAdaptor_Surface.hxx>
@@ -52,6 +54,7 @@
 #include <Interface_Check.hxx>
 #include <Interface_CheckIterator.hxx>
 #include <Interface_InterfaceModel.hxx>
+#include <Interface_Static.hxx>
 #include <Message.hxx>
 #include <Message_Messenger.hxx>
 #include <Message_ListOfMsg.hxx>
@@ -70,8 +73,10 @@
 #include <ShapeFix_Shape.hxx>
 #include <Standard_ErrorHandler.hxx>
 #include <Standard_Failure.hxx>
+#if OCC_VERSION_HEX >= 0x070800
 #include <StepData_ConfParameters.hxx>
 #include <StepData_Factors.hxx>
+#endif
 #include <StepData_StepModel.hxx>
 #include <StepGeom_Curve.hxx>
 #include <StepRepr_GlobalUncertaintyAssignedContext.hxx>
@@ -177,8 +182,16 @@ MetaRec meta_of_label(const TDF_Label& label, const Handle(XCAFDoc_LayerTool) & 
     if (!n.empty() && n.rfind("=>", 0) != 0) m.name = n;
   }
   Quantity_Color c;
-  if (XCAFDoc_ColorTool::GetColor(label, XCAFDoc_ColorSurf, c) ||
-      XCAFDoc_ColorTool::GetColor(label, XCAFDoc_ColorGen, c)) {
+#if OCC_VERSION_HEX >= 0x070800
+  bool has_color = XCAFDoc_ColorTool::GetColor(label, XCAFDoc_ColorSurf, c) ||
+                   XCAFDoc_ColorTool::GetColor(label, XCAFDoc_ColorGen, c);
+#else
+  // Before 7.8 the colour lookups are members of the document's colour tool.
+  Handle(XCAFDoc_ColorTool) colors = XCAFDoc_DocumentTool::ColorTool(label);
+  bool has_color = !colors.IsNull() && (colors->GetColor(label, XCAFDoc_ColorSurf, c) ||
+                                        colors->GetColor(label, XCAFDoc_ColorGen, c));
+#endif
+  if (has_color) {
     Standard_Real r, g, b;
     c.Values(r, g, b, Quantity_TOC_sRGB);
     auto byte = [](Standard_Real x) {
@@ -454,9 +467,13 @@ double inspect_step(const Handle(StepData_StepModel) & sm) {
       try {
         OCC_CATCH_SIGNALS
         STEPConstruct_UnitContext uc;
+#if OCC_VERSION_HEX >= 0x070800
         StepData_Factors factors;
         factors.SetCascadeUnit(1.0);
         uc.ComputeFactors(ctx->GlobalUnitAssignedContext(), factors);
+#else
+        uc.ComputeFactors(ctx->GlobalUnitAssignedContext());
+#endif
         uc.ComputeTolerance(ctx->GlobalUncertaintyAssignedContext());
         if (uc.HasUncertainty() && uc.LengthDone()) {
           double u = uc.Uncertainty() * uc.LengthFactor();
@@ -520,7 +537,11 @@ void carry_meta(TopTools_DataMapOfShapeInteger& meta, Image image) {
 std::pair<const void*, size_t> surface_key(const TopoDS_Face& f) {
   TopLoc_Location loc;
   const Handle(Geom_Surface)& s = BRep_Tool::Surface(f, loc);
+#if OCC_VERSION_HEX >= 0x070800
   return {s.get(), loc.HashCode()};
+#else
+  return {s.get(), static_cast<size_t>(loc.HashCode(IntegerLast()))};
+#endif
 }
 
 // Heals the bodies: sewing of those with free edges, then ShapeFix_Shape of everything.
@@ -860,11 +881,19 @@ std::unique_ptr<Model> read_model(const ReadParams& params) {
     reader.SetColorMode(Standard_True);
     reader.SetNameMode(Standard_True);
     reader.SetLayerMode(Standard_True);
+#if OCC_VERSION_HEX >= 0x070800
     StepData_ConfParameters conf;
     conf.InitFromStatic();
     // Tessellated representations are not meshable geometry here; B-rep only.
     conf.ReadTessellated = StepData_ConfParameters::RWMode_Tessellated_Off;
     IFSelect_ReturnStatus st = reader.ReadFile(path.c_str(), conf);
+#else
+    // 7.6 does not transfer tessellated representations at all; 7.7 has the switch as a
+    // static parameter.
+    if (Interface_Static::IsPresent("read.step.tessellated"))
+      Interface_Static::SetIVal("read.step.tessellated", 0);
+    IFSelect_ReturnStatus st = reader.ReadFile(path.c_str());
+#endif
     ws = reader.ChangeReader().WS();
     check_read(st, ws, "STEP");
     Handle(StepData_StepModel) sm = reader.ChangeReader().StepModel();

@@ -19,10 +19,27 @@ Examples:
   qdconvert inspect board.step
       what the file holds, what healing would do, and the predicted mesh size";
 
+/// `--version`'s long form: the version, and which Open CASCADE reads STEP and IGES.
+fn long_version() -> &'static str {
+    static TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    TEXT.get_or_init(|| {
+        #[cfg(feature = "occt")]
+        let occt = format!(
+            "STEP and IGES: Open CASCADE {} ({})",
+            qdconvert_importers::occt::VERSION,
+            qdconvert_importers::occt::ORIGIN
+        );
+        #[cfg(not(feature = "occt"))]
+        let occt = "STEP and IGES: not built in (built without the `occt` feature)".to_string();
+        format!("{}\n{occt}", env!("CARGO_PKG_VERSION"))
+    })
+}
+
 #[derive(Parser, Debug)]
 #[command(
     name = "qdconvert",
     version,
+    long_version = long_version(),
     about = "Turn CAD files (STEP, IGES, DXF, DWG, SVG) into finite-element meshes (Gmsh .msh, VTK .vtu, .obj, glTF)",
     long_about = "Turn CAD files into finite-element meshes with the combined quadtree/Delaunay method: \
 a 2:1-balanced quadtree refined to each entity's mesh control parameter (MCP, a depth), every cell \

@@ -1,5 +1,6 @@
-//! STEP (AP203/AP214/AP242) and IGES → [`Drawing`], through Open CASCADE 7.8.1 (feature
-//! `occt`; OCCT is built from source by `occt-sys`, see `build.rs`).
+//! STEP (AP203/AP214/AP242) and IGES → [`Drawing`], through Open CASCADE 7.6 or later
+//! (feature `occt`; the system's OCCT where there is one, else 7.8.1 built from source by
+//! `occt-sys`, see `build.rs`; [`VERSION`] and [`ORIGIN`] say which).
 //!
 //! # Where OCCT runs
 //!
@@ -8,7 +9,7 @@
 //! the `qdconvert` command, which re-executes itself as `qdconvert __occt-worker FILE
 //! OPTIONS_JSON` and calls [`worker_main`]); [`OcctRun::InProcess`] calls
 //! [`read_in_process`]; [`OcctRun::Unset`] (the library default) refuses STEP and IGES
-//! files, naming both choices. OCCT 7.8.1 can crash on some inputs in a way no handler
+//! files, naming both choices. OCCT (7.8.1 at least) can crash on some inputs in a way no handler
 //! survives (it segfaults on tessellated-only STEP files, for instance, although this
 //! reader refuses those before OCCT's transfer reaches them): only the isolated read
 //! guarantees that a crash becomes an [`ImportError`] for that file and that a batch goes
@@ -80,6 +81,13 @@ pub use worker::{
 use crate::{Drawing, Format, ImportError, ImportOptions, OcctRun, PlaneChoice};
 use std::path::Path;
 use std::sync::Mutex;
+
+/// The version of the Open CASCADE this crate was built against ("7.6.3").
+pub const VERSION: &str = env!("QDCONVERT_OCCT_VERSION");
+
+/// Where that Open CASCADE came from: "system, <its CMake package file>", "built from
+/// source by occt-sys" or "QDCONVERT_OCCT_DIR=<dir>".
+pub const ORIGIN: &str = env!("QDCONVERT_OCCT_ORIGIN");
 
 /// Stack of the thread an in-process read runs on (OCCT recurses deeply on some models).
 const STACK: usize = 256 << 20;
