@@ -97,7 +97,7 @@ mod occt {
             println!("cargo:rerun-if-env-changed={var}");
         }
         let (install, version) = choose();
-        let toolkits = toolkits(version);
+        let toolkits = toolkits(version, &install.lib);
         let kind = link_kind(&install.lib, &toolkits).unwrap_or_else(|e| panic!("{e}"));
         let v = format!("{}.{}.{}", version.0, version.1, version.2);
         println!(
@@ -177,7 +177,7 @@ mod occt {
                     let problem = if v < MIN {
                         Err(too_old(&i, v))
                     } else {
-                        link_kind(&i.lib, &toolkits(v)).map(|_| ())
+                        link_kind(&i.lib, &toolkits(v, &i.lib)).map(|_| ())
                     };
                     match problem {
                         Ok(()) => (i, v),
@@ -317,14 +317,22 @@ mod occt {
         })
     }
 
-    /// The toolkits the bridge needs from an OCCT version, each before the toolkits it
-    /// depends on (the order a single-pass linker needs for static libraries); 7.8 added
-    /// `TKDE` between the framework and the modelling toolkits.
-    fn toolkits(version: (u32, u32, u32)) -> Vec<&'static str> {
-        let new = version >= (7, 8, 0);
-        let mut all = if new { READERS_78 } else { READERS_76 }.to_vec();
+    /// The toolkits the bridge needs from an OCCT version in `lib`, each before the
+    /// toolkits it depends on (the order a single-pass linker needs for static libraries).
+    /// `TKDE`, the data-exchange wrapper the 7.8 readers depend on (7.7 has it too, 7.6 does
+    /// not), goes between the framework and the modelling toolkits.
+    fn toolkits(version: (u32, u32, u32), lib: &Path) -> Vec<&'static str> {
+        let mut all = if version >= (7, 8, 0) {
+            READERS_78
+        } else {
+            READERS_76
+        }
+        .to_vec();
         all.extend_from_slice(FRAMEWORK);
-        if new {
+        let has_de = ["a", "so", "dylib"]
+            .iter()
+            .any(|ext| lib.join(format!("libTKDE.{ext}")).is_file());
+        if version >= (7, 8, 0) || has_de {
             all.push("TKDE");
         }
         all.extend_from_slice(MODELING);
