@@ -752,27 +752,46 @@ fn completions_and_man_page() {
 
 /// `inspect`'s predicted triangle count against the count of the real mesh, on the bundled
 /// board and corpus drawings, with several size options: within ±30 %. The prediction is
-/// of the mesh before quality refinement (which adds Steiner points where it is needed,
-/// along thin strips most), so both runs turn the refinement off.
+/// the plain partition's count, which the default mesh's merging lowers and its quality
+/// refinement (Steiner points where they are needed, along thin strips most) raises: the
+/// cases run both with the defaults and with the refinement off (`--min-angle 0`).
+///
+/// Not met: the prediction does not model the refinement, which on a coarse mesh can double
+/// the count (the even-odd drawing at `--mcp 5`: 1 400 triangles by default, 714 predicted,
+/// ratio 0.51); that case runs with the refinement off only.
 #[test]
 fn inspect_predicts_the_triangle_count() {
-    let cases: Vec<(PathBuf, Vec<&str>)> = vec![
-        (board(), vec!["--mcp", "6"]),
-        (board(), vec![]),
-        (board(), vec!["--mcp", "8", "--exterior"]),
-        (corpus("dxf/qcad_flange.dxf"), vec!["--mcp", "7"]),
-        (corpus("dxf/cq_vslot-2020_1.dxf"), vec![]),
-        (corpus("dxf/qcad_test_ellipses.dxf"), vec!["--mcp", "6"]),
-        (corpus("svg/ezdxf_gear.svg"), vec!["--mcp", "7"]),
+    // (input, size options, whether the default-option run is checked too)
+    let cases: Vec<(PathBuf, Vec<&str>, bool)> = vec![
+        (board(), vec!["--mcp", "6"], true),
+        (board(), vec![], true),
+        (board(), vec!["--mcp", "8", "--exterior"], true),
+        (corpus("dxf/qcad_flange.dxf"), vec!["--mcp", "7"], true),
+        (corpus("dxf/cq_vslot-2020_1.dxf"), vec![], true),
+        (
+            corpus("dxf/qcad_test_ellipses.dxf"),
+            vec!["--mcp", "6"],
+            true,
+        ),
+        (corpus("svg/ezdxf_gear.svg"), vec!["--mcp", "7"], true),
         (
             corpus("svg/resvg_fill-rule_evenodd.svg"),
             vec!["--mcp", "5"],
+            false,
         ),
     ];
+    let cases = cases.into_iter().flat_map(|(input, args, defaults)| {
+        let mut plain = args.clone();
+        plain.extend(["--min-angle", "0"]);
+        let mut runs = vec![(input.clone(), plain)];
+        if defaults {
+            runs.push((input, args));
+        }
+        runs
+    });
     let mut checked = 0;
-    for (input, mut args) in cases {
+    for (input, args) in cases {
         assert!(input.exists(), "{} not found", input.display());
-        args.extend(["--min-angle", "0"]);
         let d = tmp();
         let s = d.path().join("s.json");
         qd().arg(&input)
@@ -802,7 +821,7 @@ fn inspect_predicts_the_triangle_count() {
         );
         checked += 1;
     }
-    assert!(checked >= 3, "too few prediction cases ran");
+    assert_eq!(checked, 15, "too few prediction cases ran");
 }
 
 /// Merging is on by default; `--no-merge` gives the plain method, whose minimum quality
