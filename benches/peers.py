@@ -122,6 +122,15 @@ def run_triangle(pts, segs, regions, target, area):
 
 
 def run_gmsh(pts, segs, regions, target, area):
+    n, dt, xy, tri_idx = gmsh_mesh(pts, segs, regions, target, area)
+    qmin, qmean = quality(xy, tri_idx)
+    return n, dt, qmin, qmean
+
+
+def gmsh_mesh(pts, segs, regions, target, area, algorithm=5):
+    """Gmsh (`Mesh.Algorithm`: 5 Delaunay, 6 Frontal-Delaunay), one thread, on the loops of
+    the segments, its uniform mesh size tuned until the triangle count is within 20 % of
+    `target`; returns (triangles, seconds of `generate(2)`, node xy, triangles as rows)."""
     loops = loops_of(pts, segs)
     areas = [abs(signed_area(pts, l)) for l in loops]
     order = np.argsort(areas)[::-1]
@@ -131,7 +140,7 @@ def run_gmsh(pts, segs, regions, target, area):
         gmsh.initialize()
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.NumThreads", 1)
-        gmsh.option.setNumber("Mesh.Algorithm", 5)
+        gmsh.option.setNumber("Mesh.Algorithm", algorithm)
         gmsh.option.setNumber("Mesh.MeshSizeMax", h)
         gmsh.option.setNumber("Mesh.MeshSizeMin", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
@@ -167,9 +176,7 @@ def run_gmsh(pts, segs, regions, target, area):
         if abs(n - target) <= 0.2 * target:
             break
         h *= math.sqrt(n / target)
-    n, dt, xy, tri_idx = best
-    qmin, qmean = quality(xy, tri_idx)
-    return n, dt, qmin, qmean
+    return best
 
 
 def main():

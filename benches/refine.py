@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Delaunay refinement by area and angle, side by side with Triangle.
+"""Delaunay refinement by area and angle, side by side with Triangle and Gmsh.
 
-    benches/refine.py [--bin PATH] [--areas 1e-3,1e-4,1e-5] [--angle 28]
+    benches/refine.py [--bin PATH] [--areas 1e-3,1e-4,1e-5] [--angle 28] [--no-gmsh]
 
 The thesis's disk in a box (the unit square with a disk of radius 0.3 at its centre, both
 faces meshed) is meshed by qdconvert with `--min-angle ANGLE --max-area A`, written as MSH
@@ -10,7 +10,11 @@ straight-line graph) and runs with `-pq<ANGLE>a<A>`. Printed side by side: trian
 smallest angle, the share below the angle bound, the largest triangle over the bound, and
 the meshing time (ours: partition + triangulation with refinement + repair +
 classification, from `--stats`; Triangle: its call) as triangles per second, one thread.
-Needs the reference venv (scripts/setup-reference-tools.sh) and a release build.
+Gmsh (Frontal-Delaunay, `Mesh.Algorithm` 6, one thread) meshes the same line elements with
+a uniform size tuned until its count is within 20 % of ours (it has no angle or area bound
+to ask for; its smallest angle and largest triangle are what it gives), timed over
+`generate(2)`. Needs the reference venv (scripts/setup-reference-tools.sh) and a release
+build.
 """
 import argparse
 import json
@@ -26,6 +30,8 @@ import triangle
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from peers import gmsh_mesh  # noqa: E402
 
 
 def dxf(size=1.0, r=0.3):
@@ -60,6 +66,7 @@ def main():
     ap.add_argument("--bin", default=os.environ.get("QDCONVERT_BIN"))
     ap.add_argument("--areas", default="1e-3,1e-4,1e-5")
     ap.add_argument("--angle", type=float, default=28.0)
+    ap.add_argument("--no-gmsh", action="store_true", help="leave Gmsh out")
     a = ap.parse_args()
     binary = a.bin
     if not binary:
@@ -69,7 +76,8 @@ def main():
         sys.exit(f"no qdconvert binary at {binary}: build it with cargo build --release, or pass --bin")
     theta = a.angle
     print(f"{'max area':>9} | {'ours tri':>8} {'min°':>6} {'<bound':>7} {'big/A':>6} {'tri/s':>8} | "
-          f"{'Triangle':>8} {'min°':>6} {'<bound':>7} {'big/A':>6} {'tri/s':>8} | speed ratio")
+          f"{'Triangle':>8} {'min°':>6} {'<bound':>7} {'big/A':>6} {'tri/s':>8} | ratio | "
+          f"{'Gmsh':>8} {'min°':>6} {'<bound':>7} {'big/A':>6} {'tri/s':>8} | ratio")
     with tempfile.TemporaryDirectory() as d:
         src = os.path.join(d, "disk.dxf")
         with open(src, "w") as f:
@@ -97,8 +105,16 @@ def main():
             oa, ta = min_angles(p, t), min_angles(T["vertices"], T["triangles"])
             ob, tb = areas(p, t).max() / A, areas(T["vertices"], T["triangles"]).max() / A
             ours_rate, tri_rate = len(t) / ours_s, len(T["triangles"]) / tri_s
-            print(f"{A:>9.0e} | {len(t):>8} {oa.min():>6.2f} {100 * (oa < theta).mean():>6.2f}% {ob:>6.3f} {ours_rate / 1e6:>7.2f}M | "
-                  f"{len(T['triangles']):>8} {ta.min():>6.2f} {100 * (ta < theta).mean():>6.2f}% {tb:>6.3f} {tri_rate / 1e6:>7.2f}M | {ours_rate / tri_rate:.2f}")
+            row = (f"{A:>9.0e} | {len(t):>8} {oa.min():>6.2f} {100 * (oa < theta).mean():>6.2f}% {ob:>6.3f} {ours_rate / 1e6:>7.2f}M | "
+                   f"{len(T['triangles']):>8} {ta.min():>6.2f} {100 * (ta < theta).mean():>6.2f}% {tb:>6.3f} {tri_rate / 1e6:>7.2f}M | {ours_rate / tri_rate:5.2f}")
+            if not a.no_gmsh:
+                gn, gs, gp, gt = gmsh_mesh(pslg["vertices"], pslg["segments"], "all", len(t), 1.0, algorithm=6)
+                ga = min_angles(gp, gt)
+                gb = areas(gp, gt).max() / A
+                g_rate = gn / gs
+                row += (f" | {gn:>8} {ga.min():>6.2f} {100 * (ga < theta).mean():>6.2f}% {gb:>6.3f} {g_rate / 1e6:>7.2f}M"
+                        f" | {ours_rate / g_rate:5.2f}")
+            print(row, flush=True)
 
 
 if __name__ == "__main__":
