@@ -89,6 +89,9 @@ pub struct Timings {
     /// Numbering, emission of every triangle, classification and assembly of the output
     /// mesh.
     pub classify: f64,
+    /// Quality statistics and the geometric error of the finished mesh.
+    #[serde(default)]
+    pub statistics: f64,
 }
 
 /// What a run produced besides the mesh.
@@ -277,6 +280,7 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
         })
         .sum();
     let geometric_error = crate::certify::geometric_error(&tree, meshed_area);
+    let t5 = Instant::now();
     let stats = MeshStats {
         leaves: tree.num_leaves(),
         max_depth: tree.depth(),
@@ -296,6 +300,7 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
             repair: (t3 - t_rep).as_secs_f64(),
             cleanup: (t4 - t3).as_secs_f64(),
             classify: (t_rep - t2).as_secs_f64(),
+            statistics: (t5 - t4).as_secs_f64(),
         },
     };
     Ok(Meshed { mesh, stats })

@@ -135,6 +135,9 @@ pub struct PhaseTimes {
     pub cleanup: f64,
     /// Classification into the output mesh.
     pub classify: f64,
+    /// Statistics of the mesh (quality, geometric error, per surface) and its scaling to
+    /// the output's units.
+    pub statistics: f64,
     /// Writing the output.
     pub write: f64,
     /// All of it.
@@ -438,6 +441,7 @@ pub fn mesh_and_write(
             source,
         })
     })?;
+    let t_stats = Instant::now();
     let mut mesh = meshed.mesh;
     let mut surfaces = surface_stats(&mesh);
     if !frame.is_identity() {
@@ -484,6 +488,7 @@ pub fn mesh_and_write(
         s.area = frame.area_to_drawing(s.area) * f * f;
     }
     let t_write = Instant::now();
+    let statistics = (t_write - t_stats).as_secs_f64();
     let outputs: Vec<PathBuf> = match output {
         Some(o) => qdconvert_exporters::write(&mesh, o, &opts.write)?,
         None => Vec::new(),
@@ -498,6 +503,7 @@ pub fn mesh_and_write(
         repair: ms.timings.repair,
         cleanup: ms.timings.cleanup,
         classify: ms.timings.classify,
+        statistics: ms.timings.statistics + statistics,
         write,
         total: p.times.0 + p.times.1 + t_start.elapsed().as_secs_f64(),
     };
@@ -710,21 +716,75 @@ fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
     for &c in &mesh.line_curve {
         *lines_of.entry(c).or_default() += 1;
     }
+    // surface tag -> its place in `out`, by a table when the tags are small (they are the
+    // classifier's 1..n), else by a map
     let index: std::collections::HashMap<u32, usize> =
         out.iter().enumerate().map(|(i, s)| (s.tag, i)).collect();
-    let pos = |tag: u32| index.get(&tag).copied();
-    let mut nodes: Vec<std::collections::HashSet<u32>> = vec![Default::default(); out.len()];
+    let max_tag = out.iter().map(|s| s.tag as usize).max().unwrap_or(0);
+    let table: Vec<u32> = if max_tag <= 4 * out.len() + 1024 {
+        let mut t = vec![u32::MAX; max_tag + 1];
+        for (i, s) in out.iter().enumerate() {
+            t[s.tag as usize] = i as u32;
+        }
+        t
+    } else {
+        Vec::new()
+    };
+    let pos = |tag: u32| -> Option<usize> {
+        if table.is_empty() {
+            index.get(&tag).copied()
+        } else {
+            table
+                .get(tag as usize)
+                .filter(|&&i| i != u32::MAX)
+                .map(|&i| i as usize)
+        }
+    };
+    // nodes per surface: each node counts for the first surface whose triangle uses it;
+    // the few used by several surfaces (on the curves between them) are counted from
+    // their (surface, node) pairs
+    const NONE: u32 = u32::MAX;
+    const MANY: u32 = u32::MAX - 1;
+    let mut owner = vec![NONE; mesh.nodes.len()];
     for (t, &s) in mesh.triangles.iter().zip(&mesh.triangle_surface) {
         if let Some(i) = pos(s) {
             out[i].triangles += 1;
             let [a, b, c] =
                 t.map(|v| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]));
             out[i].area += 0.5 * (b - a).cross(c - a);
-            nodes[i].extend(t.iter().copied());
+            for &v in t {
+                let o = &mut owner[v as usize];
+                if *o == NONE {
+                    *o = i as u32;
+                } else if *o != i as u32 {
+                    *o = MANY;
+                }
+            }
         }
     }
+    let mut node_counts = vec![0usize; out.len()];
+    for &o in &owner {
+        if o < MANY {
+            node_counts[o as usize] += 1;
+        }
+    }
+    let mut shared: Vec<(u32, u32)> = Vec::new();
+    for (t, &s) in mesh.triangles.iter().zip(&mesh.triangle_surface) {
+        if let Some(i) = pos(s) {
+            shared.extend(
+                t.iter()
+                    .filter(|&&v| owner[v as usize] == MANY)
+                    .map(|&v| (i as u32, v)),
+            );
+        }
+    }
+    shared.sort_unstable();
+    shared.dedup();
+    for &(i, _) in &shared {
+        node_counts[i as usize] += 1;
+    }
     for (i, s) in out.iter_mut().enumerate() {
-        s.nodes = nodes[i].len();
+        s.nodes = node_counts[i];
         let curves: std::collections::BTreeSet<u32> = mesh.surfaces[i]
             .boundary
             .iter()
@@ -747,6 +807,38 @@ pub fn peak_memory() -> u64 {
 mod tests {
     use super::*;
     use crate::model::ModelBuilder;
+
+    /// Two surfaces sharing the nodes of the line between them, with tags that are not
+    /// their places: each counts its own nodes, the shared ones once for each surface.
+    #[test]
+    fn surface_stats_count_shared_nodes_for_each_surface() {
+        use qdconvert_exporters::SurfaceEntity;
+        let surface = |tag: u32| SurfaceEntity {
+            tag,
+            boundary: Vec::new(),
+            physicals: Vec::new(),
+        };
+        // a unit square of two triangles (surface 7) beside another (surface 3), sharing
+        // the side x = 1; node 1 also appears twice in surface 7
+        let mesh = Mesh {
+            nodes: vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [1.0, 1.0],
+                [0.0, 1.0],
+                [2.0, 0.0],
+                [2.0, 1.0],
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]],
+            triangle_surface: vec![7, 7, 3, 3],
+            surfaces: vec![surface(7), surface(3)],
+            ..Mesh::default()
+        };
+        let s = surface_stats(&mesh);
+        assert_eq!((s[0].tag, s[0].triangles, s[0].nodes), (7, 2, 4));
+        assert_eq!((s[1].tag, s[1].triangles, s[1].nodes), (3, 2, 4));
+        assert!((s[0].area - 1.0).abs() < 1e-12 && (s[1].area - 1.0).abs() < 1e-12);
+    }
 
     #[test]
     fn automatic_sizes_grade_toward_the_reentrant_corner_only() {

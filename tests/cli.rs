@@ -337,11 +337,25 @@ fn stats_json_has_the_documented_keys() {
         "classify",
         "repair",
         "cleanup",
+        "statistics",
         "write",
         "total",
     ] {
         assert!(v["times"][k].as_f64().is_some(), "times.{k}");
     }
+    // the phases account for the whole run: what falls between them is small bookkeeping
+    // (the slack allows for the machine's other load landing in a gap)
+    let times = v["times"].as_object().unwrap();
+    let total = times["total"].as_f64().unwrap();
+    let phases: f64 = times
+        .iter()
+        .filter(|(k, _)| k.as_str() != "total")
+        .map(|(_, t)| t.as_f64().unwrap())
+        .sum();
+    assert!(
+        phases <= total + 1e-3 && total - phases <= 0.02 + 0.1 * total,
+        "phases {phases} s of {total} s: {times:?}"
+    );
     let r = &v["repair"];
     assert!(r["below_after"].as_u64().unwrap() <= r["below_before"].as_u64().unwrap());
     let area = v["surfaces"][0]["area"].as_f64().unwrap();

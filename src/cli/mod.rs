@@ -953,8 +953,8 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
     t.push((
         "times (s)".to_string(),
         format!(
-            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, classify {:.3}, repair {:.3}, clean-up and checks {:.3}, write {:.3}",
-            tm.import, tm.heal, tm.partition, tm.triangulate, tm.classify, tm.repair, tm.cleanup, tm.write
+            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, classify {:.3}, repair {:.3}, clean-up and checks {:.3}, statistics {:.3}, write {:.3}",
+            tm.import, tm.heal, tm.partition, tm.triangulate, tm.classify, tm.repair, tm.cleanup, tm.statistics, tm.write
         ),
     ));
     t
