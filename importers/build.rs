@@ -289,7 +289,7 @@ mod occt {
     fn from_config(config: &Path) -> Option<Install> {
         let text = std::fs::read_to_string(config).ok()?;
         // The prefix as the file computes it: its directory's parent, less a trailing
-        // `cmake`, `lib` (and the `lib/<triplet>` of multi-arch installs).
+        // `cmake`, then a trailing `lib` (Debian's multi-arch file states absolute paths).
         let mut prefix = config.parent()?.parent()?.to_path_buf();
         for tail in ["cmake", "lib"] {
             if prefix.file_name().is_some_and(|n| n == tail) {

@@ -336,9 +336,9 @@ pub struct Prediction {
 /// mesh and two generated boards (200 and 500 traces), against the default mesh: median
 /// error 3 % (43 of 56 within 10 %; the worst, −47 %, on a small drawing that refinement
 /// splits a lot), where the partition with merging was off by a median 6 % (38 within
-/// 10 %) and took 3.2× as long (4.3 s against 1.3 s on the 500-trace board). Refinement is
-/// not modelled: on a coarse mesh it can double the count (a drawing at depth 5: 1 400
-/// triangles, 714 predicted). The merge options are still validated.
+/// 10 %) and took 3.2× as long over them all (4.3 s against 1.3 s on the 500-trace
+/// board). Refinement is not modelled: on a coarse mesh it can double the count (a drawing
+/// at depth 5: 1 400 triangles, 714 predicted). The merge options are still validated.
 pub fn predict(model: &Model, opts: &MeshOptions) -> Result<Prediction, EngineError> {
     let t0 = Instant::now();
     opts.partition

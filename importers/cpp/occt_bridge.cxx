@@ -1,5 +1,6 @@
 // Reading, healing and exploring STEP and IGES models with Open CASCADE (7.6 or later;
-// OCC_VERSION_HEX guards the places the API moved in 7.8) for qdconvert-importers. See src/occt/mod.rs for what the Rust side guarantees; this file
+// OCC_VERSION_HEX guards the places the API moved in 7.8) for qdconvert-importers. See
+// src/occt/mod.rs for what the Rust side guarantees; this file
 // does the OCCT work and hands plain data back:
 //
 //   read_model   STEPCAFControl_Reader / IGESCAFControl_Reader into an XCAF document (units

@@ -9,9 +9,9 @@
 //! the `qdconvert` command, which re-executes itself as `qdconvert __occt-worker FILE
 //! OPTIONS_JSON` and calls [`worker_main`]); [`OcctRun::InProcess`] calls
 //! [`read_in_process`]; [`OcctRun::Unset`] (the library default) refuses STEP and IGES
-//! files, naming both choices. OCCT (7.8.1 at least) can crash on some inputs in a way no handler
-//! survives (it segfaults on tessellated-only STEP files, for instance, although this
-//! reader refuses those before OCCT's transfer reaches them): only the isolated read
+//! files, naming both choices. OCCT (7.8.1 at least) can crash on some inputs in a way no
+//! handler survives (it segfaults on tessellated-only STEP files, for instance, although
+//! this reader refuses those before OCCT's transfer reaches them): only the isolated read
 //! guarantees that a crash becomes an [`ImportError`] for that file and that a batch goes
 //! on. In process, every OCCT exception is still caught (the bridge turns
 //! `Standard_Failure` and `std::exception` into errors, and `OSD::SetSignal` makes access
