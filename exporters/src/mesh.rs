@@ -216,9 +216,9 @@ impl Mesh {
         {
             return e(format!("node {i} is not finite: {:?}", self.nodes[i]));
         }
-        let surf: std::collections::HashSet<u32> = self.surfaces.iter().map(|s| s.tag).collect();
-        let curv: std::collections::HashSet<u32> = self.curves.iter().map(|c| c.tag).collect();
-        let pts: std::collections::HashSet<u32> = self.points.iter().map(|p| p.tag).collect();
+        let surf = TagSet::new(self.surfaces.iter().map(|s| s.tag));
+        let curv = TagSet::new(self.curves.iter().map(|c| c.tag));
+        let pts = TagSet::new(self.points.iter().map(|p| p.tag));
         for (i, t) in self.triangles.iter().enumerate() {
             if t.iter().any(|&v| v as usize >= n) {
                 return e(format!("triangle {i} has a node out of range: {t:?}"));
@@ -322,9 +322,74 @@ impl Mesh {
     }
 }
 
+/// The tags of one kind of entity, for the per-element lookups of [`Mesh::validate`]: a
+/// table indexed by tag when the tags are small (as writers number them, 1..n), else a hash
+/// set (a lookup per triangle and per node, millions on a large mesh).
+enum TagSet {
+    /// `table[tag]` tells whether `tag` is there.
+    Table(Vec<bool>),
+    /// Any tags.
+    Set(std::collections::HashSet<u32>),
+}
+
+impl TagSet {
+    fn new(tags: impl Iterator<Item = u32> + Clone) -> TagSet {
+        let (count, max) = tags
+            .clone()
+            .fold((0usize, 0u32), |(n, m), t| (n + 1, m.max(t)));
+        if (max as usize) <= 4 * count + 1024 {
+            let mut table = vec![false; max as usize + 1];
+            for t in tags {
+                table[t as usize] = true;
+            }
+            TagSet::Table(table)
+        } else {
+            TagSet::Set(tags.collect())
+        }
+    }
+
+    #[inline]
+    fn contains(&self, tag: &u32) -> bool {
+        match self {
+            TagSet::Table(t) => t.get(*tag as usize).copied().unwrap_or(false),
+            TagSet::Set(s) => s.contains(tag),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::scaled_area2;
+    use super::{scaled_area2, TagSet};
+
+    /// Both forms of the tag set answer as a hash set of the same tags does: small tags (a
+    /// table), and a few huge ones (a set), for tags in, between and beyond them.
+    #[test]
+    fn tag_sets_answer_as_a_hash_set() {
+        for tags in [vec![1u32, 2, 3, 7, 40], vec![5, 4_000_000_000, 17], vec![]] {
+            let set: std::collections::HashSet<u32> = tags.iter().copied().collect();
+            let t = TagSet::new(tags.iter().copied());
+            let big = tags.iter().any(|&x| x > 10_000);
+            assert_eq!(matches!(t, TagSet::Set(_)), big, "{tags:?}");
+            for q in [
+                0u32,
+                1,
+                2,
+                3,
+                4,
+                6,
+                7,
+                8,
+                17,
+                40,
+                41,
+                2000,
+                4_000_000_000,
+                u32::MAX,
+            ] {
+                assert_eq!(t.contains(&q), set.contains(&q), "{tags:?}: {q}");
+            }
+        }
+    }
 
     #[test]
     fn orientation_at_any_magnitude() {

@@ -164,6 +164,20 @@ fn broken() -> Vec<(&'static str, Mesh)> {
     let mut m = good();
     m.physical_groups[0].name = "a\nb".into();
     list.push(("line break in a name", m));
+    // unknown entities, by a small tag and by one too large for a table of tags
+    let mut m = good();
+    m.triangle_surface[1] = 99;
+    list.push(("triangle on an unknown surface", m));
+    let mut m = good();
+    m.line_curve[0] = 4_000_000_000;
+    list.push(("line on a huge unknown curve tag", m));
+    let mut m = good();
+    let tag = m.curves[0].tag;
+    m.node_entity[0] = EntityRef {
+        dim: 1,
+        tag: tag + 1000,
+    };
+    list.push(("node on an unknown curve", m));
     list
 }
 
