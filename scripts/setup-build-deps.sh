@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Installs what building qdconvert needs beyond the Rust toolchain: a C++ compiler, and Open
-# CASCADE's development packages where the distribution has them (Debian 12 and Ubuntu:
-# libocct-*-dev, OCCT 7.6 or later), so the first build links the system's OCCT in minutes.
-# Where there are none, CMake and make are installed instead and the first build compiles
-# OCCT 7.8.1 from source (40-90 minutes on two cores). Idempotent.
+# Installs what building qdconvert needs beyond the Rust toolchain: a C++ compiler, CMake and
+# make, and Open CASCADE's development packages where the distribution has them (Debian 12 and
+# Ubuntu: libocct-*-dev, OCCT 7.6 or later), so the first build links the system's OCCT in
+# minutes. Where there are none, the first build compiles OCCT 7.8.1 from source with CMake
+# (40-90 minutes on two cores). Idempotent.
 #
 # QDCONVERT_OCCT=source skips the OCCT packages (the build then compiles OCCT from source).
 set -euo pipefail

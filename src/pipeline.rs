@@ -716,29 +716,15 @@ fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
     for &c in &mesh.line_curve {
         *lines_of.entry(c).or_default() += 1;
     }
-    // surface tag -> its place in `out`, by a table when the tags are small (they are the
-    // classifier's 1..n), else by a map
-    let index: std::collections::HashMap<u32, usize> =
-        out.iter().enumerate().map(|(i, s)| (s.tag, i)).collect();
-    let max_tag = out.iter().map(|s| s.tag as usize).max().unwrap_or(0);
-    let table: Vec<u32> = if max_tag <= 4 * out.len() + 1024 {
-        let mut t = vec![u32::MAX; max_tag + 1];
-        for (i, s) in out.iter().enumerate() {
-            t[s.tag as usize] = i as u32;
-        }
-        t
-    } else {
-        Vec::new()
-    };
+    // surface tag -> its place in `out`: a binary search of the sorted tags (a few hundred
+    // surfaces at most in practice, where a hash per triangle cost more than the counting)
+    let mut by_tag: Vec<(u32, usize)> = out.iter().enumerate().map(|(i, s)| (s.tag, i)).collect();
+    by_tag.sort_unstable();
     let pos = |tag: u32| -> Option<usize> {
-        if table.is_empty() {
-            index.get(&tag).copied()
-        } else {
-            table
-                .get(tag as usize)
-                .filter(|&&i| i != u32::MAX)
-                .map(|&i| i as usize)
-        }
+        by_tag
+            .binary_search_by_key(&tag, |e| e.0)
+            .ok()
+            .map(|k| by_tag[k].1)
     };
     // nodes per surface: each node counts for the first surface whose triangle uses it;
     // the few used by several surfaces (on the curves between them) are counted from
