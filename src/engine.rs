@@ -201,13 +201,25 @@ fn check_budget(
     opts: &MeshOptions,
     limit: usize,
 ) -> Result<(), EngineError> {
-    let (triangles, nodes, _) = crate::classify::predict_counts(model, tree, opts.exterior);
     // second order adds a node per edge: about 1.5 per triangle
-    let nodes = if opts.second_order {
-        nodes + triangles * 3 / 2
-    } else {
-        nodes
+    let with_order2 = |triangles: usize, nodes: usize| {
+        if opts.second_order {
+            nodes.saturating_add(triangles.saturating_mul(3) / 2)
+        } else {
+            nodes
+        }
     };
+    // the prediction reads every leaf's perimeter: not needed far below the budget
+    let (tu, nu) = crate::classify::upper_counts(tree);
+    let (tu, nu) = (
+        tu.min(usize::MAX as u64) as usize,
+        nu.min(usize::MAX as u64) as usize,
+    );
+    if tu <= limit && with_order2(tu, nu) <= limit {
+        return Ok(());
+    }
+    let (triangles, nodes, _) = crate::classify::predict_counts(model, tree, opts.exterior);
+    let nodes = with_order2(triangles, nodes);
     if triangles > limit || nodes > limit {
         return Err(EngineError::TooLarge {
             triangles,

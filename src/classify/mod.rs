@@ -51,7 +51,7 @@ use emit::*;
 use entities::*;
 pub(crate) use lines::edge_chains;
 use number::*;
-pub(crate) use predict::predict_counts;
+pub(crate) use predict::{predict_counts, upper_counts};
 pub(crate) use tags::Tags;
 use zorder::bit;
 pub(crate) use zorder::{demorton, morton};

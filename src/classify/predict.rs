@@ -2,6 +2,40 @@
 
 use super::*;
 
+/// Upper bounds on the triangles and nodes [`predict_counts`] can find, from the leaf and
+/// node counts alone (no perimeter is read), so that a budget far above them needs no
+/// prediction.
+///
+/// Why they hold: a leaf with `n` perimeter nodes and `i` interior nodes gets `n + 2i − 2`
+/// triangles or fewer (a template at most 8, the convex regions `n − 2`, the constrained
+/// triangulation `n + 2i − 2`). Its perimeter holds at most its four corners and four side
+/// midpoints besides special nodes, and a special node lies on the perimeters of at most
+/// the four leaves around a lattice node (merged ones too) or inside one leaf: so the sum
+/// of `n + 2i` over the leaves is at most `8 L + 4 S` for `L` leaves (the implicit leaves
+/// of uniform blocks counted) and `S` special nodes; the bounds below take twice the
+/// special nodes' share. A leaf holds (counts as its own) at most one corner, two side
+/// midpoints, a centre and the special nodes on its lower and left sides and inside it.
+pub(crate) fn upper_counts(tree: &Tree) -> (u64, u64) {
+    let leaves: u64 = tree
+        .leaf_order
+        .iter()
+        .map(|&c| {
+            let cell = &tree.cells[c as usize];
+            1u64.checked_shl(2 * u32::from(cell.target - cell.depth))
+                .unwrap_or(u64::MAX)
+        })
+        .fold(0u64, u64::saturating_add);
+    let specials = tree.nodes.len() as u64;
+    (
+        leaves
+            .saturating_mul(8)
+            .saturating_add(specials.saturating_mul(8)),
+        leaves
+            .saturating_mul(5)
+            .saturating_add(specials.saturating_mul(4)),
+    )
+}
+
 /// Triangles, nodes and line elements predicted from the partition alone (see
 /// [`crate::engine::Prediction`] for what is exact and what is estimated).
 pub(crate) fn predict_counts(model: &Model, tree: &Tree, exterior: bool) -> (usize, usize, usize) {
@@ -77,4 +111,56 @@ pub(crate) fn predict_counts(model: &Model, tree: &Tree, exterior: bool) -> (usi
     let nodes: u64 = per_leaf.iter().map(|e| e.1).sum();
     let lines = edge_chains(tree, &tags).len();
     (triangles as usize, nodes as usize, lines)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Mcp, ModelBuilder};
+    use crate::quadtree::{MergeOptions, PartitionOptions};
+
+    /// Circles of several radii, some a hair from grid lines, in a square: boundary leaves,
+    /// merged lattice nodes, uniform blocks and interior vertices all occur.
+    fn model() -> Model {
+        let mut b = ModelBuilder::new();
+        let (outer, _) = b.polygon(&[
+            P2::new(0., 0.),
+            P2::new(4., 0.),
+            P2::new(4., 4.),
+            P2::new(0., 4.),
+        ]);
+        let mut holes = Vec::new();
+        for (k, r) in [0.3, 0.25001, 0.5, 0.1249999].into_iter().enumerate() {
+            let c = P2::new(0.9 + k as f64 * 0.8, 1.0 + 0.5 * k as f64);
+            holes.push(b.circle(c, r));
+        }
+        let (tri, _) = b.polygon(&[P2::new(0.3, 3.2), P2::new(3.7, 3.3), P2::new(0.31, 3.6)]);
+        holes.push(tri.clone());
+        b.face(outer, holes);
+        b.face(tri, vec![]);
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn the_upper_bounds_hold_the_prediction() {
+        let model = model();
+        for depth in [3u8, 5, 7] {
+            for merge in [MergeOptions::default(), MergeOptions::off()] {
+                let opts = PartitionOptions {
+                    default_face_mcp: Some(Mcp::Depth(depth)),
+                    merge,
+                    ..Default::default()
+                };
+                for exterior in [false, true] {
+                    let tree = Tree::build(&model, &opts, exterior).unwrap();
+                    let (t, n, _) = predict_counts(&model, &tree, exterior);
+                    let (tu, nu) = upper_counts(&tree);
+                    assert!(t as u64 <= tu, "depth {depth}: {t} triangles, bound {tu}");
+                    assert!(n as u64 <= nu, "depth {depth}: {n} nodes, bound {nu}");
+                    // the bounds are meant to be loose, not useless
+                    assert!(tu <= 16 * (t as u64).max(100), "{tu} against {t}");
+                }
+            }
+        }
+    }
 }

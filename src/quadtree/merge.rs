@@ -573,6 +573,8 @@ impl Tree {
             let Some(ct) = &self.cells[c as usize].content else {
                 continue;
             };
+            // the finest side at a node of this leaf is at most the leaf's own
+            let own = cell_side(self.cells[c as usize].target);
             for pc in &ct.pieces {
                 for (p, q) in [(pc.a, pc.b), (pc.b, pc.a)] {
                     if !matches!(self.kinds[p as usize], NodeKind::OnEdge(..))
@@ -582,6 +584,9 @@ impl Tree {
                     }
                     let mt = self.edge_mt[pc.edge as usize];
                     let (pp, pq) = (self.nodes[p as usize], self.nodes[q as usize]);
+                    if pp.dist(pq) > mt * own {
+                        continue;
+                    }
                     let s = self
                         .leaves_touching(pp)
                         .iter()

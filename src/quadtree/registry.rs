@@ -56,7 +56,11 @@ impl Tree {
             return &[];
         };
         let start = line.partition_point(|e| e.0 < lo);
-        let end = line.partition_point(|e| e.0 <= hi);
+        // a cell side holds few nodes: walk to the end rather than search again
+        let end = line[start..]
+            .iter()
+            .position(|e| e.0 > hi)
+            .map_or(line.len(), |k| start + k);
         &line[start..end]
     }
 

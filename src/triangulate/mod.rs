@@ -14,9 +14,11 @@
 //!   each region gets the Delaunay triangulation of its vertices (every vertex is on the
 //!   region's hull; the apex of each triangle is the vertex seeing its base under the
 //!   largest angle, decided by the exact in-circle predicate, ties to the first vertex in
-//!   counter-clockwise order). The union is the constrained Delaunay triangulation of the
-//!   cell with its chords as constraints. A cell with `n` perimeter nodes gets `n − 2`
-//!   triangles.
+//!   counter-clockwise order). A region that merging made concave (a lattice node warped
+//!   inward) gets the constrained Delaunay triangulation of the polygon by the same
+//!   recursion over the apexes that form a triangle inside it ([`polygon`]). The union is
+//!   the constrained Delaunay triangulation of the cell with its chords as constraints. A
+//!   cell with `n` perimeter nodes gets `n − 2` triangles.
 //! * **Leaves with interior nodes** (a model vertex, or extra curve nodes at the depth
 //!   limit) use a constrained Delaunay triangulation (`spade`) of the perimeter nodes,
 //!   interior nodes and chords as constraints.
@@ -35,7 +37,9 @@ use crate::quadtree::{key_kind, local_key, special_key, Key, KeyKind, Label, Pie
 use qdconvert_geom::P2;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
+mod polygon;
 pub mod refine;
+use polygon::{convex_delaunay, is_convex, polygon_cdt};
 pub use refine::{RefineOptions, RefineReport};
 
 /// The triangles of one materialised leaf.
@@ -535,9 +539,10 @@ fn template_leaf(
     })
 }
 
-/// The boundary-leaf path without interior nodes: convex regions cut by the chords, each
-/// triangulated by [`convex_delaunay`]. `None` when the chords do not fit that picture
-/// (then the CDT path decides).
+/// The boundary-leaf path without interior nodes: the regions cut by the chords, each
+/// triangulated by [`convex_delaunay`] or, where merging made it concave, by
+/// [`polygon_cdt`]. `None` when the chords do not fit that picture (then the CDT path
+/// decides).
 fn convex_regions(
     tree: &Tree,
     c: u32,
@@ -553,9 +558,19 @@ fn convex_regions(
     let mut tris = Vec::with_capacity(m);
     let mut labels = Vec::with_capacity(m);
     let mut local = Vec::with_capacity(m);
+    let mut ring = Vec::new();
     for (reg, l) in &regions {
         local.clear();
-        if !is_convex(reg, &pts) || !convex_delaunay(reg, &pts, &mut local) {
+        let done = if is_convex(reg, &pts) {
+            convex_delaunay(reg, &pts, &mut local)
+        } else {
+            // a region merging made concave: its constrained Delaunay triangulation
+            // directly, when it is a simple polygon (else the general path says why not)
+            ring.clear();
+            ring.extend(reg.iter().map(|&i| pts[i as usize]));
+            crate::geometry::is_simple_ccw(&ring) && polygon_cdt(reg, &pts, &mut local)
+        };
+        if !done {
             return Ok(None);
         }
         for t in &local {
@@ -653,56 +668,6 @@ pub(crate) fn chord_regions(
         out.push((reg, l));
     }
     Ok(Some(out))
-}
-
-/// True when the polygon `poly` (indices into `pts`, counter-clockwise) turns left or goes
-/// straight at every vertex (exact). Cells around a merged lattice node may be concave.
-fn is_convex(poly: &[u32], pts: &[P2]) -> bool {
-    let m = poly.len();
-    (0..m).all(|k| {
-        let (a, b, c) = (
-            pts[poly[k] as usize],
-            pts[poly[(k + 1) % m] as usize],
-            pts[poly[(k + 2) % m] as usize],
-        );
-        crate::predicates::orient(a, b, c) >= 0.0
-    })
-}
-
-/// Delaunay triangulation of a convex polygon whose vertices (counter-clockwise, consecutive
-/// ones possibly collinear) are `poly` (indices into `pts`); appends counter-clockwise
-/// triangles of indices to `out`. Returns false for a degenerate polygon.
-pub(crate) fn convex_delaunay(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>) -> bool {
-    // sub-polygons poly[lo..=hi] closed by the side poly[hi] → poly[lo]
-    let mut stack: Vec<(usize, usize)> = vec![(0, poly.len() - 1)];
-    while let Some((lo, hi)) = stack.pop() {
-        if hi < lo + 2 {
-            continue;
-        }
-        let (a, b) = (pts[poly[hi] as usize], pts[poly[lo] as usize]);
-        let mut best: Option<usize> = None;
-        for k in lo + 1..hi {
-            let v = pts[poly[k] as usize];
-            if crate::predicates::orient(a, b, v) <= 0.0 {
-                continue;
-            }
-            match best {
-                None => best = Some(k),
-                Some(bk) => {
-                    if crate::predicates::incircle(a, b, pts[poly[bk] as usize], v) > 0.0 {
-                        best = Some(k);
-                    }
-                }
-            }
-        }
-        let Some(k) = best else {
-            return false;
-        };
-        out.push([poly[hi], poly[lo], poly[k]]);
-        stack.push((k, hi));
-        stack.push((lo, k));
-    }
-    true
 }
 
 /// The general path: a constrained Delaunay triangulation of the perimeter, the interior
@@ -924,49 +889,8 @@ pub(crate) fn key_pos_in(tree: &Tree, cm: &CellMesh, k: Key) -> P2 {
 
 #[cfg(test)]
 mod tests {
+    use super::polygon::tests::area;
     use super::*;
-
-    fn area(t: [u32; 3], pts: &[P2]) -> f64 {
-        let [a, b, c] = t.map(|i| pts[i as usize]);
-        0.5 * (b - a).cross(c - a)
-    }
-
-    #[test]
-    fn convex_polygon_with_collinear_sides() {
-        // a square with extra nodes on its sides: n nodes, n − 2 triangles, all positive,
-        // areas summing to the square's
-        let pts = vec![
-            P2::new(0.0, 0.0),
-            P2::new(0.3, 0.0),
-            P2::new(1.0, 0.0),
-            P2::new(1.0, 0.5),
-            P2::new(1.0, 0.75),
-            P2::new(1.0, 1.0),
-            P2::new(0.0, 1.0),
-            P2::new(0.0, 0.2),
-        ];
-        let poly: Vec<u32> = (0..pts.len() as u32).collect();
-        let mut out = Vec::new();
-        assert!(convex_delaunay(&poly, &pts, &mut out));
-        assert_eq!(out.len(), pts.len() - 2);
-        let total: f64 = out.iter().map(|&t| area(t, &pts)).sum();
-        assert!(out.iter().all(|&t| area(t, &pts) > 0.0));
-        assert!((total - 1.0).abs() < 1e-15);
-        // Delaunay: no vertex strictly inside any triangle's circumcircle
-        for t in &out {
-            let [a, b, c] = t.map(|i| pts[i as usize]);
-            for p in &pts {
-                assert!(crate::predicates::incircle(a, b, c, *p) <= 0.0);
-            }
-        }
-    }
-
-    #[test]
-    fn degenerate_polygon_is_refused() {
-        let pts = vec![P2::new(0.0, 0.0), P2::new(0.5, 0.0), P2::new(1.0, 0.0)];
-        let mut out = Vec::new();
-        assert!(!convex_delaunay(&[0, 1, 2], &pts, &mut out));
-    }
 
     #[test]
     fn templates_cover_the_cell() {
