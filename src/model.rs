@@ -763,8 +763,12 @@ pub fn polygon_area(pts: &[P2]) -> f64 {
     0.5 * a
 }
 
+/// How far (relative to the model's size) the validation's flattened edges may stray from
+/// their curves: [`find_crossing`] cannot separate curves closer than this.
+pub(crate) const CHECK_FLATTEN: f64 = 1e-6;
+
 /// Finds a pair of edges whose flattened polylines cross or touch away from a vertex they
-/// share. Flattening is fine (1e-6 of the model size) so near-tangent curves that do not
+/// share. Flattening is fine ([`CHECK_FLATTEN`] of the model size) so near-tangent curves that do not
 /// meet may be reported; that is deliberate: the engine could not separate them either.
 /// Chords of two edges that share a vertex and cross are checked on the exact curves:
 /// curves tangent at the vertex (chords of the outer one dip under the inner one there at
@@ -786,7 +790,7 @@ fn find_crossing(
     for (i, e) in edges.iter().enumerate() {
         let c = &curves[e.curve.0 as usize];
         let mut pts: Vec<P2> = c
-            .flatten(e.t0, e.t1, scale * 1e-6)
+            .flatten(e.t0, e.t1, scale * CHECK_FLATTEN)
             .into_iter()
             .map(|(_, p)| p)
             .collect();

@@ -117,18 +117,10 @@ pub(crate) fn split(
     // them is within the tolerance of both
     let touch = 0.5 * SHORT * w.tol.extent;
     // pieces of live curves
-    let mut ps: Vec<(usize, f64, f64)> = Vec::new();
-    let mut boxes = Vec::new();
-    for (i, c) in w.curves.iter().enumerate() {
-        if !c.live() {
-            continue;
-        }
-        for (a, b) in pieces(&c.curve) {
-            boxes.push((piece_bbox(&c.curve, a, b).inflate(exact), ps.len() as u32));
-            ps.push((i, a, b));
-        }
+    let (mut ps, mut boxes, mut tree) = piece_index(w);
+    if hold_ends_a_hair_off(w, &ps, &tree) {
+        (ps, boxes, tree) = piece_index(w);
     }
-    let tree = BoxTree::new(boxes.clone());
     // events: (curve, t, vertex)
     let mut events: Vec<(usize, f64, usize)> = Vec::new();
     // crossings in the interior of both curves, positioned, to be given vertices
@@ -410,6 +402,98 @@ pub(crate) fn split(
     }
     let raw = collapse_short(w, raw);
     Ok(dedupe(w, raw))
+}
+
+/// The pieces of the live curves (curve, parameter interval), their boxes (inflated by the
+/// exact tolerance, tagged with their index) and a box tree over them.
+#[allow(clippy::type_complexity)]
+fn piece_index(w: &Work) -> (Vec<(usize, f64, f64)>, Vec<(BBox, u32)>, BoxTree) {
+    let mut ps: Vec<(usize, f64, f64)> = Vec::new();
+    let mut boxes = Vec::new();
+    for (i, c) in w.curves.iter().enumerate() {
+        if !c.live() {
+            continue;
+        }
+        for (a, b) in pieces(&c.curve) {
+            boxes.push((
+                piece_bbox(&c.curve, a, b).inflate(w.tol.exact),
+                ps.len() as u32,
+            ));
+            ps.push((i, a, b));
+        }
+    }
+    let tree = BoxTree::new(boxes.clone());
+    (ps, boxes, tree)
+}
+
+/// Free curve ends a hair from another curve's interior — farther than the point
+/// resolution, which the crossing search and the T-junction search after it use, but
+/// closer than the model's validation can separate curves ([`crate::model::CHECK_FLATTEN`]
+/// of the extent) — move onto that curve, and their own curve's end with them, so the
+/// search finds the T-junction there. Holding ends on curves (`snap::hold_on_curves`) leaves
+/// an end that lies on a curve to the search; relaxation can move the curve a hair from it
+/// afterwards (two arcs a few 1e-7 apart refitted to one circle), and the validation would
+/// then find the curve's chords crossing the end's curve beside the end. Each move is
+/// reported as a snap onto the curve. Returns whether anything moved.
+fn hold_ends_a_hair_off(w: &mut Work, ps: &[(usize, f64, f64)], tree: &BoxTree) -> bool {
+    let point = w.tol.point;
+    let near = (crate::model::CHECK_FLATTEN * w.tol.extent)
+        .max(point)
+        .min(0.5 * w.tol.snap);
+    if near <= point {
+        return false;
+    }
+    let mut hits = Vec::new();
+    let mut moves: Vec<(usize, usize, P2, f64, usize)> = Vec::new(); // (vertex, own curve, to, distance, host)
+    for (v, x) in w.verts.iter().enumerate() {
+        if !x.alive || w.inc[v].len() != 1 || !x.hosts.is_empty() {
+            continue;
+        }
+        let own = w.inc[v][0].0;
+        tree.query(
+            BBox {
+                min: x.pos,
+                max: x.pos,
+            }
+            .inflate(near),
+            &mut hits,
+        );
+        let mut best: Option<(f64, usize, f64)> = None; // (distance, curve, parameter)
+        for &h in &hits {
+            let (cj, b0, b1) = ps[h as usize];
+            let c = &w.curves[cj];
+            if cj == own || c.v[0] == v || c.v[1] == v {
+                continue;
+            }
+            let (t, d) = closest_in(&c.curve, b0, b1, x.pos);
+            if d > point && d <= near && best.is_none_or(|b| (d, cj) < (b.0, b.1)) {
+                best = Some((d, cj, t));
+            }
+        }
+        let Some((d, cj, t)) = best else {
+            continue;
+        };
+        let c = &w.curves[cj];
+        let (lo, hi) = c.curve.range();
+        let q = c.curve.eval(t);
+        // in the interior, clear of the curve's own ends (those are vertex merges)
+        if t > lo
+            && t < hi
+            && q.dist(w.verts[c.v[0]].pos) > near
+            && q.dist(w.verts[c.v[1]].pos) > near
+        {
+            moves.push((v, own, q, d, cj));
+        }
+    }
+    for &(v, own, q, d, host) in &moves {
+        let from = w.verts[v].pos;
+        w.verts[v].pos = q;
+        w.fit_ends(own);
+        let src = vec![w.curves[own].label.clone(), w.curves[host].label.clone()];
+        w.report
+            .act(ActionKind::Snap, Cause::OntoCurve, from, d, src);
+    }
+    !moves.is_empty()
 }
 
 /// Pieces shorter than the model's endpoint tolerance ([`SHORT`] of the extent) have no

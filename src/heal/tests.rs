@@ -54,3 +54,55 @@ fn a_circle_drawn_again_as_a_full_turn_arc_elsewhere_is_one_loop() {
     let want = std::f64::consts::PI * 350.0 * 350.0;
     assert!((area - want).abs() < 1e-6 * want, "{area} vs {want}");
 }
+
+/// Two arcs about one centre, radii 3 and 2.9999997, overlapping over part of their sweep,
+/// and a line starting on the larger one (the fuzzing find
+/// `fuzz/regressions/heal_soup/near_full_arcs_at_1e-60`, here at scale 1): relaxation
+/// refits both arcs to one circle, which leaves the line's start 9.5e-8 inside it — a hair
+/// the model's validation cannot tell from a crossing. The start moves onto the circle (a
+/// snap onto the curve in the report), the circle is split there, and the model is valid.
+#[test]
+fn a_free_end_a_hair_inside_a_refitted_arc_becomes_a_t_junction() {
+    use std::f64::consts::TAU;
+    let mut d = Drawing::new("soup.dxf", LengthUnit::Unitless);
+    line(&mut d, p(2., 3.), p(0., 4.));
+    line(&mut d, p(0., 0.), p(2., 4.));
+    let start = line(&mut d, p(2., 5.), p(5., 0.));
+    let sweep = 21.0 / 32.0 * TAU;
+    let arc = |r: f64, a0: f64| Curve::arc(p(5., 5.), r, a0, sweep);
+    d.add_curve(
+        arc(2.9999997, 165.0 / 256.0 * TAU),
+        Meta::new("ARC", Some("4".into())),
+    );
+    d.add_curve(arc(3.0, 0.0), Meta::new("ARC", Some("5".into())));
+    line(&mut d, p(1., 2.), p(-1e-5, 7.00001));
+    line(&mut d, p(12., 12.), p(0., 0.));
+    for region_mode in [RegionMode::All, RegionMode::default()] {
+        let opts = HealOptions {
+            region_mode,
+            ..HealOptions::default()
+        };
+        let h = heal(&d, &opts).expect("a valid model");
+        let label = d.curves[start].meta.label();
+        let held = h.report.actions.iter().find(|a| {
+            a.kind == ActionKind::Snap && a.cause == Cause::OntoCurve && a.sources.contains(&label)
+        });
+        let held = held.expect("the line's start snapped onto the circle");
+        assert!(held.at.dist(p(2., 5.)) < 1e-9, "{held:?}");
+        assert!(held.distance > 1e-8 && held.distance < 1e-6, "{held:?}");
+        // the start is a vertex of three edges: the line's and the circle's two pieces
+        let v = h
+            .model
+            .vertices
+            .iter()
+            .position(|v| v.pos.dist(p(2., 5.)) < 1e-6)
+            .expect("a vertex at the line's start");
+        let at_v = h
+            .model
+            .edges
+            .iter()
+            .filter(|e| e.start.0 as usize == v || e.end.0 as usize == v)
+            .count();
+        assert_eq!(at_v, 3);
+    }
+}
