@@ -552,6 +552,10 @@ pub fn convert(
     mesh_and_write(&p, output, opts)
 }
 
+/// Most refinement points the automatic sizes put along close stretches of edges
+/// ([`crate::sizing::EdgeGap::local`]); beyond, an edge with more takes their depth itself.
+const MAX_GAP_POINTS: usize = 1 << 22;
+
 /// Sets the automatic sizes (see [`Sizing::Auto`]) on entities that have no MCP.
 pub fn apply_auto_sizes(model: &mut Model) {
     for f in &mut model.faces {
@@ -565,16 +569,39 @@ pub fn apply_auto_sizes(model: &mut Model) {
     let gaps = crate::sizing::edge_gaps(model, limit);
     let turn = crate::sizing::CURVE_CELL_TURN;
     let mut bend_points = Vec::new();
+    let mut gap_points = Vec::new();
     for (i, gap) in gaps.into_iter().enumerate() {
         let e = &model.edges[i];
         if e.attrs.mcp.is_some() {
             continue;
         }
         let len = model.curves[e.curve.0 as usize].length(e.t0, e.t1);
-        let feature = gap.map_or(len, |g| g.min(len));
+        let feature = gap.strip.map_or(len, |g| g.min(len));
         let mut d = Mcp::Length(0.5 * feature)
             .depth(root, AUTO_MAX_DEPTH)
             .max(AUTO_FACE_DEPTH);
+        // where the edge comes closer to another than its depth resolves over a short
+        // stretch: refinement points along the stretch, half a cell of the depth it asks
+        // for apart
+        for &(a, b, g) in &gap.local {
+            let dg = Mcp::Length(0.5 * g).depth(root, AUTO_MAX_DEPTH);
+            if dg <= d {
+                continue;
+            }
+            let cell = root / f64::from(1u32 << dg);
+            let n = (a.dist(b) / (0.5 * cell)).ceil().clamp(1.0, 64.0) as usize;
+            if gap_points.len() + n > MAX_GAP_POINTS {
+                // past the cap the edge takes the depth itself (the rule before stretches)
+                d = d.max(dg);
+                continue;
+            }
+            for k in 0..=n {
+                gap_points.push(RefinePoint {
+                    at: a.lerp(b, k as f64 / n as f64),
+                    mcp: Mcp::Depth(dg),
+                });
+            }
+        }
         if let Curve::Arc(a) = &model.curves[e.curve.0 as usize] {
             d = d.max(Mcp::Length(a.radius * turn).depth(root, AUTO_MAX_DEPTH));
         } else {
@@ -602,6 +629,7 @@ pub fn apply_auto_sizes(model: &mut Model) {
         model.edges[i].attrs.mcp = Some(Mcp::Depth(d));
     }
     model.refine_points.extend(bend_points);
+    model.refine_points.extend(gap_points);
     grade_singular_vertices(model);
 }
 
@@ -665,7 +693,9 @@ fn grade_singular_vertices(model: &mut Model) {
     }
 }
 
-fn root_side(model: &Model) -> f64 {
+/// Side of the square the automatic sizes measure cells against: the larger extent of the
+/// model's box.
+pub(crate) fn root_side(model: &Model) -> f64 {
     let s = model.bbox().size();
     s.x.max(s.y).max(f64::MIN_POSITIVE)
 }

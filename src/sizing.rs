@@ -1,12 +1,16 @@
 //! Local feature size for the automatic MCP (used when no size option is given).
 //!
-//! An edge's *gap* is the smallest distance from it to another edge that shares no vertex
-//! with it: the width of a thin strip (a stroked frame, a PCB trace, a slot), the distance
-//! across a narrow neck, a hole close to an outline. With cells wider than the gap, the
-//! strip is crossed by cell sides at arbitrary places and its triangles are slivers; with
-//! cells at most half the gap, each side of the strip gets its own cells (thesis §2.1.1.2:
-//! the MCP is what the user would otherwise set per edge). Edges that share a vertex are
-//! excluded — they meet, and the distance at the meeting point is no feature.
+//! An edge's *gap* is the distance from it to another edge that shares no vertex with it:
+//! the width of a thin strip (a stroked frame, a PCB trace, a slot), the distance across a
+//! narrow neck, a hole close to an outline. With cells wider than the gap, the strip is
+//! crossed by cell sides at arbitrary places and its triangles are slivers; with cells at
+//! most half the gap, each side of the strip gets its own cells (thesis §2.1.1.2: the MCP
+//! is what the user would otherwise set per edge). Edges that share a vertex are excluded —
+//! they meet, and the distance at the meeting point is no feature. A gap along most of an
+//! edge (a strip's side) sizes the whole edge; a gap over a short stretch of it (a pad
+//! beside another pad, a circle near an outline at one place) sizes that stretch alone,
+//! through refinement points, so one close spot does not refine a whole outline
+//! ([`EdgeGap`]).
 //!
 //! Edges are flattened to chords within 1e-3 of the model's size and searched in a
 //! hierarchy of grids (see [`edge_gaps`]); each edge asks only for gaps below `limit`
@@ -90,19 +94,44 @@ const FINE: f64 = 1.0 / 1024.0;
 /// drawing keeps the length rule alone).
 const MAX_PIECES: usize = 4_000_000;
 
-/// For every edge of `model`, the smallest distance below `limit` (and below the edge's
-/// own length, beyond which its length asks for more) to an edge that shares no vertex
-/// with it, or `None` when there is none that close.
+/// Share of an edge's length that must lie within the gap for the gap to size the whole
+/// edge (a strip); below it the close stretches are [`EdgeGap::local`].
+pub const STRIP_SHARE: f64 = 0.5;
+
+/// Close stretches one edge may report; past them the edge is sized as a strip by its
+/// smallest gap (a hostile drawing keeps the old rule).
+const MAX_LOCAL: usize = 4096;
+
+/// How close an edge comes to the edges it shares no vertex with (module doc).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EdgeGap {
+    /// The gap along most of the edge ([`STRIP_SHARE`] of its length or more lies within
+    /// it): a strip's width, the distance across a slot. The whole edge is sized by it.
+    pub strip: Option<f64>,
+    /// Stretches `(a, b, gap)` where the edge comes closer than that over less of its
+    /// length (a pad beside another pad, a hole near an outline at one place), and where a
+    /// strip narrows to under half its width: sized there alone (refinement points).
+    pub local: Vec<(P2, P2, f64)>,
+}
+
+/// For every edge of `model`, how close it comes (below `limit`, and below the edge's own
+/// length, beyond which its length asks for more) to the edges that share no vertex with
+/// it: along most of it ([`EdgeGap::strip`]) and at stretches ([`EdgeGap::local`]).
 ///
 /// Search by levels of cell side `c = FINE × size × 4^L`: at each level the chords are cut
 /// into pieces at most `c` long and bucketed by midpoint in a grid of cell `c`; a piece of
 /// an edge not yet resolved looks at the 5 × 5 cells around its own, which hold every
-/// piece within `c` of it. An edge is resolved at the first level where it finds a gap of
-/// at most `c` (the minimum is then exact, up to the flattening), or when `c` passes what it
-/// asks for. Crowded places resolve at fine levels, empty ones at coarse levels with few
-/// pieces, so the cost is about linear in the number of pieces.
-pub fn edge_gaps(model: &Model, limit: f64) -> Vec<Option<f64>> {
-    let mut gaps = vec![None; model.edges.len()];
+/// piece within `c` of it, so its distance is exact when it is at most `c`. At the first
+/// level where an edge has pieces within `c`: when they make up [`STRIP_SHARE`] of its
+/// length or more, the edge is a strip — its gap is the length-weighted median of their
+/// distances, the pieces under half of it are local stretches — and it is resolved; else
+/// its close pieces are local stretches, the places within `c` of them are left out of the
+/// coarser levels, and the rest of the edge goes on (a second stretch, or a strip, further
+/// out). An edge is resolved, too, when `c` passes what it asks for. Crowded places resolve
+/// at fine levels, empty ones at coarse levels with few pieces, so the cost is about linear
+/// in the number of pieces.
+pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
+    let mut gaps = vec![EdgeGap::default(); model.edges.len()];
     let bb = model.bbox();
     let size = bb.size().x.max(bb.size().y);
     if !(limit > 0.0 && size > 0.0 && size.is_finite()) {
@@ -123,6 +152,8 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<Option<f64>> {
         x == y || p.start == q.start || p.start == q.end || p.end == q.start || p.end == q.end
     };
     let mut open: Vec<bool> = vec![true; model.edges.len()];
+    // places of each edge already sized as local stretches: (point, radius)
+    let mut masked: Vec<Vec<(P2, f64)>> = vec![Vec::new(); model.edges.len()];
     let mut c = size * FINE;
     while open.iter().any(|&o| o) {
         let mut pieces: Vec<(u32, P2, P2)> = Vec::new();
@@ -143,13 +174,22 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<Option<f64>> {
                 .or_default()
                 .push(k as u32);
         }
+        // the distance of every piece of an open edge outside its masked places (within
+        // `c`: exact; beyond: more than `c`)
+        let mut dist = vec![f64::INFINITY; pieces.len()];
+        let mut searched = vec![false; pieces.len()];
         let mut best = vec![f64::INFINITY; model.edges.len()];
-        for &(e, a, b) in &pieces {
-            if !open[e as usize] {
+        for (pk, &(e, a, b)) in pieces.iter().enumerate() {
+            if !open[e as usize]
+                || masked[e as usize]
+                    .iter()
+                    .any(|&(m, r)| point_seg2(m, a, b) <= r * r)
+            {
                 continue;
             }
+            searched[pk] = true;
             let (gx, gy) = cell_of(a.lerp(b, 0.5), bb.min, c);
-            let mut m2 = best[e as usize] * best[e as usize];
+            let mut m2 = f64::INFINITY;
             for x in gx - 2..=gx + 2 {
                 for y in gy - 2..=gy + 2 {
                     for &k in grid.get(&(x, y)).map_or(&[][..], |v| v.as_slice()) {
@@ -160,18 +200,64 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<Option<f64>> {
                     }
                 }
             }
-            best[e as usize] = m2.sqrt();
+            dist[pk] = m2.sqrt();
+            best[e as usize] = best[e as usize].min(dist[pk]);
+        }
+        // per open edge with pieces within `c`: its pieces' (distance, length), in order
+        let mut of_edge: FastMap<u32, Vec<usize>> = FastMap::default();
+        for (pk, &(e, _, _)) in pieces.iter().enumerate() {
+            if open[e as usize] && best[e as usize] <= c {
+                of_edge.entry(e).or_default().push(pk);
+            }
+        }
+        let mut resolved: Vec<u32> = of_edge.keys().copied().collect();
+        resolved.sort_unstable();
+        for e in resolved {
+            let ks = &of_edge[&e];
+            let ei = e as usize;
+            let len_of = |k: usize| pieces[k].1.dist(pieces[k].2);
+            let counted: Vec<usize> = ks.iter().copied().filter(|&k| searched[k]).collect();
+            let total: f64 = counted.iter().map(|&k| len_of(k)).sum();
+            let mut close: Vec<usize> = counted.iter().copied().filter(|&k| dist[k] <= c).collect();
+            let close_len: f64 = close.iter().map(|&k| len_of(k)).sum();
+            let strip =
+                close_len >= STRIP_SHARE * total || gaps[ei].local.len() + close.len() > MAX_LOCAL;
+            if strip {
+                // the length-weighted median distance of the close pieces
+                close.sort_by(|&x, &y| dist[x].total_cmp(&dist[y]).then(x.cmp(&y)));
+                let mut acc = 0.0;
+                let mut g = dist[close[0]];
+                for &k in &close {
+                    acc += len_of(k);
+                    g = dist[k];
+                    if acc >= 0.5 * close_len {
+                        break;
+                    }
+                }
+                if gaps[ei].local.len() + close.len() > MAX_LOCAL {
+                    g = best[ei];
+                }
+                if g < want[ei] {
+                    gaps[ei].strip = Some(g);
+                    for &k in &close {
+                        if dist[k] < 0.5 * g && gaps[ei].local.len() < MAX_LOCAL {
+                            gaps[ei].local.push((pieces[k].1, pieces[k].2, dist[k]));
+                        }
+                    }
+                }
+                open[ei] = false;
+            } else {
+                close.sort_unstable();
+                for &k in &close {
+                    if dist[k] < want[ei] {
+                        gaps[ei].local.push((pieces[k].1, pieces[k].2, dist[k]));
+                    }
+                    masked[ei].push((pieces[k].1.lerp(pieces[k].2, 0.5), c));
+                }
+            }
         }
         for e in 0..model.edges.len() {
-            if !open[e] {
-                continue;
-            }
-            if best[e] <= c {
-                if best[e] < want[e] {
-                    gaps[e] = Some(best[e]);
-                }
-                open[e] = false;
-            } else if c >= want[e] {
+            if open[e] && c >= want[e] {
                 open[e] = false;
             }
         }
@@ -211,7 +297,7 @@ mod tests {
     #[test]
     fn a_thin_strip_has_its_width_as_gap_and_a_square_none() {
         let m = strip_and_square();
-        let gaps = edge_gaps(&m, 1.0);
+        let gaps: Vec<Option<f64>> = edge_gaps(&m, 1.0).into_iter().map(|g| g.strip).collect();
         let long: Vec<Option<f64>> = m
             .edges
             .iter()
@@ -248,6 +334,93 @@ mod tests {
                 assert_eq!(d, 4, "square side");
             }
         }
+    }
+
+    /// A 10 × 10 square with a hole of radius 1 whose centre is 1.05 from the bottom side:
+    /// a neck 0.05 wide at one place.
+    fn hole_near_a_side() -> Model {
+        let mut b = ModelBuilder::new();
+        let (outer, _) = b.polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(10.0, 0.0),
+            P2::new(10.0, 10.0),
+            P2::new(0.0, 10.0),
+        ]);
+        let hole = b.circle(P2::new(5.0, 1.05), 1.0);
+        b.face(outer, vec![hole]);
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn a_neck_is_a_local_gap_not_a_strip() {
+        let m = hole_near_a_side();
+        let gaps = edge_gaps(&m, 2.5);
+        let circle = m
+            .edges
+            .iter()
+            .position(|e| matches!(m.curves[e.curve.0 as usize], qdconvert_geom::Curve::Arc(_)))
+            .unwrap();
+        let bottom = m
+            .edges
+            .iter()
+            .position(|e| {
+                let c = &m.curves[e.curve.0 as usize];
+                let (a, b) = (c.eval(e.t0), c.eval(e.t1));
+                a.y == 0.0 && b.y == 0.0
+            })
+            .unwrap();
+        for e in [circle, bottom] {
+            let g = &gaps[e];
+            // the edge as a whole is not sized by the neck (further out, the circle and
+            // the side are about 2 apart: a strip that wide asks for less than the faces)
+            assert!(g.strip.is_none_or(|s| s > 1.0), "edge {e}: {g:?}");
+            assert!(!g.local.is_empty(), "edge {e}: {g:?}");
+            let nearest = g.local.iter().map(|l| l.2).fold(f64::INFINITY, f64::min);
+            assert!((nearest - 0.05).abs() < 1e-3, "edge {e}: {g:?}");
+            // the stretches lie at the neck, below the hole's centre
+            for &(a, b, _) in &g.local {
+                assert!((a.x - 5.0).abs() < 1.0 && (b.x - 5.0).abs() < 1.0, "{g:?}");
+            }
+        }
+        // the other sides are far from everything
+        for (e, g) in gaps.iter().enumerate() {
+            if e != circle && e != bottom {
+                assert_eq!(g, &EdgeGap::default(), "edge {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn automatic_sizes_refine_a_neck_locally() {
+        let mut m = hole_near_a_side();
+        crate::pipeline::apply_auto_sizes(&mut m);
+        let root = crate::pipeline::root_side(&m);
+        // the neck asks for cells of at most half its width, at points along both sides of
+        // it; the circle's own depth stays the one its curvature asks for
+        let deep: Vec<&crate::model::RefinePoint> = m
+            .refine_points
+            .iter()
+            .filter(|r| {
+                matches!(r.mcp, crate::model::Mcp::Depth(d) if root / f64::from(1u32 << d) <= 0.025)
+            })
+            .collect();
+        assert!(!deep.is_empty());
+        assert!(
+            deep.iter()
+                .all(|r| (r.at.x - 5.0).abs() < 1.0 && r.at.y < 0.5),
+            "{deep:?}"
+        );
+        let e = m
+            .edges
+            .iter()
+            .find(|e| matches!(m.curves[e.curve.0 as usize], qdconvert_geom::Curve::Arc(_)))
+            .unwrap();
+        let Some(crate::model::Mcp::Depth(d)) = e.attrs.mcp else {
+            panic!("no depth");
+        };
+        let arc_depth =
+            crate::model::Mcp::Length(CURVE_CELL_TURN).depth(root, crate::pipeline::AUTO_MAX_DEPTH);
+        assert_eq!(d, arc_depth.max(crate::pipeline::AUTO_FACE_DEPTH));
     }
 
     #[test]

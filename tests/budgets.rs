@@ -85,19 +85,19 @@ fn a_mesh_past_max_elements_is_refused_before_it_is_made() {
     assert!(qdconvert::mesh_model(&p.model, &opts.mesh).is_ok());
 }
 
-/// Two long lines 1e-4 apart inside a square (ten times the healing's snap distance),
-/// automatic sizes: the partition refines along the whole gap (tens of thousands of cells).
-/// With an element budget of 5 000 it stops at four cells per allowed triangle and says
-/// where and what to change, instead of building the whole tree before the budget is
+/// A slot 0.9 long and 1e-4 wide inside a square (ten times the healing's snap distance),
+/// automatic sizes: the partition refines along the whole strip (tens of thousands of
+/// cells). With an element budget of 5 000 it stops at four cells per allowed triangle and
+/// says where and what to change, instead of building the whole tree before the budget is
 /// checked.
 #[test]
 fn a_partition_past_the_budget_stops_while_it_is_built() {
     let mut d = plate(1.0);
-    add(&mut d, Curve::line(P2::new(0.05, 0.5), P2::new(0.95, 0.5)));
-    add(
-        &mut d,
-        Curve::line(P2::new(0.05, 0.5001), P2::new(0.95, 0.5001)),
-    );
+    let slot =
+        [(0.05, 0.1), (0.95, 0.1), (0.95, 0.1001), (0.05, 0.1001)].map(|(x, y)| P2::new(x, y));
+    for i in 0..4 {
+        add(&mut d, Curve::line(slot[i], slot[(i + 1) % 4]));
+    }
     let mut opts = ConvertOptions {
         sizing: pipeline::Sizing::Auto,
         ..Default::default()
