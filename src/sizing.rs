@@ -152,8 +152,10 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
         x == y || p.start == q.start || p.start == q.end || p.end == q.start || p.end == q.end
     };
     let mut open: Vec<bool> = vec![true; model.edges.len()];
-    // places of each edge already sized as local stretches: (point, radius)
-    let mut masked: Vec<Vec<(P2, f64)>> = vec![Vec::new(); model.edges.len()];
+    // places already sized as local stretches: (edge, point, radius); the radius is the
+    // level's cell, so at any coarser level a piece a place concerns has its midpoint in
+    // the place's cell or one of the eight around it
+    let mut masked: Vec<(u32, P2, f64)> = Vec::new();
     let mut c = size * FINE;
     while open.iter().any(|&o| o) {
         let mut pieces: Vec<(u32, P2, P2)> = Vec::new();
@@ -176,15 +178,29 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
         }
         // the distance of every piece of an open edge outside its masked places (within
         // `c`: exact; beyond: more than `c`)
+        let mut mask_grid: FastMap<(u32, i64, i64), Vec<u32>> = FastMap::default();
+        for (k, &(e, m, _)) in masked.iter().enumerate() {
+            let (gx, gy) = cell_of(m, bb.min, c);
+            mask_grid.entry((e, gx, gy)).or_default().push(k as u32);
+        }
+        let is_masked = |e: u32, a: P2, b: P2| {
+            let (gx, gy) = cell_of(a.lerp(b, 0.5), bb.min, c);
+            (gx - 1..=gx + 1).any(|x| {
+                (gy - 1..=gy + 1).any(|y| {
+                    mask_grid.get(&(e, x, y)).is_some_and(|v| {
+                        v.iter().any(|&k| {
+                            let (_, m, r) = masked[k as usize];
+                            point_seg2(m, a, b) <= r * r
+                        })
+                    })
+                })
+            })
+        };
         let mut dist = vec![f64::INFINITY; pieces.len()];
         let mut searched = vec![false; pieces.len()];
         let mut best = vec![f64::INFINITY; model.edges.len()];
         for (pk, &(e, a, b)) in pieces.iter().enumerate() {
-            if !open[e as usize]
-                || masked[e as usize]
-                    .iter()
-                    .any(|&(m, r)| point_seg2(m, a, b) <= r * r)
-            {
+            if !open[e as usize] || is_masked(e, a, b) {
                 continue;
             }
             searched[pk] = true;
@@ -252,7 +268,7 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
                     if dist[k] < want[ei] {
                         gaps[ei].local.push((pieces[k].1, pieces[k].2, dist[k]));
                     }
-                    masked[ei].push((pieces[k].1.lerp(pieces[k].2, 0.5), c));
+                    masked.push((e, pieces[k].1.lerp(pieces[k].2, 0.5), c));
                 }
             }
         }
