@@ -84,7 +84,7 @@ pub(crate) fn certificate(
     tree: &Tree,
     meshes: &[Option<CellMesh>],
     m_t: f64,
-    kept: &dyn Fn(crate::quadtree::Label) -> bool,
+    kept: &(dyn Fn(crate::quadtree::Label) -> bool + Sync),
 ) -> Certificate {
     let q_t = if m_t > 0.0 {
         crate::quality::merge_cutoff(m_t)
@@ -98,98 +98,151 @@ pub(crate) fn certificate(
         q_min_other: 1.0,
         ..Certificate::default()
     };
-    let mut places: Vec<WeakPlace> = Vec::new();
-    let mut perim = Vec::new();
-    for (p, m) in meshes.iter().enumerate() {
-        let Some(m) = m else {
-            continue;
-        };
-        let c = tree.leaf_order[p];
-        perim.clear();
-        tree.perimeter_slots(c, &mut perim);
-        let boundary: Vec<usize> = (0..perim.len())
-            .filter(|&i| matches!(key_kind(perim[i].key), KeyKind::Special(n) if !matches!(tree.kinds[n as usize], NodeKind::Side)))
-            .collect();
-        let interior = tree.interior_nodes(c);
-        let chords = tree.chords(c);
-        if boundary.is_empty() && interior.is_empty() && chords.is_empty() {
-            continue;
-        }
-        if !m.labels.iter().any(|&l| kept(l)) {
-            continue;
-        }
+    use rayon::prelude::*;
+    // each leaf with geometry on its own (in parallel), then summed in leaf order
+    let per_leaf: Vec<Option<(Why, f64, P2)>> = meshes
+        .par_iter()
+        .enumerate()
+        .map_init(Vec::new, |perim, (p, m)| {
+            let m = m.as_ref()?;
+            leaf_certificate(tree, tree.leaf_order[p], m, m_t, kept, perim)
+        })
+        .collect();
+    // (q, x, y, why) of the leaves not certified or below q_t
+    let mut places: Vec<(f64, f64, f64, Why)> = Vec::new();
+    for (why, q, centre) in per_leaf.into_iter().flatten() {
         cert.leaves += 1;
-        let bb = tree.cell_box(c);
-        // boundary nodes per side: the grid line of the side each one is on (or starts)
-        let mut per_side: Vec<((u8, u64), usize)> = Vec::new();
-        for &i in &boundary {
-            let side = (perim[i].axis, perim[i].line.to_bits());
-            match per_side.iter_mut().find(|e| e.0 == side) {
-                Some(e) => e.1 += 1,
-                None => per_side.push((side, 1)),
-            }
-        }
-        let mids = perim
-            .iter()
-            .filter(|s| matches!(key_kind(s.key), KeyKind::Corner(..)) && !is_corner(&bb, s.pos))
-            .count();
-        // a boundary node on a side (not at a corner) closer than d_m to the side's ends:
-        // its merge did not happen (the corner took another node), so Fig. 2.21's cases do
-        // not cover the leaf
-        let side = bb.size().x;
-        let near_corner = m_t > 0.0
-            && boundary.iter().any(|&i| {
-                let s = &perim[i];
-                let (lo, hi) = if s.axis == 0 {
-                    (bb.min.y, bb.max.y)
-                } else {
-                    (bb.min.x, bb.max.x)
-                };
-                !is_corner(&bb, s.pos) && (s.along - lo).min(hi - s.along) < m_t * side
-            });
-        let why = if boundary.len() > 2 {
-            format!("{} boundary nodes on the perimeter", boundary.len())
-        } else if per_side.iter().any(|e| e.1 > 1) {
-            "two boundary nodes on one side".to_string()
-        } else if !interior.is_empty() {
-            "a model vertex inside".to_string()
-        } else if mids > 0 && !boundary.is_empty() {
-            "a hanging midpoint".to_string()
-        } else if near_corner {
-            "a boundary node within the merge distance of a corner".to_string()
-        } else {
-            String::new()
-        };
-        let q = m
-            .tris
-            .iter()
-            .zip(&m.labels)
-            .filter(|(_, &l)| kept(l))
-            .map(|(t, _)| {
-                let [a, b, cc] = t.map(|k| crate::triangulate::key_pos_in(tree, m, k));
-                crate::quality::quality(a, b, cc)
-            })
-            .fold(1.0f64, f64::min);
-        if why.is_empty() {
+        if why == Why::Certified {
             cert.certified += 1;
             cert.q_min_certified = cert.q_min_certified.min(q);
         } else {
             cert.q_min_other = cert.q_min_other.min(q);
         }
-        if !why.is_empty() || q < q_t {
-            let at = tree.frame.to_model(bb.center());
-            places.push(WeakPlace {
-                x: at.x,
-                y: at.y,
-                q_min: q,
-                why,
-            });
+        if why != Why::Certified || q < q_t {
+            let at = tree.frame.to_model(centre);
+            places.push((q, at.x, at.y, why));
         }
     }
-    places.sort_by(|a, b| a.q_min.total_cmp(&b.q_min).then(a.x.total_cmp(&b.x)));
+    places.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     places.truncate(5);
-    cert.worst = places;
+    cert.worst = places
+        .into_iter()
+        .map(|(q_min, x, y, why)| WeakPlace {
+            x,
+            y,
+            q_min,
+            why: why.to_string(),
+        })
+        .collect();
     cert
+}
+
+/// Why a leaf is not certified (module doc, "Certificate").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Why {
+    /// It is.
+    Certified,
+    /// More than two boundary nodes on the perimeter (their number).
+    Many(usize),
+    /// Two boundary nodes on one side.
+    TwoOnOneSide,
+    /// A model vertex inside.
+    VertexInside,
+    /// A hanging midpoint on a side of a leaf with a boundary node.
+    HangingMidpoint,
+    /// A boundary node within the merge distance of a corner.
+    NearCorner,
+}
+
+impl std::fmt::Display for Why {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Why::Certified => Ok(()),
+            Why::Many(n) => write!(f, "{n} boundary nodes on the perimeter"),
+            Why::TwoOnOneSide => f.write_str("two boundary nodes on one side"),
+            Why::VertexInside => f.write_str("a model vertex inside"),
+            Why::HangingMidpoint => f.write_str("a hanging midpoint"),
+            Why::NearCorner => f.write_str("a boundary node within the merge distance of a corner"),
+        }
+    }
+}
+
+/// The certificate of leaf `c` triangulated as `m`: why it is not certified (or that it
+/// is), its smallest Q over the kept triangles and its centre (unit frame); `None` for a
+/// leaf without geometry or without kept triangles. `perim` is scratch space.
+fn leaf_certificate(
+    tree: &Tree,
+    c: u32,
+    m: &CellMesh,
+    m_t: f64,
+    kept: &(dyn Fn(crate::quadtree::Label) -> bool + Sync),
+    perim: &mut Vec<crate::quadtree::Slot>,
+) -> Option<(Why, f64, P2)> {
+    perim.clear();
+    tree.perimeter_slots(c, perim);
+    let perim = &*perim;
+    let boundary: Vec<usize> = (0..perim.len())
+        .filter(|&i| matches!(key_kind(perim[i].key), KeyKind::Special(n) if !matches!(tree.kinds[n as usize], NodeKind::Side)))
+        .collect();
+    let interior = tree.interior_nodes(c);
+    if boundary.is_empty() && interior.is_empty() && tree.chords(c).is_empty() {
+        return None;
+    }
+    if !m.labels.iter().any(|&l| kept(l)) {
+        return None;
+    }
+    let bb = tree.cell_box(c);
+    // boundary nodes per side: the grid line of the side each one is on (or starts)
+    let mut per_side: Vec<((u8, u64), usize)> = Vec::new();
+    for &i in &boundary {
+        let side = (perim[i].axis, perim[i].line.to_bits());
+        match per_side.iter_mut().find(|e| e.0 == side) {
+            Some(e) => e.1 += 1,
+            None => per_side.push((side, 1)),
+        }
+    }
+    let mids = perim
+        .iter()
+        .filter(|s| matches!(key_kind(s.key), KeyKind::Corner(..)) && !is_corner(&bb, s.pos))
+        .count();
+    // a boundary node on a side (not at a corner) closer than d_m to the side's ends:
+    // its merge did not happen (the corner took another node), so Fig. 2.21's cases do
+    // not cover the leaf
+    let side = bb.size().x;
+    let near_corner = m_t > 0.0
+        && boundary.iter().any(|&i| {
+            let s = &perim[i];
+            let (lo, hi) = if s.axis == 0 {
+                (bb.min.y, bb.max.y)
+            } else {
+                (bb.min.x, bb.max.x)
+            };
+            !is_corner(&bb, s.pos) && (s.along - lo).min(hi - s.along) < m_t * side
+        });
+    let why = if boundary.len() > 2 {
+        Why::Many(boundary.len())
+    } else if per_side.iter().any(|e| e.1 > 1) {
+        Why::TwoOnOneSide
+    } else if !interior.is_empty() {
+        Why::VertexInside
+    } else if mids > 0 && !boundary.is_empty() {
+        Why::HangingMidpoint
+    } else if near_corner {
+        Why::NearCorner
+    } else {
+        Why::Certified
+    };
+    let q = m
+        .tris
+        .iter()
+        .zip(&m.labels)
+        .filter(|(_, &l)| kept(l))
+        .map(|(t, _)| {
+            let [a, b, cc] = t.map(|k| crate::triangulate::key_pos_in(tree, m, k));
+            crate::quality::quality(a, b, cc)
+        })
+        .fold(1.0f64, f64::min);
+    Some((why, q, bb.center()))
 }
 
 /// True when `p` is a corner of the box.
