@@ -253,28 +253,42 @@ fn is_corner(bb: &qdconvert_geom::BBox, p: P2) -> bool {
 /// The geometric error of the pieces of `tree` (module doc); `meshed_area` in model
 /// units².
 pub(crate) fn geometric_error(tree: &Tree, meshed_area: f64) -> GeometricError {
-    let mut seen = std::collections::HashSet::new();
-    let (mut area, mut haus) = (0.0f64, 0.0f64);
+    use rayon::prelude::*;
+    // the distinct pieces (a piece along a side is held by both leaves), in the order of
+    // their first appearance in the leaf order, so the sums below add in a fixed order
+    let mut all: Vec<((u32, u32, u32), usize, &crate::quadtree::Piece)> = Vec::new();
     for &c in &tree.leaf_order {
-        let Some(ct) = &tree.cells[c as usize].content else {
-            continue;
-        };
-        for pc in &ct.pieces {
-            if !seen.insert((pc.edge, pc.a, pc.b)) {
-                continue;
+        if let Some(ct) = &tree.cells[c as usize].content {
+            for pc in &ct.pieces {
+                all.push(((pc.edge, pc.a, pc.b), all.len(), pc));
             }
+        }
+    }
+    all.sort_unstable_by_key(|e| (e.0, e.1));
+    all.dedup_by_key(|e| e.0);
+    all.sort_unstable_by_key(|e| e.1);
+    let per_piece: Vec<(f64, f64)> = all
+        .par_iter()
+        .map(|&(_, _, pc)| {
             let curve = &tree.curves[tree.edge_curve[pc.edge as usize] as usize];
             let (a, b) = (tree.nodes[pc.a as usize], tree.nodes[pc.b as usize]);
             // the polygon chord a → b, then the curve back from tb to ta
-            let mut poly = vec![a, b];
+            let mut poly = Vec::with_capacity(SAMPLES + 1);
+            poly.extend([a, b]);
+            let mut haus = 0.0f64;
             for k in (1..SAMPLES).rev() {
                 let t = pc.ta + (pc.tb - pc.ta) * k as f64 / SAMPLES as f64;
                 let q = curve.eval(t);
                 haus = haus.max(crate::geometry::dist_to_segment(q, a, b));
                 poly.push(q);
             }
-            area += crate::geometry::polygon_area2(&poly).abs() * 0.5;
-        }
+            (crate::geometry::polygon_area2(&poly).abs() * 0.5, haus)
+        })
+        .collect();
+    let (mut area, mut haus) = (0.0f64, 0.0f64);
+    for (a, h) in per_piece {
+        area += a;
+        haus = haus.max(h);
     }
     let s = tree.frame.side;
     let area = area * s * s;
