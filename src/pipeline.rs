@@ -581,15 +581,17 @@ pub fn apply_auto_sizes(model: &mut Model) {
             .depth(root, AUTO_MAX_DEPTH)
             .max(AUTO_FACE_DEPTH);
         // where the edge comes closer to another than its depth resolves over a short
-        // stretch: refinement points along the stretch, half a cell of the depth it asks
-        // for apart
-        for &(a, b, g) in &gap.local {
+        // stretch: refinement points on the curve along the stretch, half a cell of the
+        // depth it asks for apart
+        let curve = &model.curves[e.curve.0 as usize];
+        for &(t0, t1, g) in &gap.local {
             let dg = Mcp::Length(0.5 * g).depth(root, AUTO_MAX_DEPTH);
             if dg <= d {
                 continue;
             }
             let cell = root / f64::from(1u32 << dg);
-            let n = (a.dist(b) / (0.5 * cell)).ceil().clamp(1.0, 64.0) as usize;
+            let along = curve.eval(t0).dist(curve.eval(t1));
+            let n = (along / (0.5 * cell)).ceil().clamp(1.0, 64.0) as usize;
             if gap_points.len() + n > MAX_GAP_POINTS {
                 // past the cap the edge takes the depth itself (the rule before stretches)
                 d = d.max(dg);
@@ -597,7 +599,7 @@ pub fn apply_auto_sizes(model: &mut Model) {
             }
             for k in 0..=n {
                 gap_points.push(RefinePoint {
-                    at: a.lerp(b, k as f64 / n as f64),
+                    at: curve.eval(t0 + (t1 - t0) * k as f64 / n as f64),
                     mcp: Mcp::Depth(dg),
                 });
             }

@@ -108,10 +108,11 @@ pub struct EdgeGap {
     /// The gap along most of the edge ([`STRIP_SHARE`] of its length or more lies within
     /// it): a strip's width, the distance across a slot. The whole edge is sized by it.
     pub strip: Option<f64>,
-    /// Stretches `(a, b, gap)` where the edge comes closer than that over less of its
-    /// length (a pad beside another pad, a hole near an outline at one place), and where a
-    /// strip narrows to under half its width: sized there alone (refinement points).
-    pub local: Vec<(P2, P2, f64)>,
+    /// Stretches `(t0, t1, gap)` (parameters of the edge's curve) where the edge comes
+    /// closer than that over less of its length (a pad beside another pad, a hole near an
+    /// outline at one place), and where a strip narrows to under half its width: sized
+    /// there alone (refinement points).
+    pub local: Vec<(f64, f64, f64)>,
 }
 
 /// For every edge of `model`, how close it comes (below `limit`, and below the edge's own
@@ -137,7 +138,8 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
     if !(limit > 0.0 && size > 0.0 && size.is_finite()) {
         return gaps;
     }
-    let mut chords: Vec<(u32, P2, P2)> = Vec::new();
+    // (edge, chord ends, their curve parameters)
+    let mut chords: Vec<(u32, P2, P2, f64, f64)> = Vec::new();
     let mut want = Vec::with_capacity(model.edges.len());
     for (i, e) in model.edges.iter().enumerate() {
         let c = &model.curves[e.curve.0 as usize];
@@ -145,7 +147,10 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
         // the chords' length stands for the edge's: it only caps the search
         let len: f64 = pts.windows(2).map(|w| w[0].1.dist(w[1].1)).sum();
         want.push(limit.min(len));
-        chords.extend(pts.windows(2).map(|w| (i as u32, w[0].1, w[1].1)));
+        chords.extend(
+            pts.windows(2)
+                .map(|w| (i as u32, w[0].1, w[1].1, w[0].0, w[1].0)),
+        );
     }
     let meets = |x: u32, y: u32| {
         let (p, q) = (&model.edges[x as usize], &model.edges[y as usize]);
@@ -159,7 +164,9 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
     let mut c = size * FINE;
     while open.iter().any(|&o| o) {
         let mut pieces: Vec<(u32, P2, P2)> = Vec::new();
-        for &(e, a, b) in &chords {
+        // the curve parameters of each piece's ends (linear along its chord)
+        let mut params: Vec<(f64, f64)> = Vec::new();
+        for &(e, a, b, ta, tb) in &chords {
             let n = (a.dist(b) / c).ceil().max(1.0);
             if !(n.is_finite() && pieces.len() + (n as usize) <= MAX_PIECES) {
                 return gaps;
@@ -168,6 +175,7 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
             for k in 0..n {
                 let (s, t) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
                 pieces.push((e, a.lerp(b, s), a.lerp(b, t)));
+                params.push((ta + (tb - ta) * s, ta + (tb - ta) * t));
             }
         }
         let mut grid: FastMap<(i64, i64), Vec<u32>> = FastMap::default();
@@ -257,7 +265,7 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
                     gaps[ei].strip = Some(g);
                     for &k in &close {
                         if dist[k] < 0.5 * g && gaps[ei].local.len() < MAX_LOCAL {
-                            gaps[ei].local.push((pieces[k].1, pieces[k].2, dist[k]));
+                            gaps[ei].local.push((params[k].0, params[k].1, dist[k]));
                         }
                     }
                 }
@@ -266,7 +274,7 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
                 close.sort_unstable();
                 for &k in &close {
                     if dist[k] < want[ei] {
-                        gaps[ei].local.push((pieces[k].1, pieces[k].2, dist[k]));
+                        gaps[ei].local.push((params[k].0, params[k].1, dist[k]));
                     }
                     masked.push((e, pieces[k].1.lerp(pieces[k].2, 0.5), c));
                 }
@@ -393,9 +401,12 @@ mod tests {
             assert!(!g.local.is_empty(), "edge {e}: {g:?}");
             let nearest = g.local.iter().map(|l| l.2).fold(f64::INFINITY, f64::min);
             assert!((nearest - 0.05).abs() < 1e-3, "edge {e}: {g:?}");
-            // the stretches lie at the neck, below the hole's centre
-            for &(a, b, _) in &g.local {
-                assert!((a.x - 5.0).abs() < 1.0 && (b.x - 5.0).abs() < 1.0, "{g:?}");
+            // the stretches lie at the neck, below the hole's centre, on the curve
+            let curve = &m.curves[m.edges[e].curve.0 as usize];
+            for &(t0, t1, _) in &g.local {
+                for p in [curve.eval(t0), curve.eval(t1)] {
+                    assert!((p.x - 5.0).abs() < 1.0 && p.y < 0.7, "{g:?}");
+                }
             }
         }
         // the other sides are far from everything
