@@ -212,8 +212,8 @@ fn check_budget(
     // the prediction reads every leaf's perimeter: not needed far below the budget
     let (tu, nu) = crate::classify::upper_counts(tree);
     let (tu, nu) = (
-        tu.min(usize::MAX as u64) as usize,
-        nu.min(usize::MAX as u64) as usize,
+        usize::try_from(tu).unwrap_or(usize::MAX),
+        usize::try_from(nu).unwrap_or(usize::MAX),
     );
     if tu <= limit && with_order2(tu, nu) <= limit {
         return Ok(());
@@ -344,8 +344,9 @@ pub struct Prediction {
 
 /// Predicts the size of the mesh of `model` by running the partition only (thesis §2.1.1),
 /// without merging: merging moves nodes but keeps the leaves, and it removes about as many
-/// triangles as refinement and the repair later add. Measured on the 54 corpus drawings that
-/// mesh and two generated boards (200 and 500 traces), against the default mesh: median
+/// triangles as refinement and the repair later add. Measured (2026-12-23, with the
+/// automatic sizes of then) on the 54 corpus drawings that mesh and two generated boards
+/// (200 and 500 traces), against the default mesh: median
 /// error 3 % (43 of 56 within 10 %; the worst, −47 %, on a small drawing that refinement
 /// splits a lot), where the partition with merging was off by a median 6 % (38 within
 /// 10 %) and took 3.2× as long over them all (4.3 s against 1.3 s on the 500-trace

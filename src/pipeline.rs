@@ -748,8 +748,9 @@ fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
     for &c in &mesh.line_curve {
         *lines_of.entry(c).or_default() += 1;
     }
-    // surface tag -> its place in `out`: a binary search of the sorted tags (a few hundred
-    // surfaces at most in practice, where a hash per triangle cost more than the counting)
+    // surface tag -> its place in `out`: a binary search of the sorted tags (surfaces are
+    // far fewer than triangles, thousands on a large board; a SipHash lookup per triangle
+    // cost more than the counting)
     let mut by_tag: Vec<(u32, usize)> = out.iter().enumerate().map(|(i, s)| (s.tag, i)).collect();
     by_tag.sort_unstable();
     let pos = |tag: u32| -> Option<usize> {

@@ -38,38 +38,11 @@ pub(crate) fn is_convex(poly: &[u32], pts: &[P2]) -> bool {
 
 /// Delaunay triangulation of a convex polygon whose vertices (counter-clockwise, consecutive
 /// ones possibly collinear) are `poly` (indices into `pts`); appends counter-clockwise
-/// triangles of indices to `out`. Returns false for a degenerate polygon.
+/// triangles of indices to `out`. Returns false (and leaves `out` as it was) for a
+/// degenerate polygon.
 pub(crate) fn convex_delaunay(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>) -> bool {
-    // sub-polygons poly[lo..=hi] closed by the side poly[hi] → poly[lo]
-    let mut stack: Vec<(usize, usize)> = vec![(0, poly.len() - 1)];
-    while let Some((lo, hi)) = stack.pop() {
-        if hi < lo + 2 {
-            continue;
-        }
-        let (a, b) = (pts[poly[hi] as usize], pts[poly[lo] as usize]);
-        let mut best: Option<usize> = None;
-        for k in lo + 1..hi {
-            let v = pts[poly[k] as usize];
-            if orient(a, b, v) <= 0.0 {
-                continue;
-            }
-            match best {
-                None => best = Some(k),
-                Some(bk) => {
-                    if incircle(a, b, pts[poly[bk] as usize], v) > 0.0 {
-                        best = Some(k);
-                    }
-                }
-            }
-        }
-        let Some(k) = best else {
-            return false;
-        };
-        out.push([poly[hi], poly[lo], poly[k]]);
-        stack.push((k, hi));
-        stack.push((lo, k));
-    }
-    true
+    // in a convex polygon every vertex left of a base forms a triangle inside it
+    apex_recursion(poly, pts, out, |_, _| true)
 }
 
 /// Constrained Delaunay triangulation of a simple polygon (`poly`: indices into `pts`,
@@ -78,27 +51,40 @@ pub(crate) fn convex_delaunay(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>)
 /// and returns true, or leaves `out` as it was and returns false (a degenerate polygon, or
 /// more than [`MAX_POLYGON`] vertices).
 pub(crate) fn polygon_cdt(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>) -> bool {
-    let n = poly.len();
-    if !(3..=MAX_POLYGON).contains(&n) {
+    if !(3..=MAX_POLYGON).contains(&poly.len()) {
         return false;
     }
+    // the apex must make both new sides diagonals of the sub-polygon
+    apex_recursion(poly, pts, out, |sub, k| {
+        let last = sub.len() - 1;
+        (k == 1 || diagonal(sub, pts, 0, k)) && (k + 1 == last || diagonal(sub, pts, k, last))
+    })
+}
+
+/// The recursion both triangulations share: the sub-polygon `poly[lo..=hi]`, closed by its
+/// base `poly[hi] → poly[lo]`, gets the triangle on its base whose apex sees the base under
+/// the largest angle (exact in-circle test, ties to the first vertex counter-clockwise)
+/// among the vertices left of the base that `valid(sub, k)` accepts (`k`: the apex's place
+/// in `sub`), and the two sub-polygons beside the triangle go on. On a sub-polygon without
+/// such an apex, `out` is left as it was and the result is false.
+fn apex_recursion(
+    poly: &[u32],
+    pts: &[P2],
+    out: &mut Vec<[u32; 3]>,
+    valid: impl Fn(&[u32], usize) -> bool,
+) -> bool {
     let start = out.len();
-    let mut stack: Vec<(usize, usize)> = vec![(0, n - 1)];
+    let mut stack: Vec<(usize, usize)> = vec![(0, poly.len().saturating_sub(1))];
     while let Some((lo, hi)) = stack.pop() {
         if hi < lo + 2 {
             continue;
         }
-        // the sub-polygon poly[lo..=hi], closed by its base poly[hi] → poly[lo]
         let sub = &poly[lo..=hi];
-        let last = sub.len() - 1;
         let (a, b) = (pts[poly[hi] as usize], pts[poly[lo] as usize]);
         let mut best: Option<usize> = None;
-        for k in 1..last {
+        for k in 1..sub.len() - 1 {
             let v = pts[sub[k] as usize];
-            if orient(a, b, v) <= 0.0
-                || (k > 1 && !diagonal(sub, pts, 0, k))
-                || (k + 1 < last && !diagonal(sub, pts, k, last))
-            {
+            if orient(a, b, v) <= 0.0 || !valid(sub, k) {
                 continue;
             }
             match best {
