@@ -1,6 +1,7 @@
 //! Edge stages of healing: curves split at every crossing, touch and T-junction into
-//! parameter intervals of the same curve (never re-fitted), duplicate pieces merged into one
-//! edge, short overshoots beyond a crossing trimmed.
+//! parameter intervals of the same curve (never re-fitted; only a straight line grazing a
+//! circle within the snap tolerance is first bent onto it, so that the two touch), duplicate
+//! pieces merged into one edge, short overshoots beyond a crossing trimmed.
 
 use super::curves::{closest_in, kind_rank, piece_bbox, pieces};
 use super::index::BoxTree;
@@ -119,6 +120,9 @@ pub(crate) fn split(
     // pieces of live curves
     let (mut ps, mut boxes, mut tree) = piece_index(w);
     if hold_ends_a_hair_off(w, &ps, &tree) {
+        (ps, boxes, tree) = piece_index(w);
+    }
+    if bend_lines_onto_grazed_circles(w, &ps, &tree) {
         (ps, boxes, tree) = piece_index(w);
     }
     // events: (curve, t, vertex)
@@ -494,6 +498,116 @@ fn hold_ends_a_hair_off(w: &mut Work, ps: &[(usize, f64, f64)], tree: &BoxTree) 
             .act(ActionKind::Snap, Cause::OntoCurve, from, d, src);
     }
     !moves.is_empty()
+}
+
+/// Straight lines that pass a circle or arc outside it, closer than the snap tolerance,
+/// touch it: each such line becomes a polyline bent onto the circle at the closest point
+/// (so the search finds the touch there as a meeting of the two curves, and cuts both).
+/// Two curves that close are one point for the healer, as two vertices that close are; left
+/// apart they bound a channel a few 1e-8 of the drawing wide that no partition resolves (a
+/// nut drawn with its chamfer circle tangent to the flats, the flats' ends rounded to six
+/// decimals: 7.5e-8 outside the circle over 4 mm). A line that crosses the circle instead
+/// leaves a lens, whose two sides become one edge when their pieces are deduplicated.
+/// Lines pass the circle farther than the tolerance from their own ends and from the
+/// arc's (those are vertex snaps). Each bend is reported as a snap where the curves touch,
+/// with the gap. Returns whether any line was bent.
+fn bend_lines_onto_grazed_circles(w: &mut Work, ps: &[(usize, f64, f64)], tree: &BoxTree) -> bool {
+    let reach = w.tol.snap;
+    let exact = w.tol.exact;
+    // a line's bend: (line parameter, point on the circle, gap, arc)
+    type Bend = (f64, P2, f64, usize);
+    let mut bends: Vec<(usize, Vec<Bend>)> = Vec::new();
+    let mut hits = Vec::new();
+    for (ci, c) in w.curves.iter().enumerate() {
+        let Curve::Line(l) = &c.curve else { continue };
+        if !c.live() {
+            continue;
+        }
+        let (a, b) = (l.a, l.b);
+        let d = b - a;
+        let l2 = d.dot(d);
+        if !(l2 > 0.0) {
+            continue;
+        }
+        let len = l2.sqrt();
+        tree.query(BBox::of_points([a, b]).inflate(reach), &mut hits);
+        hits.sort_unstable();
+        let mut found: Vec<Bend> = Vec::new();
+        for &h in &hits {
+            let (cj, b0, b1) = ps[h as usize];
+            if cj == ci || found.iter().any(|f| f.3 == cj) {
+                continue;
+            }
+            let arc_curve = &w.curves[cj].curve;
+            let Curve::Arc(arc) = arc_curve else { continue };
+            let u = (arc.center - a).dot(d) / l2;
+            let foot = a + d * u;
+            let h = foot.dist(arc.center);
+            let gap = h - arc.radius;
+            if !(gap > exact && gap <= reach) {
+                continue;
+            }
+            // clear of the line's ends
+            if u * len <= reach || (1.0 - u) * len <= reach {
+                continue;
+            }
+            let q = arc.center + (foot - arc.center) * (arc.radius / h);
+            let (t, dq) = closest_in(arc_curve, b0, b1, q);
+            let (lo, hi) = arc_curve.range();
+            let wc = &w.curves[cj];
+            if dq > 4.0 * exact
+                || t <= lo
+                || t >= hi
+                || q.dist(w.verts[wc.v[0]].pos) <= reach
+                || q.dist(w.verts[wc.v[1]].pos) <= reach
+            {
+                continue;
+            }
+            found.push((u, q, gap, cj));
+        }
+        if found.is_empty() {
+            continue;
+        }
+        found.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.3.cmp(&y.3)));
+        // bends closer together than the tolerance are one (the nearer circle)
+        let mut kept: Vec<Bend> = Vec::new();
+        for f in found {
+            match kept.last_mut() {
+                Some(k) if (f.0 - k.0) * len <= reach => {
+                    if f.2 < k.2 {
+                        *k = f;
+                    }
+                }
+                _ => kept.push(f),
+            }
+        }
+        bends.push((ci, kept));
+    }
+    for (ci, kept) in &bends {
+        let Curve::Line(l) = w.curves[*ci].curve.clone() else {
+            continue;
+        };
+        let mut pts = vec![l.a];
+        pts.extend(kept.iter().map(|k| k.1));
+        pts.push(l.b);
+        // parameters of the bends on the line, to move the vertices held on it
+        let mut at = vec![0.0];
+        at.extend(kept.iter().map(|k| k.0));
+        at.push(1.0);
+        for x in w.verts.iter_mut() {
+            for host in x.hosts.iter_mut().filter(|host| host.0 == *ci) {
+                let u = host.1;
+                let k = at.partition_point(|&s| s <= u).clamp(1, at.len() - 1) - 1;
+                host.1 = k as f64 + ((u - at[k]) / (at[k + 1] - at[k])).clamp(0.0, 1.0);
+            }
+        }
+        w.curves[*ci].curve = Curve::Polyline(pts);
+        for &(_, q, gap, cj) in kept {
+            let src = vec![w.curves[*ci].label.clone(), w.curves[cj].label.clone()];
+            w.report.act(ActionKind::Snap, Cause::Touch, q, gap, src);
+        }
+    }
+    !bends.is_empty()
 }
 
 /// Pieces shorter than the model's endpoint tolerance ([`SHORT`] of the extent) have no

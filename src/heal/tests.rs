@@ -106,3 +106,77 @@ fn a_free_end_a_hair_inside_a_refitted_arc_becomes_a_t_junction() {
         assert_eq!(at_v, 3);
     }
 }
+
+/// A hexagon nut drawn with its chamfer circle tangent to the six flats, the corners
+/// rounded to six decimals as `qcad_M4_DIN934_t.dxf` has them: four flats pass 7.5e-8
+/// outside the circle. Each touches it (a snap onto the circle with that gap in the
+/// report), so the ring between hexagon and circle is six corner faces, not two faces
+/// joined through channels 1e-8 of the drawing wide.
+#[test]
+fn lines_grazing_a_circle_within_the_snap_tolerance_touch_it() {
+    let mut d = Drawing::new("nut.dxf", LengthUnit::Millimetre);
+    let c = [
+        p(4.041452, 0.0),
+        p(2.020726, 3.5),
+        p(-2.020726, 3.5),
+        p(-4.041452, 0.0),
+        p(-2.020726, -3.5),
+        p(2.020726, -3.5),
+    ];
+    for i in 0..6 {
+        line(&mut d, c[i], c[(i + 1) % 6]);
+    }
+    d.add_curve(
+        Curve::arc(p(0., 0.), 3.5, 0.0, std::f64::consts::TAU),
+        Meta::new("CIRCLE", Some("7".into())),
+    );
+    let h = heal(&d, &HealOptions::default()).unwrap();
+    let touches: Vec<_> = h
+        .report
+        .actions
+        .iter()
+        .filter(|a| a.kind == ActionKind::Snap && a.cause == Cause::Touch)
+        .collect();
+    assert_eq!(touches.len(), 4, "{:?}", h.report.actions);
+    for t in &touches {
+        assert!((t.at.norm() - 3.5).abs() < 1e-12, "{t:?}");
+        assert!(t.distance > 7e-8 && t.distance < 8e-8, "{t:?}");
+    }
+    let m = &h.model;
+    assert_eq!(m.faces.len(), 7);
+    let ring = (3f64.sqrt() / 2.0 * 49.0 - std::f64::consts::PI * 3.5 * 3.5) / 6.0;
+    let corners = m
+        .faces
+        .iter()
+        .map(|f| crate::model::loop_area(&m.curves, &m.edges, &f.outer).abs())
+        .filter(|a| (a - ring).abs() < 1e-3 * ring)
+        .count();
+    assert_eq!(corners, 6);
+    // a vertex at each of the six points of contact
+    for k in 0..6 {
+        let a = (30.0 + 60.0 * k as f64).to_radians();
+        let q = p(3.5 * a.cos(), 3.5 * a.sin());
+        assert!(m.vertices.iter().any(|v| v.pos.dist(q) < 1e-6), "{q:?}");
+    }
+}
+
+/// A line passing a circle farther than the snap tolerance keeps its gap: a channel that
+/// wide is the drawing's.
+#[test]
+fn a_line_passing_a_circle_beyond_the_snap_tolerance_stays_apart() {
+    let mut d = Drawing::new("pass.dxf", LengthUnit::Millimetre);
+    d.add_curve(
+        Curve::arc(p(0., 0.), 1.0, 0.0, std::f64::consts::TAU),
+        Meta::new("CIRCLE", Some("1".into())),
+    );
+    let h0 = heal(&d, &HealOptions::default()).unwrap();
+    let snap = h0.report.tolerance;
+    let y = 1.0 + 4.0 * snap.max(1e-4);
+    line(&mut d, p(-2., y), p(2., y));
+    let h = heal(&d, &HealOptions::default()).unwrap();
+    assert!(
+        !h.report.actions.iter().any(|a| a.cause == Cause::Touch),
+        "{:?}",
+        h.report.actions
+    );
+}

@@ -3,7 +3,8 @@
 //! Five distances, all in drawing units:
 //!
 //! * **snap** — points closer than this are one point: curve ends merge into one vertex, a
-//!   vertex this close to a curve moves onto it, coincident curves merge. Unless the caller
+//!   vertex this close to a curve moves onto it, coincident curves merge, a straight line
+//!   passing this close outside a circle touches it. Unless the caller
 //!   gives it, it is the largest of
 //!   - `1e-5 ×` the drawing's extent (bounding-box diagonal), or [`FEATURE_SNAP`] (1e-3) of
 //!     the smallest feature longer than that where this is less: ten times the resolution at
