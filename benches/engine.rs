@@ -121,7 +121,7 @@ fn main() {
         .unwrap_or(vec![1, 2]);
     let poly = get("--poly");
     println!(
-        "{:<8} {:>7} {:>10} {:>8} {:>8} {:>8} {:>8} {:>12} {:>7} {:>7}",
+        "{:<8} {:>7} {:>10} {:>8} {:>8} {:>8} {:>8} {:>12} {:>7} {:>7} {:>8} {:>8} {:>8}",
         "case",
         "threads",
         "triangles",
@@ -131,7 +131,10 @@ fn main() {
         "total s",
         "tri/s",
         "Q min",
-        "Q mean"
+        "Q mean",
+        "repair s",
+        "clean s",
+        "stats s"
     );
     for name in cases.split(',') {
         let Some((m, o)) = case(name) else {
@@ -148,7 +151,7 @@ fn main() {
             let total = t0.elapsed().as_secs_f64();
             let s = &r.stats;
             println!(
-                "{:<8} {:>7} {:>10} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>12.0} {:>7.4} {:>7.4}",
+                "{:<8} {:>7} {:>10} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>12.0} {:>7.4} {:>7.4} {:>8.3} {:>8.3} {:>8.3}",
                 name,
                 t,
                 s.triangles,
@@ -158,7 +161,10 @@ fn main() {
                 total,
                 s.triangles as f64 / total,
                 s.quality.q_min,
-                s.quality.q_mean
+                s.quality.q_mean,
+                s.timings.repair,
+                s.timings.cleanup,
+                s.timings.statistics
             );
             if let Some(dir) = &poly {
                 if t == threads[0] {
