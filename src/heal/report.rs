@@ -46,6 +46,9 @@ pub enum Cause {
     Junction,
     /// Two curves touch tangentially.
     Touch,
+    /// Arcs of circles whose centres and radii differ by less than the snap tolerance were
+    /// put on one circle (a round cap refitted to a snapped end beside the cap it repeats).
+    SameCircle,
     /// A spline stands still over a knot span (repeated control points at a corner).
     Standstill,
     /// Two edges run along each other between the same vertices.

@@ -117,6 +117,7 @@ pub(crate) fn split(
     // curves passing within half the model's endpoint tolerance touch: a vertex between
     // them is within the tolerance of both
     let touch = 0.5 * SHORT * w.tol.extent;
+    one_circle_for_coincident_arcs(w);
     // pieces of live curves
     let (mut ps, mut boxes, mut tree) = piece_index(w);
     if hold_ends_a_hair_off(w, &ps, &tree) {
@@ -498,6 +499,128 @@ fn hold_ends_a_hair_off(w: &mut Work, ps: &[(usize, f64, f64)], tree: &BoxTree) 
             .act(ActionKind::Snap, Cause::OntoCurve, from, d, src);
     }
     !moves.is_empty()
+}
+
+/// Arcs whose circles are one circle for the healer — centres and radii within the snap
+/// tolerance, the test [`meet`] uses to take two arcs for the same circle and look for no
+/// crossing between them — are put on exactly one circle: the circle of the first of them
+/// in the drawing's order. Their end vertices move onto it (radially, by at most that
+/// distance; the other curves ending there follow), so the search finds where each arc's
+/// ends lie on the other, cuts them there, and the overlapping pieces become one edge.
+/// Left on two circles a few 1e-7 apart (a round cap refitted through an end that was
+/// snapped, beside the cap of the next stroke about the same centre), they were cut at no
+/// common vertex and their pieces crossed where the model is validated. An arc with an end
+/// held on another curve keeps its circle (the vertex cannot leave its host). Each arc whose
+/// ends moved farther than the floating-point resolution is reported as a snap, with that
+/// distance (circles apart only by rounding are made one without a word).
+fn one_circle_for_coincident_arcs(w: &mut Work) {
+    use std::f64::consts::TAU;
+    let tol = w.tol.snap;
+    let exact = w.tol.exact;
+    let arcs: Vec<usize> = (0..w.curves.len())
+        .filter(|&i| w.curves[i].live() && matches!(w.curves[i].curve, Curve::Arc(_)))
+        .collect();
+    if arcs.len() < 2 {
+        return;
+    }
+    let circle = |w: &Work, i: usize| match &w.curves[i].curve {
+        Curve::Arc(a) => (a.center, a.radius),
+        _ => unreachable!("only arcs are listed"),
+    };
+    // arcs by the grid cell of their centre, cells the tolerance wide
+    let cell = |p: P2| ((p.x / tol).floor() as i64, (p.y / tol).floor() as i64);
+    let mut grid: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
+    for &i in &arcs {
+        grid.entry(cell(circle(w, i).0)).or_default().push(i);
+    }
+    let mut settled: BTreeSet<usize> = BTreeSet::new();
+    for &i in &arcs {
+        if settled.contains(&i) {
+            continue;
+        }
+        settled.insert(i);
+        let (c0, r0) = circle(w, i);
+        let (kx, ky) = cell(c0);
+        let mut group: Vec<usize> = Vec::new();
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in grid.get(&(kx + dx, ky + dy)).into_iter().flatten() {
+                    if settled.contains(&j) {
+                        continue;
+                    }
+                    let (c, r) = circle(w, j);
+                    if c.dist(c0) <= tol && (r - r0).abs() <= tol && (c != c0 || r != r0) {
+                        group.push(j);
+                    }
+                }
+            }
+        }
+        group.sort_unstable();
+        for j in group {
+            let Curve::Arc(a) = w.curves[j].curve.clone() else {
+                continue;
+            };
+            let [v0, v1] = w.curves[j].v;
+            let onto = |p: P2| {
+                let d = p - c0;
+                let n = d.norm();
+                (n > 0.0).then(|| c0 + d * (r0 / n))
+            };
+            let (Some(q0), Some(q1)) = (onto(w.verts[v0].pos), onto(w.verts[v1].pos)) else {
+                continue;
+            };
+            let moves = |w: &Work, v: usize, q: P2| w.verts[v].pos.dist(q) > exact;
+            if (moves(w, v0, q0) && !w.verts[v0].hosts.is_empty())
+                || (moves(w, v1, q1) && !w.verts[v1].hosts.is_empty())
+            {
+                continue;
+            }
+            let start = (q0.y - c0.y).atan2(q0.x - c0.x);
+            let sweep = if v0 == v1 {
+                TAU * a.sweep.signum()
+            } else {
+                let end = (q1.y - c0.y).atan2(q1.x - c0.x);
+                let mut d = (end - start).rem_euclid(TAU);
+                if a.sweep < 0.0 {
+                    d -= TAU;
+                }
+                d
+            };
+            if !((sweep - a.sweep).abs() <= 1e-3 * TAU) || sweep == 0.0 {
+                continue;
+            }
+            settled.insert(j);
+            let moved = w.verts[v0].pos.dist(q0).max(w.verts[v1].pos.dist(q1));
+            for (v, q) in [(v0, q0), (v1, q1)] {
+                if moves(w, v, q) {
+                    w.verts[v].pos = q;
+                }
+            }
+            w.curves[j].curve = Curve::Arc(qdconvert_geom::Arc {
+                center: c0,
+                radius: r0,
+                start,
+                sweep,
+            });
+            // the other curves at the moved ends follow them
+            for v in [v0, v1] {
+                let others: Vec<usize> = w.inc[v]
+                    .iter()
+                    .map(|&(c, _)| c)
+                    .filter(|&c| c != j && w.curves[c].alive)
+                    .collect();
+                for c in others {
+                    w.fit_ends(c);
+                }
+            }
+            if moved > exact {
+                let src = vec![w.curves[j].label.clone(), w.curves[i].label.clone()];
+                let at = w.curves[j].curve.eval(0.5);
+                w.report
+                    .act(ActionKind::Snap, Cause::SameCircle, at, moved, src);
+            }
+        }
+    }
 }
 
 /// Straight lines that pass a circle or arc outside it, closer than the snap tolerance,

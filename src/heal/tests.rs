@@ -180,3 +180,50 @@ fn a_line_passing_a_circle_beyond_the_snap_tolerance_stays_apart() {
         h.report.actions
     );
 }
+
+/// Two half-disks whose arcs lie on circles 1.6e-7 apart (centres and radii within the
+/// snap tolerance, as a round cap refitted to a snapped end lies beside the next stroke's
+/// cap in `fuzz/regressions/svg/stroke_outlines_touching`), overlapping over a quarter
+/// turn: the healer takes the arcs for one circle, so it must also cut them as one. Both
+/// come out on exactly one circle and the model is valid.
+#[test]
+fn arcs_on_circles_a_hair_apart_are_put_on_one_circle() {
+    use std::f64::consts::PI;
+    let mut d = Drawing::new("caps.dxf", LengthUnit::Millimetre);
+    d.add_curve(
+        Curve::arc(p(0., 0.), 1.0, 0.5 * PI, PI),
+        Meta::new("ARC", Some("1".into())),
+    );
+    line(&mut d, p(0., -1.), p(0., 1.));
+    let (c, r) = (p(2.7e-8, 1.6e-7), 1.0 - 2.8e-8);
+    let a0 = 0.75 * PI;
+    d.add_curve(Curve::arc(c, r, a0, PI), Meta::new("ARC", Some("3".into())));
+    let at = |t: f64| p(c.x + r * t.cos(), c.y + r * t.sin());
+    line(&mut d, at(a0 + PI), at(a0));
+    let h = heal(&d, &HealOptions::default()).expect("a valid model");
+    let same: Vec<_> = h
+        .report
+        .actions
+        .iter()
+        .filter(|a| a.cause == Cause::SameCircle)
+        .collect();
+    assert_eq!(same.len(), 1, "{:?}", h.report.actions);
+    assert!(
+        same[0].distance > 1e-8 && same[0].distance < 1e-6,
+        "{same:?}"
+    );
+    let m = &h.model;
+    let circles: Vec<(P2, f64)> = m
+        .curves
+        .iter()
+        .filter_map(|k| match k {
+            Curve::Arc(a) => Some((a.center, a.radius)),
+            _ => None,
+        })
+        .collect();
+    assert!(!circles.is_empty());
+    assert!(
+        circles.iter().all(|&k| k == (p(0., 0.), 1.0)),
+        "{circles:?}"
+    );
+}
