@@ -1,6 +1,6 @@
 //! Per-entity attributes from a TOML file (`--attrs FILE.toml`): selectors choose model
 //! entities by kind, layer, name, id or bounding region, and set their MCP, merge
-//! tolerance, physical name or remove flag (thesis §2.1.1.2 and §3.5); `[[point]]` tables
+//! tolerance, physical name, largest triangle area or remove flag (thesis §2.1.1.2 and §3.5); `[[point]]` tables
 //! ask for refinement at points in space.
 //!
 //! ```toml
@@ -16,6 +16,12 @@
 //! kind = "edge"
 //! region = [10.0, 0.0, 20.0, 5.0]
 //! mcp_size = 0.05
+//!
+//! # the dielectric under the patch: triangles of at most 0.01 mm²
+//! [[entity]]
+//! kind = "face"
+//! layer = "SUBSTRATE"
+//! max_area = 0.01
 //!
 //! # mounting holes drawn as faces: no triangles
 //! [[entity]]
@@ -87,6 +93,8 @@ pub struct EntityRule {
     pub physical: Option<String>,
     /// Faces: produce no triangles.
     pub remove: Option<bool>,
+    /// Faces: the largest triangle area, drawing units squared (as `--max-area`).
+    pub max_area: Option<f64>,
 }
 
 /// One `[[point]]` table.
@@ -180,6 +188,22 @@ impl AttrsFile {
                         "entity",
                         i + 1,
                         format!("region {g:?} is not [xmin, ymin, xmax, ymax]"),
+                    ));
+                }
+            }
+            if let Some(a) = r.max_area {
+                if !(a > 0.0 && a.is_finite()) {
+                    return Err(bad(
+                        "entity",
+                        i + 1,
+                        format!("max_area {a} is not a positive finite area"),
+                    ));
+                }
+                if r.kind != Some(Kind::Face) {
+                    return Err(bad(
+                        "entity",
+                        i + 1,
+                        "max_area applies to faces only: add kind = \"face\"".into(),
                     ));
                 }
             }
@@ -294,6 +318,9 @@ fn set(a: &mut Attrs, r: &EntityRule) {
     if let Some(x) = r.remove {
         a.remove = x;
     }
+    if let Some(x) = r.max_area {
+        a.max_area = Some(x);
+    }
 }
 
 fn edge_bbox(m: &Model, e: usize) -> BBox {
@@ -336,6 +363,14 @@ mod tests {
         assert!(AttrsFile::parse("[[entity]]\nremove = true\n", "a").is_err());
         assert!(AttrsFile::parse("[[point]]\nat = [0.0, 1.0]\n", "a").is_err());
         assert!(AttrsFile::parse("[[entity]]\nkind = \"solid\"\n", "a").is_err());
+        // a largest area: positive and finite, for faces
+        for bad in ["0.0", "-1.0", "inf", "nan"] {
+            let t = format!("[[entity]]\nkind = \"face\"\nmax_area = {bad}\n");
+            let e = AttrsFile::parse(&t, "a").unwrap_err().to_string();
+            assert!(e.contains("max_area"), "{bad}: {e}");
+        }
+        let e = AttrsFile::parse("[[entity]]\nmax_area = 1.0\n", "a").unwrap_err();
+        assert!(e.to_string().contains("faces only"), "{e}");
     }
 
     #[test]
@@ -354,6 +389,7 @@ mod tests {
         let mut m = b.build().unwrap();
         let a = AttrsFile::parse(
             "[[entity]]\nkind = \"face\"\nlayer = \"DRILL\"\nremove = true\n\
+             [[entity]]\nkind = \"face\"\nid = 0\nmax_area = 0.25\n\
              [[entity]]\nkind = \"edge\"\nregion = [0.0, 0.0, 2.0, 2.0]\nmcp = 6\nphysical = \"rim\"\n\
              [[entity]]\nname = \"nothing\"\nmcp = 1\n\
              [[point]]\nat = [3.0, 3.0]\nmcp_size = 0.01\n",
@@ -362,6 +398,8 @@ mod tests {
         .unwrap();
         let w = a.apply(&mut m);
         assert!(m.faces[1].attrs.remove && !m.faces[0].attrs.remove);
+        assert_eq!(m.faces[0].attrs.max_area, Some(0.25));
+        assert_eq!(m.faces[1].attrs.max_area, None);
         assert_eq!(
             m.edges[4].attrs.mcp,
             Some(Mcp::Depth(6)),

@@ -243,6 +243,7 @@ impl Frame {
         for r in &mut a.entity {
             r.region = r.region.map(|g| g.map(|x| self.to_model(x)));
             r.mcp_size = r.mcp_size.map(|x| self.to_model(x));
+            r.max_area = r.max_area.map(|x| self.area_to_model(x));
         }
         for p in &mut a.point {
             p.at = p.at.map(|x| self.to_model(x));

@@ -76,6 +76,10 @@ pub struct Attrs {
     pub physical: Option<String>,
     /// Faces only: produce no triangles for this face (a hole that is part of the model).
     pub remove: bool,
+    /// Faces only: the largest triangle area in this face, model units squared (the
+    /// per-face `--max-area`; the smaller of the two applies).
+    #[serde(default)]
+    pub max_area: Option<f64>,
 }
 
 /// Where an entity came from, for selectors and reports.

@@ -360,6 +360,8 @@ struct Ctx<'a> {
     theta: f64,
     /// The area bound of the leaves' refinement: no patch may leave a triangle above it.
     area: crate::triangulate::refine::AreaBound,
+    /// The faces' own area bounds (`max_area`), model units, by surface tag.
+    surface_area: &'a HashMap<u32, f64>,
 }
 
 /// Repairs `mesh` of `model` in place (module doc). `theta` is the angle bound in degrees;
@@ -382,6 +384,16 @@ pub(crate) fn repair(
         model,
         edge_of: tags.edge_of_tag(),
     };
+    let surface_area: HashMap<u32, f64> = model
+        .faces
+        .iter()
+        .enumerate()
+        .filter_map(|(f, face)| {
+            let a = face.attrs.max_area?;
+            let tag = tags.surface(crate::quadtree::Label::Face(f as u32));
+            (tag != 0).then_some((tag, a))
+        })
+        .collect();
     // every triangle below the bound with its smallest angle, in triangle order (in
     // parallel; the order does not depend on the threads); a triangle whose quality is
     // above the most a triangle with an angle below the bound can have is not looked at
@@ -428,6 +440,7 @@ pub(crate) fn repair(
             curves: &curves,
             theta,
             area,
+            surface_area: &surface_area,
         };
         let mut taken = vec![false; mesh.triangles.len()];
         let mut reps: Vec<Replacement> = Vec::new();
@@ -1052,7 +1065,17 @@ fn remesh(
             .min_by(|&x, &y| d(&old[x]).total_cmp(&d(&old[y])).then(x.cmp(&y)))
             .unwrap_or(0);
         t.2 = mesh.triangle_depth[patch[o] as usize];
-        if ctx.area.active() && crate::geometry::tri_area(a, b, c).abs() > ctx.area.at_depth(t.2) {
+        let own = ctx
+            .surface_area
+            .get(&mesh.triangle_surface[patch[o] as usize])
+            .copied()
+            .unwrap_or(f64::INFINITY);
+        let limit = if ctx.area.active() {
+            ctx.area.at_depth(t.2).min(own)
+        } else {
+            own
+        };
+        if crate::geometry::tri_area(a, b, c).abs() > limit {
             return None;
         }
     }

@@ -393,6 +393,33 @@ fn attribute_file_applies_and_rejects_unknown_keys() {
     );
     assert!(v["triangles"].as_u64().unwrap() > triangles(&["--mcp", "5"]));
 
+    // a face's own largest triangle area, in drawing units squared: that face's triangles
+    // cover its area at most 4 each; the run without it has fewer there
+    let area = d.path().join("area.toml");
+    std::fs::write(
+        &area,
+        "[[entity]]\nkind = \"face\"\nid = 0\nmax_area = 4.0\n",
+    )
+    .unwrap();
+    let with_area = |attrs: Option<&Path>| {
+        let mut c = qd();
+        c.arg(board()).arg("-q").arg("--stats").arg(&s);
+        if let Some(a) = attrs {
+            c.arg("--attrs").arg(a);
+        }
+        c.assert().success();
+        stats(&s)
+    };
+    let (plain, own) = (with_area(None), with_area(Some(&area)));
+    let face = &own["surfaces"][0];
+    let (n, a) = (
+        face["triangles"].as_u64().unwrap() as f64,
+        face["area"].as_f64().unwrap(),
+    );
+    assert!(n >= a / 4.0, "{n} triangles over an area of {a}");
+    assert!(n > plain["surfaces"][0]["triangles"].as_f64().unwrap());
+    assert_eq!(own["refine"]["left_above_area"].as_u64(), Some(0));
+
     let bad = d.path().join("bad.toml");
     std::fs::write(&bad, "[[entity]]\nkind = \"face\"\nmcpp = 3\n").unwrap();
     let o = qd()

@@ -138,3 +138,53 @@ fn bad_bounds_are_refused() {
         assert!(e.contains("area"), "{e}");
     }
 }
+
+/// A face's own `max_area` (the attribute file's per-face bound) bounds its triangles and
+/// only its: the disk at 1e-3, the box around it as the plain mesh has it (but for the
+/// grading from the disk's cells out); with a global bound as well, the smaller applies.
+#[test]
+fn a_faces_own_bound_holds_in_that_face_only() {
+    let mut b = ModelBuilder::new();
+    let outer = b
+        .polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, 1.0),
+            P2::new(0.0, 1.0),
+        ])
+        .0;
+    let disk = b.circle(P2::new(0.5, 0.5), 0.3);
+    b.face(outer, vec![disk.clone()]);
+    let d = b.face(disk, vec![]);
+    b.face_attrs(d).max_area = Some(1e-3);
+    let m = b.build().unwrap();
+    let p = |r: &Meshed, v: u32| P2::new(r.mesh.nodes[v as usize][0], r.mesh.nodes[v as usize][1]);
+    let in_disk = |r: &Meshed, t: &[u32; 3]| {
+        let c = (p(r, t[0]) + p(r, t[1]) + p(r, t[2])) * (1.0 / 3.0);
+        c.dist(P2::new(0.5, 0.5)) < 0.3
+    };
+    for (global, disk_bound) in [(None, 1e-3), (Some(5e-3), 1e-3), (Some(4e-4), 4e-4)] {
+        let r = run(&m, &opts(2, global, None));
+        let a = areas(&r);
+        let (mut disk_max, mut box_max) = (0.0f64, 0.0f64);
+        for (t, &ar) in r.mesh.triangles.iter().zip(&a) {
+            if in_disk(&r, t) {
+                disk_max = disk_max.max(ar);
+            } else {
+                box_max = box_max.max(ar);
+            }
+        }
+        assert!(
+            disk_max <= disk_bound * (1.0 + 1e-9),
+            "global {global:?}: a disk triangle of {disk_max}"
+        );
+        assert_eq!(r.stats.refine.left_above_area, 0, "global {global:?}");
+        match global {
+            None => assert!(
+                box_max > 4.0 * disk_bound,
+                "the box is refined too: {box_max}"
+            ),
+            Some(g) => assert!(box_max <= g * (1.0 + 1e-9), "global {g}: {box_max}"),
+        }
+    }
+}

@@ -36,10 +36,24 @@ impl Effective {
         let d = |m: Option<Mcp>| m.map_or(0, |m| m.depth(root_side, md));
         // the floor of the largest cell, when one is set
         let floor = d(opts.max_cell.map(Mcp::Length));
+        // a face's own largest triangle area keeps its cells no wider than the refinement's
+        // cell width for that area (as `--max-area` does for every face)
+        let area_floor = |a: Option<f64>| {
+            d(a.map(|a| {
+                Mcp::Length(
+                    crate::triangulate::refine::AREA_CELLS
+                        * crate::triangulate::refine::equilateral_side(a),
+                )
+            }))
+        };
         let face: Vec<u8> = model
             .faces
             .iter()
-            .map(|f| d(f.attrs.mcp.or(opts.default_face_mcp)).max(floor))
+            .map(|f| {
+                d(f.attrs.mcp.or(opts.default_face_mcp))
+                    .max(floor)
+                    .max(area_floor(f.attrs.max_area))
+            })
             .collect();
         let side_mcp = |s: Side| match s {
             Side::Face(f) => face[f.0 as usize],

@@ -239,6 +239,9 @@ pub struct Tree {
     edge_mcp: Vec<u8>,
     vertex_mcp: Vec<u8>,
     face_mcp: Vec<u8>,
+    /// Per face: its largest triangle area (`max_area` attribute) in the unit frame,
+    /// infinite where it has none.
+    pub(crate) face_area: Vec<f64>,
     exterior_mcp: u8,
     refine_mcp: Vec<u8>,
     refine_at: Vec<P2>,
@@ -336,6 +339,15 @@ impl Tree {
             edge_mcp,
             vertex_mcp,
             face_mcp,
+            face_area: model
+                .faces
+                .iter()
+                .map(|f| {
+                    f.attrs
+                        .max_area
+                        .map_or(f64::INFINITY, |a| a / frame.side / frame.side)
+                })
+                .collect(),
             exterior_mcp,
             refine_mcp: model
                 .refine_points
@@ -579,6 +591,43 @@ impl Tree {
         };
         let nc = &self.cells[n as usize];
         !nc.is_leaf() || nc.target > self.cells[c as usize].target
+    }
+
+    /// True when some face has its own largest triangle area.
+    pub(crate) fn has_face_area(&self) -> bool {
+        self.face_area.iter().any(|a| a.is_finite())
+    }
+
+    /// The largest triangle area (unit frame) of the region `l` (infinite for the
+    /// exterior and for faces without their own).
+    pub(crate) fn face_max_area(&self, l: Label) -> f64 {
+        match l {
+            Label::Face(f) => self
+                .face_area
+                .get(f as usize)
+                .copied()
+                .unwrap_or(f64::INFINITY),
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// The smallest of the faces' own largest triangle areas over the regions leaf `c`
+    /// holds: its label and the faces on both sides of the edges of its pieces (a leaf
+    /// across a face boundary takes the finer face's bound on both sides of it).
+    pub(crate) fn leaf_face_area(&self, c: u32) -> f64 {
+        if !self.has_face_area() {
+            return f64::INFINITY;
+        }
+        let cell = &self.cells[c as usize];
+        let mut a = self.face_max_area(cell.label);
+        if let Some(ct) = &cell.content {
+            for p in &ct.pieces {
+                for &s in &self.edge_sides[p.edge as usize] {
+                    a = a.min(self.face_max_area(s));
+                }
+            }
+        }
+        a
     }
 
     /// True when the leaf has a piece that does not run along one of its sides.

@@ -207,7 +207,7 @@ pub(crate) fn triangulate_tree(
         rel_area: opts.rel_area,
         ..RefineReport::default()
     };
-    let area_bounded = opts.max_area.is_some() || opts.rel_area.is_some();
+    let area_bounded = opts.max_area.is_some() || opts.rel_area.is_some() || tree.has_face_area();
     if area_bounded {
         // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
         let bound = refine::AreaBound::unit(opts, tree);
@@ -364,6 +364,7 @@ pub(crate) fn triangulate_tree(
                     let a = bound.for_side(t.cell_box(c).size().x);
                     for (tr, &l) in m.tris.iter().zip(&m.labels) {
                         let [p, q, r] = tr.map(|k| key_pos_in(t, m, k));
+                        let a = a.min(t.face_max_area(l));
                         if kept(l) && crate::geometry::tri_area(p, q, r).abs() > a {
                             report.left_above_area += 1;
                         }

@@ -273,11 +273,13 @@ pub(crate) fn refine_leaf(
 ) -> Result<(CellMesh, Vec<Split>, LeafRefinement), TriangulateError> {
     let theta = opts.min_angle;
     let mut stats = LeafRefinement::default();
-    if !opts.active() {
+    if !opts.active() && !tree.has_face_area() {
         return Ok((base, Vec::new(), stats));
     }
     // the leaf's points are in the root's unit frame
-    let amax = AreaBound::unit(opts, tree).for_side(tree.cell_box(c).size().x);
+    let amax = AreaBound::unit(opts, tree)
+        .for_side(tree.cell_box(c).size().x)
+        .min(tree.leaf_face_area(c));
     // a triangle to refine: an angle below the bound, or an area above it
     let worse = |ps: [P2; 3]| {
         min_angle(ps[0], ps[1], ps[2]) < theta
@@ -531,7 +533,11 @@ pub(crate) fn refine_leaf(
 /// refinement's Steiner points then fall inside the leaf instead of encroaching its
 /// segments round after round. A side is split for both leaves that share it.
 pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Vec<Split>) {
-    let lt = equilateral_side(bound.for_side(tree.cell_box(c).size().x));
+    let lt = equilateral_side(
+        bound
+            .for_side(tree.cell_box(c).size().x)
+            .min(tree.leaf_face_area(c)),
+    );
     if !lt.is_finite() {
         return;
     }
