@@ -13,6 +13,11 @@ use qdconvert_geom::P2;
 
 /// The thesis's disk in a box (Fig. 3.5): both regions are faces.
 fn disk_in_box() -> Model {
+    disk_in_box_bounded(None)
+}
+
+/// [`disk_in_box`] with the disk's own largest triangle area.
+fn disk_in_box_bounded(disk_area: Option<f64>) -> Model {
     let mut b = ModelBuilder::new();
     let outer = b
         .polygon(&[
@@ -24,7 +29,8 @@ fn disk_in_box() -> Model {
         .0;
     let disk = b.circle(P2::new(0.5, 0.5), 0.3);
     b.face(outer, vec![disk.clone()]);
-    b.face(disk, vec![]);
+    let d = b.face(disk, vec![]);
+    b.face_attrs(d).max_area = disk_area;
     b.build().unwrap()
 }
 
@@ -144,20 +150,7 @@ fn bad_bounds_are_refused() {
 /// grading from the disk's cells out); with a global bound as well, the smaller applies.
 #[test]
 fn a_faces_own_bound_holds_in_that_face_only() {
-    let mut b = ModelBuilder::new();
-    let outer = b
-        .polygon(&[
-            P2::new(0.0, 0.0),
-            P2::new(1.0, 0.0),
-            P2::new(1.0, 1.0),
-            P2::new(0.0, 1.0),
-        ])
-        .0;
-    let disk = b.circle(P2::new(0.5, 0.5), 0.3);
-    b.face(outer, vec![disk.clone()]);
-    let d = b.face(disk, vec![]);
-    b.face_attrs(d).max_area = Some(1e-3);
-    let m = b.build().unwrap();
+    let m = disk_in_box_bounded(Some(1e-3));
     let p = |r: &Meshed, v: u32| P2::new(r.mesh.nodes[v as usize][0], r.mesh.nodes[v as usize][1]);
     let in_disk = |r: &Meshed, t: &[u32; 3]| {
         let c = (p(r, t[0]) + p(r, t[1]) + p(r, t[2])) * (1.0 / 3.0);
