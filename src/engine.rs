@@ -183,6 +183,7 @@ fn element_limit(opts: &MeshOptions) -> usize {
 /// than [`AREA_CELLS`](crate::triangulate::refine::AREA_CELLS) sides `l_t` (eq. 2.2).
 fn budgeted(opts: &MeshOptions, limit: usize) -> PartitionOptions {
     let mut p = opts.partition.clone();
+    p.area_bounded |= opts.refine.max_area.is_some() || opts.refine.rel_area.is_some();
     if let Some(a) = opts.refine.max_area {
         let w = crate::triangulate::refine::AREA_CELLS
             * crate::triangulate::refine::equilateral_side(a);

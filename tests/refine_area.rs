@@ -181,3 +181,23 @@ fn a_faces_own_bound_holds_in_that_face_only() {
         }
     }
 }
+
+/// With an area bound, warp merging keeps chords off the cell sides, so every curve element
+/// can be split to the bound's length: on the disk at 1e-5 (28°), eight elements 4.6 times
+/// that length used to stay, with triangles of 3.0° beside them; every angle is now at least
+/// the bound (the disk in a box has no input angle below it).
+#[test]
+fn area_bounded_merging_leaves_every_chord_splittable() {
+    let m = disk_in_box();
+    let mut o = opts(2, Some(1e-5), None);
+    o.refine.min_angle = 28.0;
+    let r = run(&m, &o);
+    let q = &r.stats.quality;
+    assert!(
+        q.min_angle_deg >= 28.0,
+        "smallest angle {}",
+        q.min_angle_deg
+    );
+    assert!(r.stats.merge.refused > 0, "{:?}", r.stats.merge);
+    assert_eq!(r.stats.refine.left_above_area, 0);
+}

@@ -41,7 +41,12 @@
 //! node vanishes, and its face goes on around the node), no chord has zero length and
 //! chords cross no chord, and every interior node lies strictly inside. In warp mode a
 //! merge must also not lower the smallest quality of the cells it touches; the thesis's
-//! snap merges are made whenever they are valid. Each node merges at most once, so chains
+//! snap merges are made whenever they are valid. When the refinement bounds triangle areas,
+//! a warp merge may not lay a chord along a side either: a chord that became the side
+//! between two cells can only be split as that side, and the registry holds no node
+//! between two merged lattice nodes, so it kept its length whatever the bound (on the disk
+//! at `--max-area 1e-5`, eight curve elements 4.6 times the bound's length left triangles of
+//! 3.0°; refused, the smallest angle is 28.4°). Each node merges at most once, so chains
 //! cannot form: no node ends farther than `d_m` from where it was. Refused candidates are
 //! counted in the [`MergeReport`].
 //!
@@ -336,7 +341,7 @@ impl Tree {
             // is a property of the result)
             let okv = self.accepts(
                 &cells,
-                Check::of(mode),
+                self.check_of(mode),
                 (mode == MergeMode::Warp).then_some(before),
                 qc,
             );
@@ -505,7 +510,7 @@ impl Tree {
             let k = line.partition_point(|e| e.0 < along);
             line.insert(k, (along, n));
             *self.slot_nodes.entry(n).or_insert(0) += 1;
-            let okv = self.accepts(&leaves, Check::WARP, Some(before), qc);
+            let okv = self.accepts(&leaves, self.check_of(MergeMode::Warp), Some(before), qc);
             if okv {
                 self.merge_report.onto_sides += 1;
                 for l in leaves {
@@ -1010,6 +1015,19 @@ impl Tree {
             }
         }
         ok
+    }
+
+    /// The checks of a merge in `mode` for this partition: with an area bound (the run's or
+    /// a face's own), a warp merge may not lay a chord along a side (module doc).
+    fn check_of(&self, mode: MergeMode) -> Check {
+        if mode == MergeMode::Warp && (self.opts.area_bounded || self.has_face_area()) {
+            Check {
+                chord_on_side: false,
+                chords_moved: false,
+            }
+        } else {
+            Check::of(mode)
+        }
     }
 
     /// True when leaf `c` is still valid after a split of the quality refinement (the

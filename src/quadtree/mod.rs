@@ -135,6 +135,10 @@ pub struct PartitionOptions {
     /// meshed), model units [none]: a floor under every face's MCP, set by the engine from
     /// an area bound of the refinement.
     pub max_cell: Option<f64>,
+    /// The refinement bounds triangle areas (`--max-area`, `--rel-area`) [false; set by the
+    /// engine]: warp merges then keep every chord off the cell sides (see [`merge`]), so that
+    /// the refinement can split any chord to the bound's length.
+    pub area_bounded: bool,
 }
 
 impl Default for PartitionOptions {
@@ -150,6 +154,7 @@ impl Default for PartitionOptions {
             merge: MergeOptions::default(),
             max_cells: None,
             max_cell: None,
+            area_bounded: false,
         }
     }
 }
