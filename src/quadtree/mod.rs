@@ -247,6 +247,8 @@ pub struct Tree {
     /// Per face: its largest triangle area (`max_area` attribute) in the unit frame,
     /// infinite where it has none.
     pub(crate) face_area: Vec<f64>,
+    /// Whether any entry of `face_area` is finite (read per leaf and per merge).
+    any_face_area: bool,
     exterior_mcp: u8,
     refine_mcp: Vec<u8>,
     refine_at: Vec<P2>,
@@ -353,6 +355,7 @@ impl Tree {
                         .map_or(f64::INFINITY, |a| a / frame.side / frame.side)
                 })
                 .collect(),
+            any_face_area: model.faces.iter().any(|f| f.attrs.max_area.is_some()),
             exterior_mcp,
             refine_mcp: model
                 .refine_points
@@ -600,7 +603,7 @@ impl Tree {
 
     /// True when some face has its own largest triangle area.
     pub(crate) fn has_face_area(&self) -> bool {
-        self.face_area.iter().any(|a| a.is_finite())
+        self.any_face_area
     }
 
     /// The largest triangle area (unit frame) of the region `l` (infinite for the

@@ -131,6 +131,13 @@ impl AreaBound {
         self.rel.map_or(a, |r| a.min(r * side * side))
     }
 
+    /// The largest area in leaf `c` of `tree` (this bound in the unit frame): its side's,
+    /// or the faces' own bound there where that is smaller ([`Tree::leaf_face_area`]).
+    pub fn for_leaf(&self, tree: &Tree, c: u32) -> f64 {
+        self.for_side(tree.cell_box(c).size().x)
+            .min(tree.leaf_face_area(c))
+    }
+
     /// The largest area in a cell at `depth`.
     pub fn at_depth(&self, depth: u8) -> f64 {
         self.for_side(self.root / f64::from(1u32 << depth.min(30)))
@@ -277,9 +284,7 @@ pub(crate) fn refine_leaf(
         return Ok((base, Vec::new(), stats));
     }
     // the leaf's points are in the root's unit frame
-    let amax = AreaBound::unit(opts, tree)
-        .for_side(tree.cell_box(c).size().x)
-        .min(tree.leaf_face_area(c));
+    let amax = AreaBound::unit(opts, tree).for_leaf(tree, c);
     // a triangle to refine: an angle below the bound, or an area above it
     let worse = |ps: [P2; 3]| {
         min_angle(ps[0], ps[1], ps[2]) < theta
@@ -533,11 +538,7 @@ pub(crate) fn refine_leaf(
 /// refinement's Steiner points then fall inside the leaf instead of encroaching its
 /// segments round after round. A side is split for both leaves that share it.
 pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Vec<Split>) {
-    let lt = equilateral_side(
-        bound
-            .for_side(tree.cell_box(c).size().x)
-            .min(tree.leaf_face_area(c)),
-    );
+    let lt = equilateral_side(bound.for_leaf(tree, c));
     if !lt.is_finite() {
         return;
     }
