@@ -6,7 +6,7 @@
 
 mod common;
 use qdconvert::check::sanity_check;
-use qdconvert::model::{Mcp, Model, ModelBuilder};
+use qdconvert::model::{Loop, Mcp, Model, ModelBuilder, Use};
 use qdconvert::triangulate::RefineOptions;
 use qdconvert::{mesh_model, MeshOptions, Meshed};
 use qdconvert_geom::P2;
@@ -200,4 +200,48 @@ fn area_bounded_merging_leaves_every_chord_splittable() {
     );
     assert!(r.stats.merge.refused > 0, "{:?}", r.stats.merge);
     assert_eq!(r.stats.refine.left_above_area, 0);
+}
+
+/// A chord too short for any split may still be laid along a cell side by a warp merge
+/// when areas are bounded: a line passing 3e-10 from a lattice corner (the unit square cut
+/// by the line from (0, 0.2) to (1, 0.8 + 6e-10), past (0.5, 0.5 + 3e-10)) used to keep
+/// that corner beside its crossing, and a 0.0° triangle there, once the merge was refused.
+/// Without the local repair (which would hide it), every angle is now at least 20° — the
+/// refinement's default bound; the cut makes input angles of 59° and 121° only.
+#[test]
+fn a_line_a_hair_from_a_cell_corner_leaves_no_sliver_with_an_area_bound() {
+    let mut b = ModelBuilder::new();
+    let v = [
+        (0.0, 0.0),
+        (1.0, 0.0),
+        (1.0, 0.8 + 6e-10),
+        (1.0, 1.0),
+        (0.0, 1.0),
+        (0.0, 0.2),
+    ]
+    .map(|(x, y)| b.vertex(P2::new(x, y)));
+    let e: Vec<_> = (0..6).map(|i| b.line(v[i], v[(i + 1) % 6])).collect();
+    let cut = b.line(v[5], v[2]);
+    let uses = |l: &[(qdconvert::model::EdgeId, bool)]| Loop {
+        uses: l
+            .iter()
+            .map(|&(edge, forward)| Use { edge, forward })
+            .collect(),
+    };
+    let below = uses(&[(e[0], true), (e[1], true), (cut, false), (e[5], true)]);
+    let above = uses(&[(cut, true), (e[2], true), (e[3], true), (e[4], true)]);
+    b.face(below, vec![]);
+    b.face(above, vec![]);
+    let m = b.build().unwrap();
+    for (max_area, rel_area) in [(None, Some(0.1)), (Some(1e-3), None)] {
+        let mut o = opts(3, max_area, rel_area);
+        o.refine.repair = false;
+        let r = run(&m, &o);
+        let q = &r.stats.quality;
+        assert!(
+            q.min_angle_deg >= 20.0,
+            "{max_area:?} {rel_area:?}: smallest angle {}",
+            q.min_angle_deg
+        );
+    }
 }

@@ -46,7 +46,11 @@
 //! between two cells can only be split as that side, and the registry holds no node
 //! between two merged lattice nodes, so it kept its length whatever the bound (on the disk
 //! at `--max-area 1e-5`, eight curve elements 4.6 times the bound's length left triangles of
-//! 3.0°; refused, the smallest angle is 28.4°). Each node merges at most once, so chains
+//! 3.0°; refused, the smallest angle is 28.4°). A chord shorter than twice the
+//! refinement's size floor of the leaf ([`crate::triangulate::refine::SIZE_FLOOR`]) may
+//! still lie on a side: no split would shorten it, and refusing the merge leaves the cell
+//! corner a hair beside the crossing (a line passing 3e-10 from a lattice corner kept a
+//! 0.0° triangle there). Each node merges at most once, so chains
 //! cannot form: no node ends farther than `d_m` from where it was. Refused candidates are
 //! counted in the [`MergeReport`].
 //!
@@ -650,10 +654,15 @@ impl Tree {
                 .iter()
                 .map(|&l| self.dropped_label(l, p, q))
                 .collect();
+            // the parameters of p and q on the collapsed piece: every piece ending at p
+            // then ends at q with q's parameter, in the leaves beside too
+            let Some(at) = leaves.iter().find_map(|&l| self.piece_params(l, e, p, q)) else {
+                continue;
+            };
             let lost: Vec<u32> = leaves
                 .iter()
                 .copied()
-                .filter(|&l| self.substitute(l, p, q))
+                .filter(|&l| self.substitute(l, p, q, (e, at.0, at.1)))
                 .collect();
             let slot = self
                 .lines
@@ -706,23 +715,41 @@ impl Tree {
         refused
     }
 
-    /// Replaces node `p` by `q` in the pieces of leaf `l`, dropping the piece between
-    /// them. True when the leaf had chords and has none left: its interior label must then
-    /// be found again ([`Tree::chordless_label`]) once the registry holds the new slots.
-    fn substitute(&mut self, l: u32, p: u32, q: u32) -> bool {
-        let Some(mut ct) = self.cells[l as usize].content.take() else {
-            return false;
-        };
-        // the parameter of q on the collapsed piece, for the pieces that now end at q
-        let tq = ct.pieces.iter().find_map(|pc| {
-            if pc.a == q && pc.b == p {
-                Some(pc.ta)
-            } else if pc.a == p && pc.b == q {
-                Some(pc.tb)
+    /// The parameters `(t_p, t_q)` of nodes `p` and `q` on the piece of edge `e` between
+    /// them in leaf `l`, if the leaf holds it.
+    fn piece_params(&self, l: u32, e: u32, p: u32, q: u32) -> Option<(f64, f64)> {
+        let ct = self.cells[l as usize].content.as_ref()?;
+        ct.pieces.iter().find_map(|pc| {
+            if pc.edge != e {
+                None
+            } else if (pc.a, pc.b) == (p, q) {
+                Some((pc.ta, pc.tb))
+            } else if (pc.a, pc.b) == (q, p) {
+                Some((pc.tb, pc.ta))
             } else {
                 None
             }
-        });
+        })
+    }
+
+    /// Replaces node `p` by `q` in the pieces of leaf `l`, dropping the piece between
+    /// them; `at` is `(e, t_p, t_q)`, the edge and the parameters of `p` and `q` on that
+    /// piece. A piece of `e` in the leaf that ends at `p` then ends at `q` with `q`'s parameter (shifted by the
+    /// piece's own parameter at `p` minus `t_p`, which is a period on a closed curve
+    /// whose seam lies between them), in every leaf touching `p`: a leaf beside the
+    /// collapsed piece holds only the piece on `p`'s other side, which must start at `q`'s
+    /// parameter, or its curve points (refinement splits, second-order nodes) go to the
+    /// wrong place. True when the leaf had chords and has none left: its interior label
+    /// must then be found again ([`Tree::chordless_label`]) once the registry holds the new
+    /// slots.
+    fn substitute(&mut self, l: u32, p: u32, q: u32, at: (u32, f64, f64)) -> bool {
+        let Some(mut ct) = self.cells[l as usize].content.take() else {
+            return false;
+        };
+        let (e, tp, tq) = at;
+        // a piece of another edge ending at p keeps its parameter (p is a crossing of `e`,
+        // so there is none but where two edges meet there)
+        let moved = |t: f64, edge: u32| if edge == e { tq + (t - tp) } else { t };
         let bb = self.cell_box(l);
         let had_chords = ct.pieces.iter().any(|pc| self.on_side(pc, &bb).is_none());
         let mut out = Vec::with_capacity(ct.pieces.len());
@@ -730,11 +757,11 @@ impl Tree {
             let (mut a, mut b, mut ta, mut tb) = (pc.a, pc.b, pc.ta, pc.tb);
             if a == p {
                 a = q;
-                ta = tq.unwrap_or(ta);
+                ta = moved(ta, pc.edge);
             }
             if b == p {
                 b = q;
-                tb = tq.unwrap_or(tb);
+                tb = moved(tb, pc.edge);
             }
             if a == b {
                 continue;
@@ -997,7 +1024,11 @@ impl Tree {
             self.perimeter(c, &mut perim);
             let chords = self.chords(c);
             let interior = self.interior_nodes(c);
-            if self.check_parts(&perim, &chords, &interior, check).is_err() {
+            let side = self.cell_box(c).size().x;
+            if self
+                .check_parts(&perim, &chords, &interior, check, side)
+                .is_err()
+            {
                 return false;
             }
             if before.is_some() {
@@ -1045,18 +1076,28 @@ impl Tree {
     fn check_cell(&self, c: u32, check: Check) -> Result<(), &'static str> {
         let mut perim = Vec::new();
         self.perimeter(c, &mut perim);
-        self.check_parts(&perim, &self.chords(c), &self.interior_nodes(c), check)
+        let side = self.cell_box(c).size().x;
+        self.check_parts(
+            &perim,
+            &self.chords(c),
+            &self.interior_nodes(c),
+            check,
+            side,
+        )
     }
 
     /// [`Tree::check_cell`] of a leaf from its perimeter, chords and interior nodes as
-    /// read from the tree.
+    /// read from the tree; `side` is the leaf's side.
     fn check_parts(
         &self,
         perim: &[(Key, P2)],
         chords: &[Piece],
         interior: &[u32],
         check: Check,
+        side: f64,
     ) -> Result<(), &'static str> {
+        // a chord this short needs no split, so it may lie on a side whatever the check
+        let unsplittable = 2.0 * crate::triangulate::refine::SIZE_FLOOR * side;
         let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
         if !is_simple_ccw(&poly) {
             return Err("perimeter not simple");
@@ -1086,7 +1127,7 @@ impl Tree {
                 }
             }
             if on_perimeter {
-                if !check.chord_on_side {
+                if !check.chord_on_side && a.dist(b) >= unsplittable {
                     return Err("chord on a side");
                 }
                 continue;
@@ -1195,6 +1236,62 @@ mod tests {
             !enters(&l, 3, P2::new(1.5, 1.5)),
             "out of the reflex corner"
         );
+    }
+
+    #[test]
+    fn collapsed_pieces_keep_their_curve_parameters_in_every_leaf() {
+        // the fuzz soup `pipeline/area_refinement_duplicate_node`: a circle crossing the
+        // line y = 0.53125 near a cell corner, where a crossing merges into the next node of
+        // its edge; the leaf beside, which holds only the piece on the crossing's other
+        // side, once kept the crossing's parameter for that piece's new end
+        use crate::model::Mcp;
+        use qdconvert_geom::Curve;
+        use qdconvert_importers::{Drawing, LengthUnit, Meta};
+        let mut d = Drawing::new("soup.dxf", LengthUnit::Unitless);
+        let p = P2::new;
+        for (a, b) in [
+            (p(2.0, 3.0), p(5.99999999, 4.00000001)),
+            (p(4.0, 0.0), p(2.0, 4.0)),
+            (p(2.0, 5.0), p(5.0, 0.0)),
+            (p(7.0, 1.0), p(1.0, 2.0)),
+            (p(2.0, 3.0), p(10.0, 10.0)),
+            (p(0.0, 0.0), p(7.0, 1.0)),
+        ] {
+            d.add_curve(Curve::line(a, b), Meta::new("LINE", None));
+        }
+        d.add_curve(Curve::circle(p(2.0, 3.0), 3.0), Meta::new("CIRCLE", None));
+        let healed = crate::heal::heal(&d, &Default::default()).expect("heals");
+        let opts = PartitionOptions {
+            default_face_mcp: Some(Mcp::Depth(3)),
+            merge: MergeOptions {
+                mode: MergeMode::Warp,
+                tolerance: 0.3,
+            },
+            ..Default::default()
+        };
+        let t = Tree::build(&healed.model, &opts, false).expect("partitions");
+        assert!(t.merge_report.collapsed > 0, "{:?}", t.merge_report);
+        let mut checked = 0;
+        for c in t.leaves() {
+            let Some(ct) = &t.cells[c as usize].content else {
+                continue;
+            };
+            for pc in &ct.pieces {
+                let curve = &t.curves[t.edge_curve[pc.edge as usize] as usize];
+                for (n, tn) in [(pc.a, pc.ta), (pc.b, pc.tb)] {
+                    let off = curve.eval(tn).dist(t.nodes[n as usize]);
+                    assert!(
+                        off < 1e-9,
+                        "leaf {c}: piece of edge {} ends at node {n} {:?}, {off:e} from its \
+                         curve's point at its parameter {tn}",
+                        pc.edge,
+                        t.nodes[n as usize]
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 100, "{checked}");
     }
 
     #[test]
