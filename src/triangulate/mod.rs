@@ -208,6 +208,12 @@ pub(crate) fn triangulate_tree(
         ..RefineReport::default()
     };
     let area_bounded = opts.max_area.is_some() || opts.rel_area.is_some() || tree.has_face_area();
+    // an area bound asks for splits across the whole mesh, each round a level finer
+    let max_rounds = if area_bounded {
+        opts.max_rounds.max(refine::AREA_ROUNDS)
+    } else {
+        opts.max_rounds
+    };
     if area_bounded {
         // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
         let bound = refine::AreaBound::unit(opts, tree);
@@ -307,7 +313,7 @@ pub(crate) fn triangulate_tree(
                 r.1 .1.iter().copied()
             })
             .collect();
-        if splits.is_empty() || round >= opts.max_rounds {
+        if splits.is_empty() || round >= max_rounds {
             report.rounds = round;
             if round > 0 {
                 tree.leaf_order = tree.leaves();
@@ -411,7 +417,7 @@ pub(crate) fn triangulate_tree(
         round += 1;
         if sides + chords == 0 || over_budget {
             // nothing could be split: the next round would be this one again
-            round = opts.max_rounds;
+            round = max_rounds;
         }
     }
 }

@@ -54,13 +54,18 @@ use std::collections::HashSet;
 /// at a shallow angle), where Delaunay refinement would otherwise split without end.
 pub(crate) const SIZE_FLOOR: f64 = 1.0 / 32.0;
 
+/// Fewest rounds of side and chord splits with an area bound: a small bound asks for
+/// splits a level finer each round across the whole mesh (the disk at `--max-area 1e-6`
+/// needs 19; at 16 it left 1 156 triangles below 28°, 714 after the repair, at 5.71°).
+pub const AREA_ROUNDS: u32 = 48;
+
 /// Options of the quality refinement. Defaults in brackets.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefineOptions {
     /// Triangles with an angle below this (degrees) are refined; 0 turns the refinement
     /// off [20]. Above about 30° the refinement may not end before its limits.
     pub min_angle: f64,
-    /// Rounds of side and chord splits [16].
+    /// Rounds of side and chord splits [16; with an area bound at least [`AREA_ROUNDS`]].
     pub max_rounds: u32,
     /// After the mesh is assembled, remesh small patches across cell sides around the
     /// triangles still below the bound ([`crate::repair`]) [on].
