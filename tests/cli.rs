@@ -909,6 +909,38 @@ fn merge_options_merge_and_check_their_values() {
     }
 }
 
+/// `--grading G` makes cells grow slowly away from the fine ones (more triangles than the
+/// 2:1 balance alone gives, a valid mesh); a grading of 1 or less is a usage error.
+#[test]
+fn grading_option_grades_and_checks_its_value() {
+    let flange = corpus("dxf/qcad_flange.dxf");
+    let d = tmp();
+    let run = |extra: &[&str], name: &str| {
+        let s = d.path().join(name);
+        qd().arg(&flange)
+            .args(["-q", "--check", "-o"])
+            .arg(d.path().join(format!("{name}.msh")))
+            .arg("--stats")
+            .arg(&s)
+            .args(extra)
+            .assert()
+            .success();
+        stats(&s)["triangles"].as_u64().unwrap()
+    };
+    let (plain, graded) = (run(&[], "plain"), run(&["--grading", "1.2"], "graded"));
+    assert!(
+        graded > plain + plain / 2,
+        "{graded} against {plain} triangles"
+    );
+    for bad in ["1", "0.9", "nan"] {
+        qd().arg(&flange)
+            .args(["--grading", bad, "-o"])
+            .arg(d.path().join("x.msh"))
+            .assert()
+            .code(2);
+    }
+}
+
 /// A STEP vertex meant at x = 0 but stored at -5.9e-14 sat a hair beside the root's
 /// bisector and left a sliver (minimum angle 0.0°); the lattice snap puts it on the line.
 #[test]

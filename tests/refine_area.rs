@@ -11,29 +11,6 @@ use qdconvert::triangulate::RefineOptions;
 use qdconvert::{mesh_model, MeshOptions, Meshed};
 use qdconvert_geom::P2;
 
-/// The thesis's disk in a box (Fig. 3.5): both regions are faces.
-fn disk_in_box() -> Model {
-    disk_in_box_bounded(None)
-}
-
-/// [`disk_in_box`] with the disk's own largest triangle area.
-fn disk_in_box_bounded(disk_area: Option<f64>) -> Model {
-    let mut b = ModelBuilder::new();
-    let outer = b
-        .polygon(&[
-            P2::new(0.0, 0.0),
-            P2::new(1.0, 0.0),
-            P2::new(1.0, 1.0),
-            P2::new(0.0, 1.0),
-        ])
-        .0;
-    let disk = b.circle(P2::new(0.5, 0.5), 0.3);
-    b.face(outer, vec![disk.clone()]);
-    let d = b.face(disk, vec![]);
-    b.face_attrs(d).max_area = disk_area;
-    b.build().unwrap()
-}
-
 /// A 4 × 4 plate with a 5 × 5 grid of round holes.
 fn plate() -> Model {
     common::holes_plate(4.0, 5, 0.8, 0.2, 0.02)
@@ -69,7 +46,7 @@ fn areas(r: &Meshed) -> Vec<f64> {
 #[test]
 fn every_triangle_is_within_the_absolute_bound() {
     for (name, m, bounds) in [
-        ("disk", disk_in_box(), [1e-2, 1e-3, 1e-4]),
+        ("disk", common::disk_in_box(None), [1e-2, 1e-3, 1e-4]),
         ("plate", plate(), [1e-1, 1e-2, 1e-3]),
     ] {
         let plain = run(&m, &opts(2, None, None));
@@ -97,7 +74,10 @@ fn every_triangle_is_within_the_absolute_bound() {
 /// `rel_area` 0.1 (Fig. 3.25): every triangle at most a tenth of its cell.
 #[test]
 fn every_triangle_is_within_its_share_of_its_cell() {
-    for (name, m, depth) in [("disk", disk_in_box(), 4), ("plate", plate(), 4)] {
+    for (name, m, depth) in [
+        ("disk", common::disk_in_box(None), 4),
+        ("plate", plate(), 4),
+    ] {
         let r = run(&m, &opts(depth, None, Some(0.1)));
         // the root cell is the model's bounding square (no margin)
         let b = m.bbox();
@@ -133,7 +113,7 @@ fn area_bounded_mesh_is_identical_for_any_thread_count() {
 
 #[test]
 fn bad_bounds_are_refused() {
-    let m = disk_in_box();
+    let m = common::disk_in_box(None);
     for (a, r) in [
         (Some(-1.0), None),
         (Some(f64::NAN), None),
@@ -150,7 +130,7 @@ fn bad_bounds_are_refused() {
 /// grading from the disk's cells out); with a global bound as well, the smaller applies.
 #[test]
 fn a_faces_own_bound_holds_in_that_face_only() {
-    let m = disk_in_box_bounded(Some(1e-3));
+    let m = common::disk_in_box(Some(1e-3));
     let p = |r: &Meshed, v: u32| P2::new(r.mesh.nodes[v as usize][0], r.mesh.nodes[v as usize][1]);
     let in_disk = |r: &Meshed, t: &[u32; 3]| {
         let c = (p(r, t[0]) + p(r, t[1]) + p(r, t[2])) * (1.0 / 3.0);
@@ -188,7 +168,7 @@ fn a_faces_own_bound_holds_in_that_face_only() {
 /// the bound (the disk in a box has no input angle below it).
 #[test]
 fn area_bounded_merging_leaves_every_chord_splittable() {
-    let m = disk_in_box();
+    let m = common::disk_in_box(None);
     let mut o = opts(2, Some(1e-5), None);
     o.refine.min_angle = 28.0;
     let r = run(&m, &o);

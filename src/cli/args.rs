@@ -200,6 +200,11 @@ pub struct ModelArgs {
     /// Largest triangle area as a fraction of its cell's area (thesis Fig. 3.25: 0.1).
     #[arg(long, value_name = "R", help_heading = "Quality")]
     pub rel_area: Option<f64>,
+    /// Size grading G > 1: cells grow away from finer cells by at most a factor G per
+    /// cell (1.2: slowly; from about 1.7 on no more than the quadtree's 2:1 balance gives).
+    /// More cells and triangles, no abrupt size jumps next to small features.
+    #[arg(long, value_name = "G", help_heading = "Quality")]
+    pub grading: Option<f64>,
     /// Keep every cell's own triangles: no local remeshing across cell sides of the
     /// triangles still below --min-angle after the cells' refinement.
     #[arg(long, help_heading = "Quality")]

@@ -185,6 +185,14 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
     if m.no_merge {
         p.merge = MergeOptions::off();
     }
+    if let Some(g) = m.grading {
+        if !(g > 1.0 && g.is_finite()) {
+            return Err(usage(format!(
+                "--grading {g}: the grading must be a number greater than 1"
+            )));
+        }
+        p.grading = Some(g);
+    }
     if let Some(q) = m.cleanup {
         if !(q > 0.0 && q < 1.0) {
             return Err(usage(format!(

@@ -83,6 +83,7 @@ mod cell;
 mod coincident;
 pub mod cracks;
 mod frame;
+pub mod grading;
 mod inherit;
 mod key;
 mod label;
@@ -139,6 +140,10 @@ pub struct PartitionOptions {
     /// engine]: warp merges then keep every chord off the cell sides (see [`merge`]), so that
     /// the refinement can split any chord to the bound's length.
     pub area_bounded: bool,
+    /// Size grading [none]: with `Some(g)` (`g > 1`) a cell's side grows away from finer
+    /// cells by at most a factor `g` per cell ([`grading`]); without it only the 2:1
+    /// balance holds (a factor 2 from one cell to the next).
+    pub grading: Option<f64>,
 }
 
 impl Default for PartitionOptions {
@@ -155,6 +160,7 @@ impl Default for PartitionOptions {
             max_cells: None,
             max_cell: None,
             area_bounded: false,
+            grading: None,
         }
     }
 }
@@ -259,6 +265,12 @@ pub struct Tree {
     lines: FastMap<(u8, u64), Vec<(f64, u32)>>,
     /// Leaves created since they were last checked against their required depth.
     dirty: Vec<u32>,
+    /// With a size grading: per cell, whether it exists only because of the grading (a
+    /// child of a split the grading made); such cells set no bound for others
+    /// ([`grading`]). Empty without a grading.
+    graded: Vec<bool>,
+    /// The grading is splitting now (its splits' children are graded).
+    grading_now: bool,
     /// Leaves in Z order (after the partition).
     pub(crate) leaf_order: Vec<u32>,
     /// Per edge and per vertex: effective merge tolerance m_t (0: never merged).
@@ -306,6 +318,13 @@ impl Tree {
             )));
         }
         opts.merge.validate().map_err(PartitionError::Options)?;
+        if let Some(g) = opts.grading {
+            if !(g > 1.0 && g.is_finite()) {
+                return Err(PartitionError::Options(format!(
+                    "grading {g} is not a finite number greater than 1"
+                )));
+            }
+        }
         let mut t = Tree::new(model, opts, exterior);
         t.partition()?;
         t.finish_lines();
@@ -371,6 +390,8 @@ impl Tree {
             opts: opts.clone(),
             lines: FastMap::default(),
             dirty: Vec::new(),
+            graded: Vec::new(),
+            grading_now: false,
             leaf_order: Vec::new(),
             edge_mt,
             edge_min_pieces: model

@@ -64,6 +64,9 @@ impl Tree {
         }
         self.cells[c as usize].children = first;
         self.dirty.extend(first..first + 4);
+        if self.opts.grading.is_some() {
+            self.graded.resize(first as usize + 4, self.grading_now);
+        }
         if let Some(content) = content {
             let mut kids: [Content; 4] = Default::default();
             let inside = |p: P2, k: usize| {
@@ -140,6 +143,11 @@ impl Tree {
             });
         }
         self.cells[b as usize].children = first;
+        if self.opts.grading.is_some() {
+            // the same implicit leaves: graded as the block was
+            let g = self.graded.get(b as usize).copied().unwrap_or(false);
+            self.graded.resize(first as usize + 4, g);
+        }
     }
 
     /// Leaves in Z order.
@@ -183,7 +191,7 @@ impl Tree {
     }
 
     /// The whole partition: MCP and simplicity refinement, labels, face refinement (as
-    /// uniform blocks where the leaf is empty), until stable; then extra curve nodes where
+    /// uniform blocks where the leaf is empty), size grading when asked for, until stable; then extra curve nodes where
     /// the depth limit was reached.
     pub(super) fn partition(&mut self) -> Result<(), PartitionError> {
         self.dirty = vec![0];
@@ -231,6 +239,10 @@ impl Tree {
             let mut scratch = Vec::new();
             for (b, target) in blocks {
                 self.balance_block(b, target, &mut scratch)?;
+            }
+            // 5. size grading: splits of too-wide leaves queue their children
+            if let Some(g) = self.opts.grading {
+                self.grade(g)?;
             }
             if self.dirty.is_empty() {
                 break;

@@ -68,6 +68,26 @@ pub fn mesh_with_threads(
         .install(|| qdconvert::mesh_model(model, opts).expect("the model meshes"))
 }
 
+/// The thesis's disk in a box (Fig. 3.5): the unit square with a disk of radius 0.3 at its
+/// centre, both faces; the disk with its own largest triangle area when given.
+pub fn disk_in_box(disk_area: Option<f64>) -> qdconvert::model::Model {
+    use qdconvert_geom::P2;
+    let mut b = qdconvert::model::ModelBuilder::new();
+    let outer = b
+        .polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, 1.0),
+            P2::new(0.0, 1.0),
+        ])
+        .0;
+    let disk = b.circle(P2::new(0.5, 0.5), 0.3);
+    b.face(outer, vec![disk.clone()]);
+    let d = b.face(disk, vec![]);
+    b.face_attrs(d).max_area = disk_area;
+    b.build().unwrap()
+}
+
 /// A square plate of side `side` with an `n` × `n` grid of round holes, centres
 /// `0.4 + pitch × (i, j)`, radii `r + dr × ((7i + 3j) mod 5)`: many boundary leaves.
 pub fn holes_plate(side: f64, n: usize, pitch: f64, r: f64, dr: f64) -> qdconvert::model::Model {
