@@ -380,6 +380,61 @@ fn flare_area(m: &Model) -> f64 {
     qdconvert::model::polygon_area(&poly).abs()
 }
 
+/// The share of triangles whose Q is below `q` (from the statistics' histogram of 20 bins).
+fn share_below(r: &Meshed, q: f64) -> f64 {
+    let h = &r.stats.quality.histogram;
+    let bins = (q / 0.05).round() as usize;
+    h[..bins].iter().sum::<usize>() as f64 / h.iter().sum::<usize>() as f64
+}
+
+/// Thesis §3.9, Fig. 3.24 / 3.25 in spirit: the Vivaldi flare refined by area — every
+/// triangle at most 1 (`--max-area 1`, drawing units squared) or at most a tenth of its cell
+/// (`--rel-area 0.1`) — has a quality histogram right of the unrefined mesh's: a smaller
+/// share of triangles below Q 0.5 and 0.6, a higher mean, and every triangle within its
+/// bound. (Not below 0.8: the unrefined cells' right isosceles triangles have Q 0.87, the
+/// refined Delaunay triangles spread over 0.6–1. Nor at the very bottom, which is a known
+/// defect: the refinement does not split straight chords for the area bound, so along the
+/// flare's left side, in pieces a whole cell side long (8.1 against `l_t` = 1.52 at
+/// `--max-area 1`), centroids go in beside the chord and 30–46 triangles end below Q 0.05
+/// (the smallest 0.006), against 11 without refinement.)
+#[test]
+fn vivaldi_flare_refined_by_area_shifts_the_histogram_right() {
+    let (m, _) = vivaldi_flare(6);
+    let plain = MeshOptions {
+        refine: RefineOptions::off(),
+        ..Default::default()
+    };
+    let unrefined = run(&m, &plain);
+    for (max_area, rel_area) in [(Some(1.0), None), (None, Some(0.1))] {
+        let mut o = MeshOptions::default();
+        o.refine.max_area = max_area;
+        o.refine.rel_area = rel_area;
+        let r = run(&m, &o);
+        assert_eq!(
+            r.stats.refine.left_above_area, 0,
+            "{max_area:?} {rel_area:?}"
+        );
+        if let Some(a) = max_area {
+            let big = common::largest_triangle(&r.mesh);
+            assert!(big <= a * (1.0 + 1e-9), "largest triangle {big}");
+        }
+        assert!(r.mesh.triangles.len() > unrefined.mesh.triangles.len());
+        for q in [0.5, 0.6] {
+            let (before, after) = (share_below(&unrefined, q), share_below(&r, q));
+            assert!(
+                after < before,
+                "{max_area:?} {rel_area:?}: below Q {q} {after:.4} after, {before:.4} before"
+            );
+        }
+        assert!(
+            r.stats.quality.q_mean > unrefined.stats.quality.q_mean,
+            "{max_area:?} {rel_area:?}: mean Q {} against {}",
+            r.stats.quality.q_mean,
+            unrefined.stats.quality.q_mean
+        );
+    }
+}
+
 /// Thesis §3.5, Fig. 3.18: merging at m_t = 0.2 made the flare two shapes where its tip is
 /// thinner than the cells (eMCP 4: the sampled points on both sides of the tip merged to the
 /// same lattice nodes), and a finer eMCP (6) recovered it. Here a lattice node takes at most
