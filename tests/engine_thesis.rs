@@ -390,13 +390,13 @@ fn share_below(r: &Meshed, q: f64) -> f64 {
 /// Thesis §3.9, Fig. 3.24 / 3.25 in spirit: the Vivaldi flare refined by area — every
 /// triangle at most 1 (`--max-area 1`, drawing units squared) or at most a tenth of its cell
 /// (`--rel-area 0.1`) — has a quality histogram right of the unrefined mesh's: a smaller
-/// share of triangles below Q 0.5 and 0.6, a higher mean, and every triangle within its
-/// bound. (Not below 0.8: the unrefined cells' right isosceles triangles have Q 0.87, the
-/// refined Delaunay triangles spread over 0.6–1. Nor at the very bottom, which is a known
-/// defect: the refinement does not split straight chords for the area bound, so along the
-/// flare's left side, in pieces a whole cell side long (8.1 against `l_t` = 1.52 at
-/// `--max-area 1`), centroids go in beside the chord and 30–46 triangles end below Q 0.05
-/// (the smallest 0.006), against 11 without refinement.)
+/// share of triangles below Q 0.1, 0.5 and 0.6, a higher mean and smallest Q, and every
+/// triangle within its bound. (Not below 0.8: the unrefined cells' right isosceles triangles
+/// have Q 0.87, the refined Delaunay triangles spread over 0.6–1.) The straight sides are
+/// split to `l_t` like the curves: while they were not, the flare's left side kept pieces a
+/// whole cell side long (8.1 against `l_t` = 1.52 at `--max-area 1`), centroids went in
+/// beside them, and 30–46 triangles ended below Q 0.05 (the smallest 0.006), against 11
+/// without refinement.
 #[test]
 fn vivaldi_flare_refined_by_area_shifts_the_histogram_right() {
     let (m, _) = vivaldi_flare(6);
@@ -419,13 +419,19 @@ fn vivaldi_flare_refined_by_area_shifts_the_histogram_right() {
             assert!(big <= a * (1.0 + 1e-9), "largest triangle {big}");
         }
         assert!(r.mesh.triangles.len() > unrefined.mesh.triangles.len());
-        for q in [0.5, 0.6] {
+        for q in [0.1, 0.5, 0.6] {
             let (before, after) = (share_below(&unrefined, q), share_below(&r, q));
             assert!(
                 after < before,
                 "{max_area:?} {rel_area:?}: below Q {q} {after:.4} after, {before:.4} before"
             );
         }
+        assert!(
+            r.stats.quality.q_min > unrefined.stats.quality.q_min,
+            "{max_area:?} {rel_area:?}: smallest Q {} against {}",
+            r.stats.quality.q_min,
+            unrefined.stats.quality.q_min
+        );
         assert!(
             r.stats.quality.q_mean > unrefined.stats.quality.q_mean,
             "{max_area:?} {rel_area:?}: mean Q {} against {}",

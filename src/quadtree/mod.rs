@@ -287,6 +287,11 @@ pub struct Tree {
     /// that took their place on a grid line (with how many places).
     pub(crate) collapsed: FastMap<u32, u32>,
     pub(crate) slot_nodes: FastMap<u32, u32>,
+    /// Perimeter edges and chords the refinement split, by their end keys (the smaller
+    /// first), and the node that split them ([`splits`]): a chord that became the side
+    /// between two leaves is read on a different grid line by each, so a second request
+    /// for it must find the first one's node.
+    split_at: FastMap<(Key, Key), u32>,
     /// What merging did.
     pub(crate) merge_report: MergeReport,
 }
@@ -412,6 +417,7 @@ impl Tree {
             merge_target: FastMap::default(),
             collapsed: FastMap::default(),
             slot_nodes: FastMap::default(),
+            split_at: FastMap::default(),
             merge_report: MergeReport::default(),
         };
         for (i, v) in model.vertices.iter().enumerate() {

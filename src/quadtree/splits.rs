@@ -95,7 +95,12 @@ impl Tree {
                 }
             }
         }
+        let pair = (ends[0].min(ends[1]), ends[0].max(ends[1]));
+        let known = self.split_at.get(&pair).copied();
         let n = match piece {
+            // split already, for the leaf that reads this edge on another grid line: its
+            // node (a second one, at the midpoint, would lie on the edge only to rounding)
+            None if known.is_some() => known.expect("checked"),
             Some((pc, along_side)) => {
                 // the perimeter edge is a piece of a model edge (along the side, or a chord
                 // that became the side between two leaves): the node is on its curve
@@ -132,6 +137,7 @@ impl Tree {
             self.cells[l as usize].empty = false;
             dirty.push(l);
         }
+        self.split_at.insert(pair, n);
         true
     }
 
@@ -166,6 +172,8 @@ impl Tree {
             self.cells[leaf as usize].content = saved;
             return false;
         }
+        let (ka, kb) = (special_key(a), special_key(b));
+        self.split_at.insert((ka.min(kb), ka.max(kb)), n);
         true
     }
 

@@ -538,10 +538,11 @@ pub(crate) fn refine_leaf(
     Ok((mesh, splits, stats))
 }
 
-/// With an area bound, the perimeter edges and curved chords of leaf `c` longer than the side
-/// `l_t` of the equilateral triangle of the leaf's largest area (eq. 2.2), as splits: the
-/// refinement's Steiner points then fall inside the leaf instead of encroaching its
-/// segments round after round. A side is split for both leaves that share it.
+/// With an area bound, the perimeter edges and chords (straight or curved) of leaf `c`
+/// longer than the side `l_t` of the equilateral triangle of the leaf's largest area (eq.
+/// 2.2), as splits: the refinement's Steiner points then fall inside the leaf instead of
+/// encroaching its segments round after round. A side is split for both leaves that share
+/// it; a chord that is a side of the leaf's polygon only as that side.
 pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Vec<Split>) {
     let lt = equilateral_side(bound.for_leaf(tree, c));
     if !lt.is_finite() {
@@ -562,15 +563,20 @@ pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Ve
             });
         }
     }
+    let on_perimeter = |a: Key, b: Key| {
+        (0..m).any(|i| {
+            let (s, t) = (slots[i].key, slots[(i + 1) % m].key);
+            (s, t) == (a, b) || (s, t) == (b, a)
+        })
+    };
     for ch in tree.chords(c) {
-        // a straight chord is not split: its split nodes would lie on it only to rounding,
-        // and the flat triangles between its pieces and the old chord can turn over when
-        // the leaf goes back to model units; big triangles beside it get their centroids
-        let straight = matches!(
-            tree.curves[tree.edge_curve[ch.edge as usize] as usize],
-            qdconvert_geom::Curve::Line(_)
-        );
-        if !straight && tree.nodes[ch.a as usize].dist(tree.nodes[ch.b as usize]) > lt {
+        // a chord that became the side between two leaves is split as that side (above),
+        // for both: split as a chord, in this leaf only, the perimeter would keep the
+        // whole edge beside its pieces (a flat triangle between them)
+        if on_perimeter(special_key(ch.a), special_key(ch.b)) {
+            continue;
+        }
+        if tree.nodes[ch.a as usize].dist(tree.nodes[ch.b as usize]) > lt {
             out.push(Split::Chord {
                 leaf: c,
                 edge: ch.edge,
