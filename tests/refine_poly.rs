@@ -1,8 +1,8 @@
 //! The refinement's bounds on the corpus `.poly` files (Triangle's PSLG format; issue
 //! "Delaunay refinement per cell": angle and area bounds on the corpus `.poly` files): each
 //! file's segments go through the pipeline as a drawing (healing, automatic sizes) and are
-//! meshed with `--min-angle 28` and an area bound of a thousandth of its box; every triangle
-//! is within the area bound and the mesh passes the invariant checker.
+//! meshed with `--min-angle 28`, without and with an area bound of a thousandth of its box;
+//! every triangle is within the bounds and the mesh passes the invariant checker.
 
 mod common;
 use qdconvert::check::sanity_check;
@@ -42,13 +42,12 @@ fn read_poly(path: &Path) -> (Drawing, BBox) {
 
 /// Every triangle within the area bound, a valid mesh, and angles of at least 28° but where
 /// the refinement stops: the requirement is 28° everywhere (no file has an input angle below
-/// 30°); today `triangle_square_circle_hole` keeps 27.83° here, so the angle threshold is
-/// 27°, not the requirement. (Known further misses, not tested here: `triangle_double_hex`
-/// at automatic sizes without an area bound keeps one triangle of 27.3° beside a cell side
-/// whose split the refinement and the local repair both refuse; `triangle_A` with every
-/// face at depth 0 and this area bound keeps 16.7°.)
+/// 30°). Without the area bound it is met on all six; with it
+/// `triangle_square_circle_hole` keeps 27.83°, so the threshold there is 27°, not the
+/// requirement. (A known further miss, not tested here: `triangle_A` with every face at depth
+/// 0 and this area bound keeps 22.9°.)
 #[test]
-fn corpus_poly_files_meet_the_area_bound_and_nearly_the_angle() {
+fn corpus_poly_files_meet_the_angle_and_area_bounds() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus/poly");
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
@@ -57,15 +56,15 @@ fn corpus_poly_files_meet_the_area_bound_and_nearly_the_angle() {
         .collect();
     files.sort();
     assert_eq!(files.len(), 6, "{files:?}");
-    for f in files {
-        let (d, bb) = read_poly(&f);
+    for (f, area) in files.iter().flat_map(|f| [(f, false), (f, true)]) {
+        let (d, bb) = read_poly(f);
         let a = bb.size().x * bb.size().y / 1000.0;
         let mut o = ConvertOptions {
             sizing: Sizing::Auto,
             ..Default::default()
         };
         o.mesh.refine.min_angle = 28.0;
-        o.mesh.refine.max_area = Some(a);
+        o.mesh.refine.max_area = area.then_some(a);
         let prepared =
             pipeline::prepare(d, &o, 0.0).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         let r = pipeline::mesh_and_write(&prepared, None, &o)
@@ -73,21 +72,22 @@ fn corpus_poly_files_meet_the_area_bound_and_nearly_the_angle() {
         sanity_check(&prepared.model, &r.mesh).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         let big = common::largest_triangle(&r.mesh);
         assert!(
-            big <= a * (1.0 + 1e-9),
+            !area || big <= a * (1.0 + 1e-9),
             "{}: largest triangle {big} > {a}",
             f.display()
         );
         assert_eq!(r.stats.refine.left_above_area, 0, "{}", f.display());
         let q = &r.stats.quality;
         eprintln!(
-            "{}: {} triangles, smallest angle {:.2}°",
+            "{} (area bound {area}): {} triangles, smallest angle {:.2}°",
             f.display(),
             q.count,
             q.min_angle_deg
         );
+        let bound = if area { 27.0 } else { 28.0 };
         assert!(
-            q.min_angle_deg >= 27.0,
-            "{}: smallest angle {}",
+            q.min_angle_deg >= bound,
+            "{} (area bound {area}): smallest angle {}",
             f.display(),
             q.min_angle_deg
         );

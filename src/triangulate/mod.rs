@@ -386,15 +386,18 @@ pub(crate) fn triangulate_tree(
             // the round-0 triangulation without refinement, for the comparison at the end
             let plain = std::mem::take(&mut plain);
             let score = angle_score(t, plain.iter().flatten(), opts.min_angle, kept);
-            let budget = 64 + plain.iter().flatten().map(|m| m.tris.len()).sum::<usize>();
+            // (four splits a triangle: `triangle_double_hex.poly` at 28° needs some 900
+            // splits for its 730 unrefined triangles; at one a triangle it stopped after
+            // 816 with 75 triangles below the bound, and the repair left one of 27.3°)
+            let budget = 64 + 4 * plain.iter().flatten().map(|m| m.tris.len()).sum::<usize>();
             first = Some((t.clone(), plain, score, budget));
         }
         let cells_before = tree.cells.len();
         let (sides, chords, dirty) = tree.apply_splits(&splits);
         report.side_splits += sides;
         report.chord_splits += chords;
-        // the splits may at most double the nodes the boundary leaves started with: past
-        // that the refinement is running away near a small angle, and stops
+        // the splits may be at most four a triangle of the unrefined mesh: past that the
+        // refinement is running away near a small angle, and stops
         // (with an area bound the splits are what the bound asks for; the size floor bounds
         // them)
         let budget = if area_bounded {
