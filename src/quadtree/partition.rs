@@ -319,6 +319,20 @@ impl Tree {
             || !self.specials_on(0, bb.max.x, bb.min.y, bb.max.y).is_empty()
     }
 
+    /// Makes leaf `c` an ordinary leaf that is triangulated: a uniform block is expanded
+    /// one level (its four children go on `stack`, to be opened in turn), an empty leaf is
+    /// marked not empty.
+    pub(super) fn open_leaf(&mut self, c: u32, stack: &mut Vec<u32>) {
+        let cell = &self.cells[c as usize];
+        if cell.target > cell.depth {
+            self.expand(c);
+            let ch = self.cells[c as usize].children;
+            stack.extend(ch..ch + 4);
+        } else {
+            self.cells[c as usize].empty = false;
+        }
+    }
+
     /// Marks the empty leaves: blocks touching a special node are expanded until the leaf
     /// touching it is an ordinary leaf (which is then not empty); then sibling blocks with
     /// the same label and target merge into their parent, bottom-up.
@@ -330,14 +344,7 @@ impl Tree {
             .collect();
         while let Some(c) = stack.pop() {
             if self.touches_special(c) {
-                let cell = &self.cells[c as usize];
-                if cell.target > cell.depth {
-                    self.expand(c);
-                    let ch = self.cells[c as usize].children;
-                    stack.extend(ch..ch + 4);
-                } else {
-                    self.cells[c as usize].empty = false;
-                }
+                self.open_leaf(c, &mut stack);
             } else {
                 self.cells[c as usize].empty = true;
             }

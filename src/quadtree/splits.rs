@@ -39,6 +39,24 @@ impl Tree {
         (sides, chords, dirty)
     }
 
+    /// With an area bound, every empty leaf and uniform block of a region that is meshed
+    /// (`kept`) becomes an ordinary leaf to be triangulated and refined: a cell's template
+    /// triangles (half a cell each) are far above the bound in cells as wide as the area
+    /// bound lets them be (`AREA_CELLS` sides `l_t`). Blocks are expanded to their implicit
+    /// leaves; the final tree does not change.
+    pub(crate) fn materialise_meshed_blocks(
+        &mut self,
+        kept: &(dyn Fn(crate::quadtree::Label) -> bool + Sync),
+    ) {
+        let mut stack = self.leaves();
+        while let Some(c) = stack.pop() {
+            let cell = &self.cells[c as usize];
+            if cell.is_leaf() && cell.empty && kept(cell.label) {
+                self.open_leaf(c, &mut stack);
+            }
+        }
+    }
+
     fn split_side(
         &mut self,
         axis: u8,

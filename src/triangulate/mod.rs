@@ -194,7 +194,9 @@ const PRESPLIT_PASSES: usize = 8;
 /// split on the tree between rounds, and the leaves are triangulated again. `None` for
 /// empty leaves. Leaves are independent within a round and splits are applied in leaf
 /// order, so the result does not depend on the number of threads. With an area bound, the
-/// sides and curved chords longer than `l_t` (eq. 2.2) are split first ([`refine::long_segments`]).
+/// empty leaves and blocks of meshed regions are made ordinary leaves first (their
+/// templates would break the bound), and the sides and chords longer than `l_t` (eq. 2.2)
+/// are split before the rounds ([`refine::long_segments`]).
 pub(crate) fn triangulate_tree(
     tree: &mut Tree,
     opts: &RefineOptions,
@@ -215,6 +217,9 @@ pub(crate) fn triangulate_tree(
         opts.max_rounds
     };
     if area_bounded {
+        // empty cells are meshed and refined too (their templates would break the bound)
+        tree.materialise_meshed_blocks(kept);
+        tree.leaf_order = tree.leaves();
         // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
         let bound = refine::AreaBound::unit(opts, tree);
         for _ in 0..PRESPLIT_PASSES {
