@@ -33,16 +33,6 @@ fn run(m: &Model, o: &MeshOptions) -> Meshed {
     r
 }
 
-/// Each triangle's area.
-fn areas(r: &Meshed) -> Vec<f64> {
-    let p = |v: u32| P2::new(r.mesh.nodes[v as usize][0], r.mesh.nodes[v as usize][1]);
-    r.mesh
-        .triangles
-        .iter()
-        .map(|t| 0.5 * (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])))
-        .collect()
-}
-
 #[test]
 fn every_triangle_is_within_the_absolute_bound() {
     for (name, m, bounds) in [
@@ -52,7 +42,7 @@ fn every_triangle_is_within_the_absolute_bound() {
         let plain = run(&m, &opts(2, None, None));
         for a in bounds {
             let r = run(&m, &opts(2, Some(a), None));
-            let big = areas(&r).into_iter().fold(0.0f64, f64::max);
+            let big = common::largest_triangle(&r.mesh);
             assert!(
                 big <= a * (1.0 + 1e-9),
                 "{name}, bound {a}: a triangle of {big}"
@@ -60,7 +50,7 @@ fn every_triangle_is_within_the_absolute_bound() {
             assert_eq!(r.stats.refine.left_above_area, 0, "{name}, bound {a}");
             assert_eq!(r.stats.refine.max_area, Some(a));
             // the bound is what sizes the mesh: about the area over the bound, at least
-            let total: f64 = areas(&r).iter().sum();
+            let total: f64 = common::triangle_areas(&r.mesh).iter().sum();
             assert!(
                 r.mesh.triangles.len() as f64 >= total / a,
                 "{name}, bound {a}: {} triangles",
@@ -82,7 +72,7 @@ fn every_triangle_is_within_its_share_of_its_cell() {
         // the root cell is the model's bounding square (no margin)
         let b = m.bbox();
         let root = b.size().x.max(b.size().y);
-        for (i, a) in areas(&r).into_iter().enumerate() {
+        for (i, a) in common::triangle_areas(&r.mesh).into_iter().enumerate() {
             let side = root / f64::from(1u32 << r.mesh.triangle_depth[i]);
             assert!(
                 a <= 0.1 * side * side * (1.0 + 1e-9),
@@ -138,7 +128,7 @@ fn a_faces_own_bound_holds_in_that_face_only() {
     };
     for (global, disk_bound) in [(None, 1e-3), (Some(5e-3), 1e-3), (Some(4e-4), 4e-4)] {
         let r = run(&m, &opts(2, global, None));
-        let a = areas(&r);
+        let a = common::triangle_areas(&r.mesh);
         let (mut disk_max, mut box_max) = (0.0f64, 0.0f64);
         for (t, &ar) in r.mesh.triangles.iter().zip(&a) {
             if in_disk(&r, t) {

@@ -186,11 +186,7 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         p.merge = MergeOptions::off();
     }
     if let Some(g) = m.grading {
-        if !(g > 1.0 && g.is_finite()) {
-            return Err(usage(format!(
-                "--grading {g}: the grading must be a number greater than 1"
-            )));
-        }
+        qdconvert::quadtree::grading::validate(g).map_err(|e| usage(format!("--grading: {e}")))?;
         p.grading = Some(g);
     }
     if let Some(q) = m.cleanup {

@@ -40,6 +40,15 @@ use super::*;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+/// Checks a grading factor: a finite number greater than 1.
+pub fn validate(g: f64) -> Result<(), String> {
+    if g > 1.0 && g.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("grading {g} is not a finite number greater than 1"))
+    }
+}
+
 /// Distance between two boxes (0 when they touch or overlap).
 fn gap(a: &BBox, b: &BBox) -> f64 {
     let dx = (a.min.x - b.max.x).max(b.min.x - a.max.x).max(0.0);

@@ -324,11 +324,7 @@ impl Tree {
         }
         opts.merge.validate().map_err(PartitionError::Options)?;
         if let Some(g) = opts.grading {
-            if !(g > 1.0 && g.is_finite()) {
-                return Err(PartitionError::Options(format!(
-                    "grading {g} is not a finite number greater than 1"
-                )));
-            }
+            grading::validate(g).map_err(PartitionError::Options)?;
         }
         let mut t = Tree::new(model, opts, exterior);
         t.partition()?;

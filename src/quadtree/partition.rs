@@ -191,8 +191,8 @@ impl Tree {
     }
 
     /// The whole partition: MCP and simplicity refinement, labels, face refinement (as
-    /// uniform blocks where the leaf is empty), size grading when asked for, until stable; then extra curve nodes where
-    /// the depth limit was reached.
+    /// uniform blocks where the leaf is empty), size grading when asked for, until stable;
+    /// then extra curve nodes where the depth limit was reached.
     pub(super) fn partition(&mut self) -> Result<(), PartitionError> {
         self.dirty = vec![0];
         loop {

@@ -114,12 +114,11 @@ impl Tree {
             }
         }
         let pair = (ends[0].min(ends[1]), ends[0].max(ends[1]));
-        let known = self.split_at.get(&pair).copied();
-        let n = match piece {
+        let n = match (piece, self.split_at.get(&pair).copied()) {
             // split already, for the leaf that reads this edge on another grid line: its
             // node (a second one, at the midpoint, would lie on the edge only to rounding)
-            None if known.is_some() => known.expect("checked"),
-            Some((pc, along_side)) => {
+            (None, Some(known)) => known,
+            (Some((pc, along_side)), _) => {
                 // the perimeter edge is a piece of a model edge (along the side, or a chord
                 // that became the side between two leaves): the node is on its curve
                 let tm = 0.5 * (pc.ta + pc.tb);
@@ -137,7 +136,7 @@ impl Tree {
                 }
                 n
             }
-            None => self.node(pos[0].mid(pos[1]), NodeKind::Side),
+            (None, None) => self.node(pos[0].mid(pos[1]), NodeKind::Side),
         };
         let reg = self.lines.entry((axis, line.to_bits())).or_default();
         let k = reg.partition_point(|e| e.0 < am);

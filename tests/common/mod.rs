@@ -68,13 +68,18 @@ pub fn mesh_with_threads(
         .install(|| qdconvert::mesh_model(model, opts).expect("the model meshes"))
 }
 
-/// The area of the largest triangle of `mesh`.
-pub fn largest_triangle(mesh: &qdconvert_exporters::Mesh) -> f64 {
+/// Each triangle's area (unsigned).
+pub fn triangle_areas(mesh: &qdconvert_exporters::Mesh) -> Vec<f64> {
     let p = |v: u32| qdconvert_geom::P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]);
     mesh.triangles
         .iter()
         .map(|t| 0.5 * (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).abs())
-        .fold(0.0, f64::max)
+        .collect()
+}
+
+/// The area of the largest triangle of `mesh`.
+pub fn largest_triangle(mesh: &qdconvert_exporters::Mesh) -> f64 {
+    triangle_areas(mesh).into_iter().fold(0.0, f64::max)
 }
 
 /// The thesis's disk in a box (Fig. 3.5): the unit square with a disk of radius 0.3 at its
