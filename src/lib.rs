@@ -31,3 +31,18 @@ pub mod sizing;
 pub mod triangulate;
 
 pub use engine::{mesh_model, EngineError, MeshOptions, MeshStats, Meshed};
+
+/// Helpers shared by the unit tests.
+#[cfg(test)]
+pub(crate) mod testutil {
+    /// A deterministic stream of numbers in [0, 1) from `seed` (a 64-bit linear
+    /// congruential generator: the same scatter on every run and platform).
+    pub(crate) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+}

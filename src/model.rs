@@ -17,6 +17,7 @@
 //! every hole clockwise, so a face always lies on the left of its oriented loop edges.
 
 use qdconvert_geom::{BBox, Curve, P2};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Index of a vertex in [`Model::vertices`].
@@ -790,17 +791,25 @@ fn find_crossing(
         a: P2,
         b: P2,
     }
-    let mut segs: Vec<Seg> = Vec::new();
-    for (i, e) in edges.iter().enumerate() {
-        let c = &curves[e.curve.0 as usize];
-        let mut pts: Vec<P2> = c
-            .flatten(e.t0, e.t1, scale * CHECK_FLATTEN)
-            .into_iter()
-            .map(|(_, p)| p)
-            .collect();
+    // the edges flattened in parallel, their chords in edge order
+    let flat: Vec<Vec<P2>> = edges
+        .par_iter()
+        .map(|e| {
+            let c = &curves[e.curve.0 as usize];
+            let mut pts: Vec<P2> = c
+                .flatten(e.t0, e.t1, scale * CHECK_FLATTEN)
+                .into_iter()
+                .map(|(_, p)| p)
+                .collect();
+            let n = pts.len();
+            pts[0] = vertices[e.start.0 as usize].pos;
+            pts[n - 1] = vertices[e.end.0 as usize].pos;
+            pts
+        })
+        .collect();
+    let mut segs: Vec<Seg> = Vec::with_capacity(flat.iter().map(|p| p.len() - 1).sum());
+    for (i, pts) in flat.iter().enumerate() {
         let n = pts.len();
-        pts[0] = vertices[e.start.0 as usize].pos;
-        pts[n - 1] = vertices[e.end.0 as usize].pos;
         for k in 0..n - 1 {
             segs.push(Seg {
                 edge: i as u32,
@@ -811,6 +820,7 @@ fn find_crossing(
             });
         }
     }
+    drop(flat);
     if segs.is_empty() {
         return None;
     }
@@ -839,7 +849,10 @@ fn find_crossing(
         }
     }
     cells.sort_unstable();
-    for group in cells.chunk_by(|x, y| x.0 == y.0) {
+    // the cells' groups tested in parallel; the first crossing in cell order is reported,
+    // whatever the number of threads
+    let groups: Vec<&[(u64, u32)]> = cells.chunk_by(|x, y| x.0 == y.0).collect();
+    groups.par_iter().find_map_first(|group| {
         for (i, &(_, s1)) in group.iter().enumerate() {
             for &(_, s2) in &group[i + 1..] {
                 let (p, q) = (&segs[s1 as usize], &segs[s2 as usize]);
@@ -882,8 +895,8 @@ fn find_crossing(
                 }
             }
         }
-    }
-    None
+        None
+    })
 }
 
 /// True when the curves of edges `a` and `b` meet (exactly: crossings, touches, end

@@ -32,6 +32,7 @@
 use crate::model::Model;
 use crate::quadtree::FastMap;
 use qdconvert_geom::{dist2_to_segment as point_seg2, P2};
+use rayon::prelude::*;
 
 /// Squared distance between segments `ab` and `cd` (0 when they cross).
 pub(crate) fn seg_seg2(a: P2, b: P2, c: P2, d: P2) -> f64 {
@@ -178,12 +179,7 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
                 params.push((ta + (tb - ta) * s, ta + (tb - ta) * t));
             }
         }
-        let mut grid: FastMap<(i64, i64), Vec<u32>> = FastMap::default();
-        for (k, &(_, a, b)) in pieces.iter().enumerate() {
-            grid.entry(cell_of(a.lerp(b, 0.5), bb.min, c))
-                .or_default()
-                .push(k as u32);
-        }
+        let grid = PieceGrid::new(&pieces, bb.min, bb.max, c);
         // the distance of every piece of an open edge outside its masked places (within
         // `c`: exact; beyond: more than `c`)
         let mut mask_grid: FastMap<(u32, i64, i64), Vec<u32>> = FastMap::default();
@@ -204,28 +200,32 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
                 })
             })
         };
-        let mut dist = vec![f64::INFINITY; pieces.len()];
-        let mut searched = vec![false; pieces.len()];
-        let mut best = vec![f64::INFINITY; model.edges.len()];
-        for (pk, &(e, a, b)) in pieces.iter().enumerate() {
-            if !open[e as usize] || is_masked(e, a, b) {
-                continue;
-            }
-            searched[pk] = true;
-            let (gx, gy) = cell_of(a.lerp(b, 0.5), bb.min, c);
-            let mut m2 = f64::INFINITY;
-            for x in gx - 2..=gx + 2 {
+        // (pieces searched in parallel: a minimum does not depend on the order)
+        let found: Vec<Option<f64>> = pieces
+            .par_iter()
+            .map(|&(e, a, b)| {
+                if !open[e as usize] || is_masked(e, a, b) {
+                    return None;
+                }
+                let (gx, gy) = cell_of(a.lerp(b, 0.5), bb.min, c);
+                let mut m2 = f64::INFINITY;
                 for y in gy - 2..=gy + 2 {
-                    for &k in grid.get(&(x, y)).map_or(&[][..], |v| v.as_slice()) {
+                    for &k in grid.row(y, gx - 2, gx + 2) {
                         let (f, p, q) = pieces[k as usize];
                         if !meets(e, f) {
                             m2 = m2.min(seg_seg2(a, b, p, q));
                         }
                     }
                 }
-            }
-            dist[pk] = m2.sqrt();
-            best[e as usize] = best[e as usize].min(dist[pk]);
+                Some(m2.sqrt())
+            })
+            .collect();
+        let searched: Vec<bool> = found.iter().map(|d| d.is_some()).collect();
+        let dist: Vec<f64> = found.iter().map(|d| d.unwrap_or(f64::INFINITY)).collect();
+        drop(found);
+        let mut best = vec![f64::INFINITY; model.edges.len()];
+        for (&(e, _, _), &d) in pieces.iter().zip(&dist) {
+            best[e as usize] = best[e as usize].min(d);
         }
         // per open edge with pieces within `c`: its pieces' (distance, length), in order
         let mut of_edge: FastMap<u32, Vec<usize>> = FastMap::default();
@@ -290,6 +290,64 @@ pub fn edge_gaps(model: &Model, limit: f64) -> Vec<EdgeGap> {
     gaps
 }
 
+/// Pieces bucketed by the grid cell of their midpoints, cells of side `c` over the model's
+/// box, stored row by row (compressed rows: one contiguous run of pieces for a run of cells
+/// in a row).
+struct PieceGrid {
+    /// Cells across and up.
+    nx: i64,
+    ny: i64,
+    /// Start of each cell's pieces in `items`, row-major, one past the end last.
+    start: Vec<u32>,
+    /// Piece indices, by cell.
+    items: Vec<u32>,
+}
+
+impl PieceGrid {
+    fn new(pieces: &[(u32, P2, P2)], min: P2, max: P2, c: f64) -> PieceGrid {
+        let (cx, cy) = cell_of(max, min, c);
+        let (nx, ny) = (cx.max(0) + 1, cy.max(0) + 1);
+        let index = |p: P2| {
+            let (gx, gy) = cell_of(p, min, c);
+            (gy.clamp(0, ny - 1) * nx + gx.clamp(0, nx - 1)) as usize
+        };
+        let mut start = vec![0u32; (nx * ny) as usize + 1];
+        let cells: Vec<usize> = pieces
+            .iter()
+            .map(|&(_, a, b)| index(a.lerp(b, 0.5)))
+            .collect();
+        for &k in &cells {
+            start[k + 1] += 1;
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![0u32; pieces.len()];
+        for (i, &k) in cells.iter().enumerate() {
+            items[fill[k] as usize] = i as u32;
+            fill[k] += 1;
+        }
+        PieceGrid {
+            nx,
+            ny,
+            start,
+            items,
+        }
+    }
+
+    /// The pieces of cells `x0..=x1` of row `y` (clipped to the grid).
+    fn row(&self, y: i64, x0: i64, x1: i64) -> &[u32] {
+        let (x0, x1) = (x0.max(0), x1.min(self.nx - 1));
+        if y < 0 || y >= self.ny || x0 > x1 {
+            return &[];
+        }
+        let s = self.start[(y * self.nx + x0) as usize] as usize;
+        let e = self.start[(y * self.nx + x1 + 1) as usize] as usize;
+        &self.items[s..e]
+    }
+}
+
 /// The grid cell of `p` for cells of side `c` from `origin`.
 fn cell_of(p: P2, origin: P2, c: f64) -> (i64, i64) {
     (
@@ -302,6 +360,39 @@ fn cell_of(p: P2, origin: P2, c: f64) -> (i64, i64) {
 mod tests {
     use super::*;
     use crate::model::ModelBuilder;
+
+    #[test]
+    fn piece_grid_rows_hold_the_pieces_whose_midpoints_are_in_their_cells() {
+        let (min, max, c) = (P2::new(-1.0, 2.0), P2::new(9.0, 7.0), 0.7);
+        let mut pieces = Vec::new();
+        let mut rnd = crate::testutil::uniform(7);
+        for i in 0..500u32 {
+            // midpoints in the box, as the chords of the model's curves have them
+            let m = P2::new(min.x + rnd() * 10.0, min.y + rnd() * 5.0);
+            let d = P2::new(rnd() * 0.5 - 0.25, rnd() * 0.5 - 0.25);
+            pieces.push((i, m - d, m + d));
+        }
+        let grid = PieceGrid::new(&pieces, min, max, c);
+        for y in -2..10 {
+            for (x0, x1) in [(-3, 1), (0, 4), (5, 20), (3, 2), (14, 16)] {
+                let mut got: Vec<u32> = grid.row(y, x0, x1).to_vec();
+                got.sort_unstable();
+                let want: Vec<u32> = (0..pieces.len() as u32)
+                    .filter(|&k| {
+                        let (_, a, b) = pieces[k as usize];
+                        let (gx, gy) = cell_of(a.lerp(b, 0.5), min, c);
+                        gy == y && gx >= x0 && gx <= x1
+                    })
+                    .collect();
+                assert_eq!(got, want, "row {y}, cells {x0}..={x1}");
+            }
+        }
+        // a midpoint a rounding outside the box counts in the border cell
+        let stray = vec![(0, P2::new(min.x - 1e-12, 3.0), P2::new(min.x - 1e-12, 3.0))];
+        let grid = PieceGrid::new(&stray, min, max, c);
+        assert_eq!(grid.row(1, 0, 0), &[0]);
+        assert!(grid.row(1, -1, -1).is_empty());
+    }
 
     /// A 10 × 0.2 strip, and a 4 × 4 square well away from it.
     fn strip_and_square() -> Model {

@@ -228,3 +228,42 @@ fn regression_board_450_seed_1() {
     let h = heal_svg(&b, dir.path(), "n450s1");
     check_regions(&b, &h, "board n450 seed 1, back-to-back jogs");
 }
+
+/// Healing and the automatic sizes run their searches in parallel (the crossing search by
+/// chunks of pieces, the arrangement's vertex rings and loop terms, the validation's
+/// crossing search, the gap search): a 400-trace board, which has several chunks of
+/// pieces, gives the same model, sizes and heal report with one thread and with two.
+#[test]
+fn a_board_heals_and_sizes_the_same_for_any_thread_count() {
+    use qdconvert::pipeline::{prepare, ConvertOptions, Sizing};
+    let dir = tempfile::tempdir().expect("temp dir");
+    let b = Board::generate(400, 1);
+    let path = dir.path().join("b.svg");
+    std::fs::write(&path, b.svg()).expect("write SVG");
+    let opts = ConvertOptions {
+        sizing: Sizing::Auto,
+        ..ConvertOptions::default()
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        pool.install(|| {
+            let d = read(&path, &ImportOptions::default()).expect("read the board's SVG");
+            let p = prepare(d, &opts, 0.0).expect("heal the board");
+            (p.model, p.heal_report)
+        })
+    };
+    let (m1, r1) = run(1);
+    let (m2, r2) = run(2);
+    assert!(m1.edges.len() > 5_000, "{} edges", m1.edges.len());
+    assert!(
+        m1 == m2,
+        "the healed and sized model differs between one and two threads"
+    );
+    assert!(
+        r1 == r2,
+        "the heal report differs between one and two threads"
+    );
+}

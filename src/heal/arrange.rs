@@ -23,6 +23,7 @@ use super::index::BoxTree;
 use super::work::Dsu;
 use crate::predicates::orient;
 use qdconvert_geom::{BBox, Curve, P2};
+use rayon::prelude::*;
 use std::f64::consts::TAU;
 
 /// An edge of the arrangement: `[t0, t1]` of a curve between two vertices.
@@ -243,18 +244,23 @@ impl Arrangement {
             outgoing[e.v0].push(2 * i);
             outgoing[e.v1].push(2 * i + 1);
         }
+        // each vertex's ring of outgoing half-edges, vertices in parallel
+        let rings: Vec<Vec<usize>> = outgoing
+            .into_par_iter()
+            .enumerate()
+            .map(|(v, outs)| {
+                if outs.is_empty() {
+                    return outs;
+                }
+                let infos = outs.iter().map(|&h| out_info(edges, pos, h)).collect();
+                sort_around(pos[v], infos)
+            })
+            .collect();
         let mut rot_pos = vec![0usize; nh];
-        let mut rings: Vec<Vec<usize>> = vec![Vec::new(); pos.len()];
-        for (v, outs) in outgoing.into_iter().enumerate() {
-            if outs.is_empty() {
-                continue;
-            }
-            let infos = outs.iter().map(|&h| out_info(edges, pos, h)).collect();
-            let ring = sort_around(pos[v], infos);
+        for ring in &rings {
             for (k, &h) in ring.iter().enumerate() {
                 rot_pos[h] = k;
             }
-            rings[v] = ring;
         }
         let next: Vec<usize> = (0..nh)
             .map(|h| {
@@ -271,6 +277,17 @@ impl Arrangement {
         } else {
             P2::new(0.0, 0.0)
         };
+        // each edge's area term and box, in parallel (the cycles below add them up in
+        // their own order)
+        let terms: Vec<(f64, BBox)> = edges
+            .par_iter()
+            .map(|e| {
+                (
+                    area2(e.curve, e.t0, e.t1, origin),
+                    super::curves::piece_bbox(e.curve, e.t0, e.t1),
+                )
+            })
+            .collect();
         // cycles
         let mut cycle_of = vec![usize::MAX; nh];
         let mut cycles: Vec<Cycle> = Vec::new();
@@ -286,10 +303,9 @@ impl Arrangement {
             while cycle_of[h] == usize::MAX {
                 cycle_of[h] = id;
                 hes.push(h);
-                let e = &edges[h / 2];
-                let a = area2(e.curve, e.t0, e.t1, origin);
+                let (a, b) = terms[h / 2];
                 area += if h % 2 == 0 { a } else { -a };
-                bbox = bbox.union(super::curves::piece_bbox(e.curve, e.t0, e.t1));
+                bbox = bbox.union(b);
                 h = next[h];
             }
             cycles.push(Cycle {

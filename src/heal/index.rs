@@ -35,8 +35,9 @@ fn center_coord(b: &BBox, axis: usize) -> f64 {
 }
 
 impl BoxTree {
-    /// Packs the given boxes. Empty boxes are kept but never reported.
+    /// Packs the given boxes. Empty boxes are left out (they overlap nothing).
     pub(crate) fn new(mut items: Vec<(BBox, u32)>) -> BoxTree {
+        items.retain(|it| !it.0.is_empty());
         let n = items.len();
         if n == 0 {
             return BoxTree::default();
@@ -104,32 +105,39 @@ impl BoxTree {
         if q.is_empty() {
             return;
         }
+        // depth-first over the nodes whose boxes overlap `q`, children tested before they
+        // are visited (no recursion; the stack holds at most FAN nodes a level)
+        let mut stack: [(u8, u32); 8 * FAN] = [(0, 0); 8 * FAN];
+        let mut len = 0usize;
         let lvl = self.levels.len() - 1;
-        for i in 0..top.len() as u32 {
-            self.collect(lvl, i, &q, out);
+        for (i, node) in top.iter().enumerate() {
+            if node.0.overlaps(&q) {
+                stack[len] = (lvl as u8, i as u32);
+                len += 1;
+            }
+        }
+        while len > 0 {
+            len -= 1;
+            let (l, i) = stack[len];
+            let (_, s, e) = self.levels[l as usize][i as usize];
+            if l == 0 {
+                for it in &self.items[s as usize..e as usize] {
+                    if it.0.overlaps(&q) {
+                        out.push(it.1);
+                    }
+                }
+            } else {
+                let below = &self.levels[l as usize - 1];
+                for c in s..e {
+                    if below[c as usize].0.overlaps(&q) {
+                        stack[len] = (l - 1, c);
+                        len += 1;
+                    }
+                }
+            }
         }
         out.sort_unstable();
         out.dedup();
-    }
-
-    /// Pushes the ids of the items under node `i` of level `lvl` whose boxes overlap `q`
-    /// (recursion as deep as the tree, a handful of levels: no allocation per query).
-    fn collect(&self, lvl: usize, i: u32, q: &BBox, out: &mut Vec<u32>) {
-        let (b, s, e) = self.levels[lvl][i as usize];
-        if b.is_empty() || !b.overlaps(q) {
-            return;
-        }
-        if lvl == 0 {
-            for it in &self.items[s as usize..e as usize] {
-                if !it.0.is_empty() && it.0.overlaps(q) {
-                    out.push(it.1);
-                }
-            }
-        } else {
-            for c in s..e {
-                self.collect(lvl - 1, c, q, out);
-            }
-        }
     }
 
     /// Ids of the items whose boxes hold `p`, sorted.
@@ -146,13 +154,7 @@ mod tests {
     fn matches_brute_force() {
         // a deterministic scatter of boxes of mixed sizes
         let mut items = Vec::new();
-        let mut s = 12345u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = crate::testutil::uniform(12345);
         for i in 0..1000u32 {
             let (x, y) = (rnd() * 100.0, rnd() * 100.0);
             let (w, h) = (rnd() * rnd() * 20.0, rnd() * 3.0);
@@ -164,7 +166,24 @@ mod tests {
                 i,
             ));
         }
-        let t = BoxTree::new(items.clone());
+        // empty boxes (inverted, NaN) are never reported
+        let mut with_empty = items.clone();
+        with_empty.push((BBox::EMPTY, 5000));
+        with_empty.push((
+            BBox {
+                min: P2::new(60.0, 50.0),
+                max: P2::new(40.0, 50.0),
+            },
+            5001,
+        ));
+        with_empty.push((
+            BBox {
+                min: P2::new(f64::NAN, 50.0),
+                max: P2::new(60.0, 50.0),
+            },
+            5002,
+        ));
+        let t = BoxTree::new(with_empty);
         assert_eq!(t.len(), 1000);
         let mut out = Vec::new();
         for k in 0..200 {
@@ -184,6 +203,14 @@ mod tests {
         }
         t.at(P2::new(-5.0, -5.0), &mut out);
         assert!(out.is_empty());
+        t.query(
+            BBox {
+                min: P2::new(-1.0, -1.0),
+                max: P2::new(101.0, 104.0),
+            },
+            &mut out,
+        );
+        assert_eq!(out, (0..1000).collect::<Vec<u32>>());
         let empty = BoxTree::new(Vec::new());
         empty.query(
             BBox {

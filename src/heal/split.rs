@@ -10,6 +10,7 @@ use super::report::{ActionKind, Cause};
 use super::snap::{deviation, same_direction};
 use super::work::{Role, WVertex, Work};
 use qdconvert_geom::{BBox, Curve, P2};
+use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// A model edge in the making: `[t0, t1]` of a work curve between two vertices.
@@ -107,6 +108,13 @@ pub const MAX_PAIR_TESTS: usize = 200_000_000;
 /// Why [`split`] refused a drawing: which budget, at what count.
 pub(crate) struct TooMany(pub String);
 
+/// An interior crossing found by [`split`]: (curve, parameter, other curve, its parameter,
+/// position, a spline standing still between the two parameters).
+type Inner = (usize, f64, usize, f64, P2, bool);
+
+/// Curve pieces whose meetings [`split`] computes in parallel at a time.
+const MEET_CHUNK: usize = 4096;
+
 pub(crate) fn split(
     w: &mut Work,
     max_crossings: usize,
@@ -129,25 +137,16 @@ pub(crate) fn split(
     // events: (curve, t, vertex)
     let mut events: Vec<(usize, f64, usize)> = Vec::new();
     // crossings in the interior of both curves, positioned, to be given vertices
-    let mut inner: Vec<(usize, f64, usize, f64, P2, bool)> = Vec::new();
+    let mut inner: Vec<Inner> = Vec::new();
     let mut hits = Vec::new();
     let mut tests = 0usize;
-    for (pi, &(ci, a0, a1)) in ps.iter().enumerate() {
-        tree.query(boxes[pi].0, &mut hits);
-        tests += hits.len();
-        if tests > max_pair_tests {
-            return Err(TooMany(format!(
-                "more than {max_pair_tests} pairs of overlapping curve pieces to intersect \
-                 (--limit pair-tests=N raises it)"
-            )));
-        }
-        if inner.len() + events.len() > max_crossings {
-            return Err(TooMany(format!(
-                "more than {max_crossings} crossings and junctions of curves (--limit \
-                 crossings=N raises it)"
-            )));
-        }
-        for &h in &hits {
+    // a piece's meetings with the pieces after it: (pair tests, events, interior crossings)
+    type Met = (usize, Vec<(usize, f64, usize)>, Vec<Inner>);
+    let meetings = |pi: usize, hits: &mut Vec<u32>| -> Met {
+        let (ci, a0, a1) = ps[pi];
+        let (mut ev, mut inn) = (Vec::new(), Vec::new());
+        tree.query(boxes[pi].0, hits);
+        for &h in hits.iter() {
             let pj = h as usize;
             if pj <= pi {
                 continue;
@@ -201,11 +200,38 @@ pub(crate) fn split(
                 };
                 match (s_end, t_end) {
                     (Some(_), Some(_)) => {}
-                    (Some(e), None) => events.push((cj, t, w.curves[ci].v[e])),
-                    (None, Some(e)) => events.push((ci, s, w.curves[cj].v[e])),
-                    (None, None) => inner.push((ci, s, cj, t, ca.eval(s), false)),
+                    (Some(e), None) => ev.push((cj, t, w.curves[ci].v[e])),
+                    (None, Some(e)) => ev.push((ci, s, w.curves[cj].v[e])),
+                    (None, None) => inn.push((ci, s, cj, t, ca.eval(s), false)),
                 }
             }
+        }
+        (hits.len(), ev, inn)
+    };
+    // pieces in chunks, each chunk's pairs intersected in parallel and taken in piece
+    // order, the budgets checked piece by piece as they come (a chunk bounds the work done
+    // past a budget)
+    for chunk in (0..ps.len()).collect::<Vec<_>>().chunks(MEET_CHUNK) {
+        let met: Vec<Met> = chunk
+            .par_iter()
+            .map_init(Vec::new, |hits, &pi| meetings(pi, hits))
+            .collect();
+        for (n, ev, inn) in met {
+            tests += n;
+            if tests > max_pair_tests {
+                return Err(TooMany(format!(
+                    "more than {max_pair_tests} pairs of overlapping curve pieces to intersect \
+                     (--limit pair-tests=N raises it)"
+                )));
+            }
+            if inner.len() + events.len() > max_crossings {
+                return Err(TooMany(format!(
+                    "more than {max_crossings} crossings and junctions of curves (--limit \
+                     crossings=N raises it)"
+                )));
+            }
+            events.extend(ev);
+            inner.extend(inn);
         }
     }
     // a spline that stands still over a knot span (repeated control points at a corner)
