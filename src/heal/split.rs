@@ -826,17 +826,15 @@ const SHORT: f64 = crate::model::ENDPOINT_TOL;
 /// Merges pieces that run between the same vertices within the snap tolerance; builds the
 /// edge list and each curve's edge sequence, then trims overshoots.
 fn dedupe(w: &mut Work, raw: Vec<(usize, f64, f64, usize, usize)>) -> Edges {
-    let mut groups: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
-    for (i, r) in raw.iter().enumerate() {
-        groups
-            .entry((r.3.min(r.4), r.3.max(r.4)))
-            .or_default()
-            .push(i);
-    }
+    // the pieces grouped by their pair of end vertices, groups in the order of the pairs,
+    // pieces in their own order within a group
+    let ends = |i: usize| (raw[i].3.min(raw[i].4), raw[i].3.max(raw[i].4));
+    let mut order: Vec<usize> = (0..raw.len()).collect();
+    order.sort_by_key(|&i| (ends(i), i));
     // piece -> (edge, same direction as the edge)
     let mut piece_edge: Vec<(usize, bool)> = vec![(usize::MAX, true); raw.len()];
-    let mut edges: Vec<WEdge> = Vec::new();
-    for (_, mut g) in groups {
+    let mut edges: Vec<WEdge> = Vec::with_capacity(raw.len());
+    for g in order.chunk_by_mut(|&a, &b| ends(a) == ends(b)) {
         g.sort_by(|&a, &b| {
             let (ca, cb) = (&w.curves[raw[a].0], &w.curves[raw[b].0]);
             (
@@ -852,7 +850,7 @@ fn dedupe(w: &mut Work, raw: Vec<(usize, f64, f64, usize, usize)>) -> Edges {
                 .then(raw[a].1.total_cmp(&raw[b].1))
         });
         let mut kept: Vec<usize> = Vec::new();
-        for &i in &g {
+        for &i in g.iter() {
             let (ci, t0, t1, v0, v1) = raw[i];
             let mut hit = None;
             if g.len() > 1 {

@@ -197,14 +197,28 @@ impl Tree {
     pub(crate) fn around(&self, i: u32, j: u32) -> [Option<u32>; 4] {
         let h = 0.5 * cell_side(self.opts.max_depth);
         let p = self.lattice_pos(i, j);
-        let mut out = [None; 4];
-        for (k, (dx, dy)) in [(-h, -h), (h, -h), (-h, h), (h, h)].into_iter().enumerate() {
+        let qs = [(-h, -h), (h, -h), (-h, h), (h, h)].map(|(dx, dy)| {
             let q = P2::new(p.x + dx, p.y + dy);
-            if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
-                out[k] = Some(self.find_leaf(q));
+            (q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0).then_some(q)
+        });
+        // one descent to the smallest cell holding all four points, then one each
+        let mut c = 0u32;
+        loop {
+            let cell = &self.cells[c as usize];
+            if cell.is_leaf() {
+                break;
             }
+            let s = cell_side(cell.depth + 1);
+            let (cx, cy) = ((2 * cell.ix + 1) as f64 * s, (2 * cell.iy + 1) as f64 * s);
+            let child = |q: P2| cell.children + (q.x >= cx) as u32 + 2 * (q.y >= cy) as u32;
+            let mut kids = qs.iter().flatten().map(|&q| child(q));
+            let Some(first) = kids.next() else { break };
+            if kids.any(|k| k != first) {
+                break;
+            }
+            c = first;
         }
-        out
+        qs.map(|q| q.map(|q| self.find_leaf_from(c, q)))
     }
 
     /// Side of the smallest leaf at lattice node `(i, j)` (the implicit leaves of uniform
