@@ -848,7 +848,7 @@ fn find_crossing(
             }
         }
     }
-    cells.sort_unstable();
+    cells.par_sort_unstable();
     // the cells' groups tested in parallel; the first crossing in cell order is reported,
     // whatever the number of threads
     let groups: Vec<&[(u64, u32)]> = cells.chunk_by(|x, y| x.0 == y.0).collect();

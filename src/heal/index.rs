@@ -6,6 +6,7 @@
 //! sorted by item id so that callers stay deterministic whatever the packing.
 
 use qdconvert_geom::{BBox, P2};
+use rayon::prelude::*;
 
 /// Children per node.
 const FAN: usize = 16;
@@ -35,7 +36,8 @@ fn center_coord(b: &BBox, axis: usize) -> f64 {
 }
 
 impl BoxTree {
-    /// Packs the given boxes. Empty boxes are left out (they overlap nothing).
+    /// Packs the given boxes, whose ids are distinct. Empty boxes are left out (they
+    /// overlap nothing).
     pub(crate) fn new(mut items: Vec<(BBox, u32)>) -> BoxTree {
         items.retain(|it| !it.0.is_empty());
         let n = items.len();
@@ -46,18 +48,19 @@ impl BoxTree {
         let leaves = n.div_ceil(FAN);
         let slices = (leaves as f64).sqrt().ceil().max(1.0) as usize;
         let per_slice = slices * FAN;
-        items.sort_by(|a, b| {
+        // (parallel sorts: the orders are total, ties broken by id)
+        items.par_sort_unstable_by(|a, b| {
             center_coord(&a.0, 0)
                 .total_cmp(&center_coord(&b.0, 0))
                 .then(a.1.cmp(&b.1))
         });
-        for chunk in items.chunks_mut(per_slice) {
-            chunk.sort_by(|a, b| {
+        items.par_chunks_mut(per_slice).for_each(|chunk| {
+            chunk.sort_unstable_by(|a, b| {
                 center_coord(&a.0, 1)
                     .total_cmp(&center_coord(&b.0, 1))
                     .then(a.1.cmp(&b.1))
             });
-        }
+        });
         let mut levels = Vec::new();
         let mut cur: Vec<(BBox, u32, u32)> = items
             .chunks(FAN)

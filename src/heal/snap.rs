@@ -17,6 +17,7 @@ use super::HealOptions;
 use importers::Drawing;
 use qdconvert_geom::{BBox, Curve, P2};
 use qdconvert_importers as importers;
+use rayon::prelude::*;
 use std::collections::BTreeMap;
 
 /// Curves and points accepted from the drawing.
@@ -231,7 +232,8 @@ pub(crate) fn cluster(w: &mut Work, d: &Drawing, points: &[usize]) {
     let n = items.len();
     // exact multiplicities
     let mut by_pos: Vec<usize> = (0..n).collect();
-    by_pos.sort_by(|&a, &b| {
+    // (parallel sorts: both orders are total, ties broken by index)
+    by_pos.par_sort_unstable_by(|&a, &b| {
         items[a]
             .0
             .x
@@ -258,7 +260,7 @@ pub(crate) fn cluster(w: &mut Work, d: &Drawing, points: &[usize]) {
         Item::End(..) => 0u8,
         Item::Point(_) => 1,
     };
-    order.sort_by(|&a, &b| {
+    order.par_sort_unstable_by(|&a, &b| {
         class(&items[a].1)
             .cmp(&class(&items[b].1))
             .then(mult[b].cmp(&mult[a]))

@@ -239,6 +239,8 @@ pub struct Tree {
     node_index: FastMap<(u64, u64), u32>,
     /// Model curves in the unit frame.
     pub(crate) curves: Vec<Curve>,
+    /// Per curve: its box ([`Curve::bbox`], kept: splitting asks for it at every cut).
+    pub(crate) curve_boxes: Vec<BBox>,
     /// Per edge: curve index.
     pub(crate) edge_curve: Vec<u32>,
     /// Per edge: left and right labels.
@@ -355,6 +357,7 @@ impl Tree {
             nodes: Vec::new(),
             kinds: Vec::new(),
             node_index: FastMap::default(),
+            curve_boxes: curves.iter().map(|c| c.bbox()).collect(),
             curves,
             edge_curve: model.edges.iter().map(|e| e.curve.0).collect(),
             edge_sides: model
@@ -480,6 +483,7 @@ impl Tree {
             _ => return (e.t0, e.t1),
         };
         let range = own.range();
+        self.curve_boxes.push(own.bbox());
         self.curves.push(own);
         self.edge_curve[i] = self.curves.len() as u32 - 1;
         range

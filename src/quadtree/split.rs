@@ -68,13 +68,12 @@ impl Tree {
         let eps = span.abs() * 1e-12;
         // Quick reject: the whole piece on one side when its curve's box is.
         let roots: Vec<f64> = {
-            let curve = &self.curves[curve_idx];
-            let bb = curve.bbox();
+            let bb = &self.curve_boxes[curve_idx];
             let (lo, hi) = (bb.min.coord(k), bb.max.coord(k));
             if (lo > c || hi < c) && sa != 0 && sb != 0 {
                 Vec::new()
             } else {
-                curve.axis_crossings(axis, c, p.ta, p.tb)
+                self.curves[curve_idx].axis_crossings(axis, c, p.ta, p.tb)
             }
         };
         let mut stops: Vec<(f64, u32, i8)> = Vec::with_capacity(roots.len() + 2);
