@@ -22,6 +22,17 @@ impl Tree {
         self.resolve_coincident();
         let leaves = self.leaves();
         let chordy: Vec<bool> = leaves.iter().map(|&c| self.has_chords(c)).collect();
+        // the same by cell (labelling changes no chord): the sweep asks it of every
+        // neighbour it reaches
+        // (0: not among `leaves`, 1: no chords, 2: chords)
+        let mut chordy_cell = vec![0u8; self.cells.len()];
+        for (&c, &h) in leaves.iter().zip(&chordy) {
+            chordy_cell[c as usize] = 1 + h as u8;
+        }
+        let has_chords = |t: &Tree, n: u32| match chordy_cell.get(n as usize) {
+            Some(&k) if k > 0 => k == 2,
+            _ => t.has_chords(n),
+        };
         let mut queue = VecDeque::new();
         for (k, &c) in leaves.iter().enumerate() {
             if chordy[k] {
@@ -47,7 +58,7 @@ impl Tree {
                 across.clear();
                 self.across_leaves(c, dir, &mut across);
                 for &n in &across {
-                    if self.cells[n as usize].label == Label::Unknown && !self.has_chords(n) {
+                    if self.cells[n as usize].label == Label::Unknown && !has_chords(self, n) {
                         if let Some(l) = self.label_across(c, n, dir) {
                             self.cells[n as usize].label = l;
                             queue.push_back(n);
@@ -61,7 +72,7 @@ impl Tree {
                 across.clear();
                 self.across_leaves(c, dir, &mut across);
                 for &n in &across {
-                    if self.cells[n as usize].label != Label::Unknown || self.has_chords(n) {
+                    if self.cells[n as usize].label != Label::Unknown || has_chords(self, n) {
                         continue;
                     }
                     let l = self
