@@ -87,6 +87,58 @@ impl Enc<'_, '_> {
     }
 }
 
+/// Records a parallel task formats at a time.
+const RECORD_CHUNK: usize = 16_384;
+/// Chunks formatted before they are written (bounds the memory held in buffers).
+const RECORD_WINDOW: usize = 16;
+
+/// Writes records `0..n` with `f`. ASCII records are formatted in parallel by chunks of
+/// [`RECORD_CHUNK`] into buffers of their own and written in order: the bytes are those of
+/// one loop over the records (every record starts after a newline, so a chunk's encoder
+/// starts fresh). Binary records are written in one loop (they are copies of the arrays:
+/// buffers made them no faster).
+fn par_records<F>(e: &mut Enc, n: usize, f: F) -> io::Result<()>
+where
+    F: Fn(&mut Enc, usize) -> io::Result<()> + Sync,
+{
+    use rayon::prelude::*;
+    let binary = e.binary;
+    if binary {
+        // binary records are copies of the arrays: one pass is as fast as the buffers
+        for i in 0..n {
+            f(e, i)?;
+        }
+        return Ok(());
+    }
+    let mut start = 0;
+    while start < n {
+        let end = n.min(start + RECORD_CHUNK * RECORD_WINDOW);
+        let starts: Vec<usize> = (start..end).step_by(RECORD_CHUNK).collect();
+        let bufs: Vec<io::Result<Vec<u8>>> = starts
+            .into_par_iter()
+            .map(|s| {
+                let mut buf = Vec::new();
+                let mut out = Out::new(&mut buf);
+                let mut pe = Enc {
+                    out: &mut out,
+                    binary,
+                    fresh: true,
+                };
+                for i in s..end.min(s + RECORD_CHUNK) {
+                    f(&mut pe, i)?;
+                }
+                out.finish()?;
+                Ok(buf)
+            })
+            .collect();
+        for b in bufs {
+            e.out.bytes(&b?)?;
+        }
+        start = end;
+    }
+    Ok(())
+}
+
 /// Where nodes and elements go: entity blocks in file order.
 struct Layout {
     /// Entity of each node group.
@@ -387,16 +439,16 @@ fn nodes(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
         e.int(0)?;
         e.size(group.len())?;
         e.nl()?;
-        for &v in group {
-            e.size(v as usize + 1)?;
-            e.nl()?;
-        }
-        for &v in group {
-            for x in index.xyz(v as usize) {
+        par_records(e, group.len(), |e, k| {
+            e.size(group[k] as usize + 1)?;
+            e.nl()
+        })?;
+        par_records(e, group.len(), |e, k| {
+            for x in index.xyz(group[k] as usize) {
                 e.dbl(x)?;
             }
-            e.nl()?;
-        }
+            e.nl()
+        })?;
     }
     e.keyword("$EndNodes")
 }
@@ -454,17 +506,18 @@ fn elements(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
         e.int(if quadratic { 8 } else { 1 })?;
         e.size(group.len())?;
         e.nl()?;
-        for &l in group {
-            tag += 1;
-            e.size(tag)?;
-            for v in m.lines[l as usize] {
+        par_records(e, group.len(), |e, k| {
+            let l = group[k] as usize;
+            e.size(tag + k + 1)?;
+            for v in m.lines[l] {
                 e.size(v as usize + 1)?;
             }
             if quadratic {
-                e.size(m.line_mid[l as usize] as usize + 1)?;
+                e.size(m.line_mid[l] as usize + 1)?;
             }
-            e.nl()?;
-        }
+            e.nl()
+        })?;
+        tag += group.len();
     }
     for (ent, group) in triangle_blocks {
         e.int(2)?;
@@ -472,19 +525,63 @@ fn elements(index: &MeshIndex, layout: &Layout, e: &mut Enc) -> io::Result<()> {
         e.int(if quadratic { 9 } else { 2 })?;
         e.size(group.len())?;
         e.nl()?;
-        for &t in group {
-            tag += 1;
-            e.size(tag)?;
-            for v in m.triangles[t as usize] {
+        par_records(e, group.len(), |e, k| {
+            let t = group[k] as usize;
+            e.size(tag + k + 1)?;
+            for v in m.triangles[t] {
                 e.size(v as usize + 1)?;
             }
             if quadratic {
-                for v in m.triangle_mid[t as usize] {
+                for v in m.triangle_mid[t] {
                     e.size(v as usize + 1)?;
                 }
             }
-            e.nl()?;
-        }
+            e.nl()
+        })?;
+        tag += group.len();
     }
     e.keyword("$EndElements")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Records formatted by chunks in parallel come out as one loop writes them, across
+    /// several windows of chunks, in ASCII and in binary.
+    #[test]
+    fn parallel_records_are_the_bytes_of_one_loop() {
+        let n = RECORD_CHUNK * RECORD_WINDOW * 2 + 3 * RECORD_CHUNK + 7;
+        let record = |e: &mut Enc, i: usize| -> io::Result<()> {
+            e.size(i + 1)?;
+            e.int(-(i as i64 % 1000))?;
+            e.dbl(i as f64 * 0.1)?;
+            e.nl()
+        };
+        for binary in [false, true] {
+            let write = |parallel: bool| {
+                let mut buf = Vec::new();
+                let mut out = Out::new(&mut buf);
+                let mut e = Enc {
+                    out: &mut out,
+                    binary,
+                    fresh: true,
+                };
+                e.keyword("$Test").unwrap();
+                if parallel {
+                    par_records(&mut e, n, record).unwrap();
+                } else {
+                    for i in 0..n {
+                        record(&mut e, i).unwrap();
+                    }
+                }
+                e.keyword("$EndTest").unwrap();
+                out.finish().unwrap();
+                buf
+            };
+            let (one, par) = (write(false), write(true));
+            assert!(one.len() > n * 3, "{} bytes", one.len());
+            assert!(one == par, "binary {binary}: the bytes differ");
+        }
+    }
 }
