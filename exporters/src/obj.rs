@@ -88,14 +88,15 @@ fn write_indexed(index: &MeshIndex, w: &mut dyn Write) -> Result<(), ExportError
             out.s(&token(&m.unit))?;
         }
         out.byte(b'\n')?;
-        for v in 0..m.nodes.len() {
+        // (records formatted in parallel, written in order)
+        out.par_records(m.nodes.len(), |out, v| {
             out.s("v")?;
             for x in index.xyz(v) {
                 out.byte(b' ')?;
                 out.float(x)?;
             }
-            out.byte(b'\n')?;
-        }
+            out.byte(b'\n')
+        })?;
         for (name, _, surfaces) in objects(index) {
             out.s("o ")?;
             out.s(&token(&name))?;
@@ -104,14 +105,15 @@ fn write_indexed(index: &MeshIndex, w: &mut dyn Write) -> Result<(), ExportError
                 out.s("g surface_")?;
                 out.int(index.surfaces.tags[r])?;
                 out.byte(b'\n')?;
-                for &t in tris.group(r) {
+                let group = tris.group(r);
+                out.par_records(group.len(), |out, k| {
                     out.s("f")?;
-                    for v in m.triangles[t as usize] {
+                    for v in m.triangles[group[k] as usize] {
                         out.byte(b' ')?;
                         out.int(u64::from(v) + 1)?;
                     }
-                    out.byte(b'\n')?;
-                }
+                    out.byte(b'\n')
+                })?;
             }
         }
         Ok(())

@@ -3,12 +3,20 @@
 //! Writers push numbers into an [`Out`], which formats them into one reusable buffer and
 //! hands full chunks to the underlying writer: no allocation per element. ASCII floats are
 //! written with the shortest representation that reads back to the same `f64` (`ryu`), so
-//! ASCII output is lossless and identical on every platform.
+//! ASCII output is lossless and identical on every platform. Long runs of ASCII records
+//! (nodes, elements) are formatted in parallel by chunks, each into its own buffer, and
+//! written in order ([`Out::par_records`]): the same bytes for any number of threads.
 
 use std::io::{self, Write};
 
 /// Bytes gathered before a chunk is passed on.
 const CHUNK: usize = 1 << 16;
+
+/// Records a parallel task of [`Out::par_records`] formats at a time.
+pub(crate) const RECORD_CHUNK: usize = 16_384;
+/// Chunks [`Out::par_records`] formats before it writes them (bounds the memory held in
+/// buffers).
+pub(crate) const RECORD_WINDOW: usize = 16;
 
 /// A chunked writer with number formatting.
 pub(crate) struct Out<'w> {
@@ -125,6 +133,38 @@ impl<'w> Out<'w> {
     pub(crate) fn u32_le(&mut self, v: u32) -> io::Result<()> {
         self.buf.extend_from_slice(&v.to_le_bytes());
         self.maybe_flush()
+    }
+
+    /// Writes records `0..n` with `f`, formatted in parallel by chunks of [`RECORD_CHUNK`]
+    /// into buffers of their own and written in order: the bytes are those of one loop
+    /// over the records, whatever the number of threads.
+    pub(crate) fn par_records<F>(&mut self, n: usize, f: F) -> io::Result<()>
+    where
+        F: Fn(&mut Out, usize) -> io::Result<()> + Sync,
+    {
+        use rayon::prelude::*;
+        let mut start = 0;
+        while start < n {
+            let end = n.min(start + RECORD_CHUNK * RECORD_WINDOW);
+            let starts: Vec<usize> = (start..end).step_by(RECORD_CHUNK).collect();
+            let bufs: Vec<io::Result<Vec<u8>>> = starts
+                .into_par_iter()
+                .map(|s| {
+                    let mut buf = Vec::new();
+                    let mut out = Out::new(&mut buf);
+                    for i in s..end.min(s + RECORD_CHUNK) {
+                        f(&mut out, i)?;
+                    }
+                    out.finish()?;
+                    Ok(buf)
+                })
+                .collect();
+            for b in bufs {
+                self.bytes(&b?)?;
+            }
+            start = end;
+        }
+        Ok(())
     }
 
     /// Passes everything buffered on.

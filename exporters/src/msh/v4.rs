@@ -87,56 +87,30 @@ impl Enc<'_, '_> {
     }
 }
 
-/// Records a parallel task formats at a time.
-const RECORD_CHUNK: usize = 16_384;
-/// Chunks formatted before they are written (bounds the memory held in buffers).
-const RECORD_WINDOW: usize = 16;
-
-/// Writes records `0..n` with `f`. ASCII records are formatted in parallel by chunks of
-/// [`RECORD_CHUNK`] into buffers of their own and written in order: the bytes are those of
-/// one loop over the records (every record starts after a newline, so a chunk's encoder
-/// starts fresh). Binary records are written in one loop (they are copies of the arrays:
-/// buffers made them no faster).
+/// Writes records `0..n` with `f`. ASCII records are formatted in parallel
+/// ([`Out::par_records`]; every record starts after a newline, so each starts fresh).
+/// Binary records are written in one loop (they are copies of the arrays: buffers made
+/// them no faster).
 fn par_records<F>(e: &mut Enc, n: usize, f: F) -> io::Result<()>
 where
     F: Fn(&mut Enc, usize) -> io::Result<()> + Sync,
 {
-    use rayon::prelude::*;
-    let binary = e.binary;
-    if binary {
-        // binary records are copies of the arrays: one pass is as fast as the buffers
+    if e.binary {
         for i in 0..n {
             f(e, i)?;
         }
         return Ok(());
     }
-    let mut start = 0;
-    while start < n {
-        let end = n.min(start + RECORD_CHUNK * RECORD_WINDOW);
-        let starts: Vec<usize> = (start..end).step_by(RECORD_CHUNK).collect();
-        let bufs: Vec<io::Result<Vec<u8>>> = starts
-            .into_par_iter()
-            .map(|s| {
-                let mut buf = Vec::new();
-                let mut out = Out::new(&mut buf);
-                let mut pe = Enc {
-                    out: &mut out,
-                    binary,
-                    fresh: true,
-                };
-                for i in s..end.min(s + RECORD_CHUNK) {
-                    f(&mut pe, i)?;
-                }
-                out.finish()?;
-                Ok(buf)
-            })
-            .collect();
-        for b in bufs {
-            e.out.bytes(&b?)?;
-        }
-        start = end;
-    }
-    Ok(())
+    e.out.par_records(n, |out, i| {
+        f(
+            &mut Enc {
+                out,
+                binary: false,
+                fresh: true,
+            },
+            i,
+        )
+    })
 }
 
 /// Where nodes and elements go: entity blocks in file order.
@@ -551,6 +525,7 @@ mod tests {
     /// several windows of chunks, in ASCII and in binary.
     #[test]
     fn parallel_records_are_the_bytes_of_one_loop() {
+        use crate::out::{RECORD_CHUNK, RECORD_WINDOW};
         let n = RECORD_CHUNK * RECORD_WINDOW * 2 + 3 * RECORD_CHUNK + 7;
         let record = |e: &mut Enc, i: usize| -> io::Result<()> {
             e.size(i + 1)?;
