@@ -53,13 +53,14 @@
 
 use crate::classify::Tags;
 use crate::model::Model;
+use crate::quadtree::{FastMap as HashMap, FastSet as HashSet};
 use crate::quality::{min_angle, quality};
 use crate::triangulate::refine::{circumcentre, is_face, smallest_corner};
 use qdconvert_exporters::{EntityRef, Mesh};
 use qdconvert_geom::P2;
 use serde::{Deserialize, Serialize};
 use spade::{ConstrainedDelaunayTriangulation, Point2, PositionInTriangulation, Triangulation};
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::BTreeMap;
 
 /// Rounds of patches over the whole mesh.
 pub const MAX_ROUNDS: usize = 5;
@@ -333,6 +334,9 @@ struct Seg {
     right: Option<u32>,
 }
 
+/// A new triangle of a patch: patch point indices, surface, depth, subdomain.
+type NewTri = ([usize; 3], u32, u8, u32);
+
 /// A patch's replacement.
 struct Replacement {
     /// Old triangles removed.
@@ -340,7 +344,7 @@ struct Replacement {
     /// The patch's points (new ones get mesh nodes when it is applied).
     pts: Vec<Pt>,
     /// New triangles (patch point indices) with their surface, depth and subdomain.
-    tris: Vec<([usize; 3], u32, u8, u32)>,
+    tris: Vec<NewTri>,
     /// Line elements changed: old line index → its nodes from start to end (patch point
     /// indices); an empty list removes the line (joined into the one before it).
     lines: Vec<(usize, Vec<usize>)>,
@@ -409,7 +413,7 @@ pub(crate) fn repair(
     report.below_before = bad.len();
     let mut dropped: Vec<u32> = Vec::new();
     // seeds given up, by their nodes (nodes keep their numbers until the end of the repair)
-    let mut failed: HashSet<[u32; 3]> = HashSet::new();
+    let mut failed: HashSet<[u32; 3]> = HashSet::default();
     let budget = WORK_PER_TRIANGLE * mesh.triangles.len() + 4_000_000;
     let mut work = 0usize;
     'rounds: for round in 0..MAX_ROUNDS {
@@ -732,9 +736,9 @@ fn remesh(
         on_cons.entry(c.b).or_default().push(i);
     }
     // nodes on curves a hair from their neighbour: dropped, their two lines joined
-    let mut drop: HashSet<u32> = HashSet::new();
+    let mut drop: HashSet<u32> = HashSet::default();
     let mut joined: Vec<(usize, usize)> = Vec::new(); // (kept constraint, removed constraint)
-    let mut dead: HashSet<usize> = HashSet::new();
+    let mut dead: HashSet<usize> = HashSet::default();
     for &v in &nodes {
         if mesh.node_entity[v as usize].dim != 1 || !enclosed(v) {
             continue;
@@ -783,7 +787,7 @@ fn remesh(
     };
     let frame = Frame::of(nodes.iter().map(|&v| pos(mesh, v)));
     let mut pts: Vec<Pt> = Vec::new();
-    let mut local: HashMap<u32, usize> = HashMap::new();
+    let mut local: HashMap<u32, usize> = HashMap::default();
     for &v in &nodes {
         if keep(v) {
             local.insert(v, pts.len());
@@ -817,8 +821,8 @@ fn remesh(
     let cap = 32 + 4 * patch.len();
     let mut steiner = 0usize;
     let mut splits = 0usize;
-    let mut unsplittable: HashSet<(usize, usize)> = HashSet::new();
-    let mut skip: HashSet<[usize; 3]> = HashSet::new();
+    let mut unsplittable: HashSet<(usize, usize)> = HashSet::default();
+    let mut skip: HashSet<[usize; 3]> = HashSet::default();
     let mut cdt = build(&pts, &segs)?;
     let mut lab = label(&cdt, &segs)?;
     'scan: while steiner + splits < cap {
@@ -986,7 +990,7 @@ fn remesh(
     }
     // the new triangles of the patch
     let part = mesh.triangle_partition[patch[0] as usize];
-    let mut tris: Vec<([usize; 3], u32, u8, u32)> = Vec::new();
+    let mut tris: Vec<NewTri> = Vec::new();
     let mut new_min = f64::INFINITY;
     let mut new_below = 0usize;
     for f in cdt.inner_faces() {
@@ -1007,6 +1011,10 @@ fn remesh(
         // the cell depth is set below, once the patch is taken
         tris.push((idx, l as u32, 0, part));
     }
+    // in an order of their own, not the triangulation's: spade's bulk loading inserts the
+    // points its sweep skipped in the order of a randomly seeded hash set, so its faces
+    // come out in an order that changes from run to run (the triangles themselves do not)
+    canonical_order(&mut tris);
     if !(new_min > old_min) || new_below > old_below {
         return None;
     }
@@ -1248,7 +1256,7 @@ fn split_in(
 fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) -> Rewritten {
     let mut rewritten = Rewritten::default();
     let mut holes: Vec<usize> = Vec::new();
-    let mut changed: HashMap<usize, Vec<u32>> = HashMap::new();
+    let mut changed: HashMap<usize, Vec<u32>> = HashMap::default();
     for rep in &reps {
         dropped.extend_from_slice(&rep.dropped_nodes);
         // mesh nodes of the new points
@@ -1345,6 +1353,17 @@ fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) -> Rew
     }
     rewritten.moves = moves;
     rewritten
+}
+
+/// Puts new triangles in an order of their own: each starts at its smallest point index
+/// (the orientation kept), and they are sorted by their points. The order then depends on
+/// the triangles alone, not on the order a triangulation listed them in.
+fn canonical_order(tris: &mut [NewTri]) {
+    for t in tris.iter_mut() {
+        let k = (0..3).min_by_key(|&k| t.0[k]).unwrap_or(0);
+        t.0.rotate_left(k);
+    }
+    tris.sort_unstable_by_key(|t| t.0);
 }
 
 /// Where [`apply`] changed the triangle array.
@@ -1474,6 +1493,33 @@ fn remove_nodes(mesh: &mut Mesh, mut dropped: Vec<u32>) {
 mod tests {
     use super::*;
 
+    /// New triangles come out in the same order whatever order the triangulation listed
+    /// them in, and each keeps its orientation.
+    #[test]
+    fn new_triangles_have_one_order_whatever_the_triangulation_gives() {
+        let tris: Vec<NewTri> = vec![
+            ([4, 1, 2], 7, 0, 1),
+            ([0, 3, 5], 7, 0, 1),
+            ([2, 5, 3], 8, 0, 1),
+            ([1, 0, 5], 7, 0, 1),
+        ];
+        let mut a = tris.clone();
+        canonical_order(&mut a);
+        // the same triangles listed in another order and from other corners
+        let mut b: Vec<NewTri> = vec![
+            ([5, 3, 2], 8, 0, 1),
+            ([5, 1, 0], 7, 0, 1),
+            ([2, 4, 1], 7, 0, 1),
+            ([3, 5, 0], 7, 0, 1),
+        ];
+        canonical_order(&mut b);
+        assert_eq!(a, b);
+        assert_eq!(
+            a.iter().map(|t| t.0).collect::<Vec<_>>(),
+            vec![[0, 3, 5], [0, 5, 1], [1, 2, 4], [2, 5, 3]]
+        );
+    }
+
     fn pt(x: f64, y: f64) -> Pt {
         let p = P2::new(x, y);
         Pt {
@@ -1522,7 +1568,7 @@ mod tests {
         let m = b.build().unwrap();
         let curves = Curves {
             model: &m,
-            edge_of: HashMap::from([(7, 0)]),
+            edge_of: [(7, 0)].into_iter().collect(),
         };
         let (pa, pb) = (P2::new(1.0, 0.0), P2::new(2.0, 0.0));
         let mid = curves.midpoint(7, pa, false, pb, true).unwrap();

@@ -16,7 +16,7 @@ pub(crate) struct Tags {
 
 impl Tags {
     /// The model edge of each curve tag (the air box's sides have none).
-    pub(crate) fn edge_of_tag(&self) -> std::collections::HashMap<u32, usize> {
+    pub(crate) fn edge_of_tag(&self) -> crate::quadtree::FastMap<u32, usize> {
         self.edge_tag
             .iter()
             .enumerate()

@@ -103,4 +103,8 @@ impl Hasher for FastHasher {
     }
 }
 
+/// A hash map with [`FastHasher`]: no per-process random state, so its order (and anything
+/// that follows it) is the same on every run.
 pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
+/// A hash set with [`FastHasher`] (see [`FastMap`]).
+pub(crate) type FastSet<K> = std::collections::HashSet<K, BuildHasherDefault<FastHasher>>;

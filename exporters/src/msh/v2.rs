@@ -45,21 +45,24 @@ pub(super) fn write(
     out.s("$Nodes\n").map_err(io)?;
     out.int(m.nodes.len()).map_err(io)?;
     out.byte(b'\n').map_err(io)?;
-    for v in 0..m.nodes.len() {
-        let p = index.xyz(v);
-        if binary {
+    if binary {
+        for v in 0..m.nodes.len() {
             out.i32_le(v as i32 + 1).map_err(io)?;
-            for x in p {
+            for x in index.xyz(v) {
                 out.f64_le(x).map_err(io)?;
             }
-        } else {
-            out.int(v + 1).map_err(io)?;
-            for x in p {
-                out.byte(b' ').map_err(io)?;
-                out.float(x).map_err(io)?;
-            }
-            out.byte(b'\n').map_err(io)?;
         }
+    } else {
+        // (records formatted in parallel, written in order)
+        out.par_records(m.nodes.len(), |out, v| {
+            out.int(v + 1)?;
+            for x in index.xyz(v) {
+                out.byte(b' ')?;
+                out.float(x)?;
+            }
+            out.byte(b'\n')
+        })
+        .map_err(io)?;
     }
     if binary {
         out.byte(b'\n').map_err(io)?;
@@ -127,8 +130,9 @@ pub(super) fn write(
     out.int(count).map_err(io)?;
     out.byte(b'\n').map_err(io)?;
     let mut tag = 0i32;
+    // one entity's records, each once per physical group (record `k` of `n` from `rec`)
     let mut block = |out: &mut Out,
-                     records: &mut dyn Iterator<Item = Record>,
+                     rec: &(dyn Fn(usize) -> Record + Sync),
                      n: usize,
                      kind: i32,
                      e: EntityRef|
@@ -139,15 +143,17 @@ pub(super) fn write(
             true => vec![0],
             false => phys,
         };
-        if binary && n > 0 {
-            out.i32_le(kind)?;
-            out.i32_le((n * phys.len()) as i32)?;
-            out.i32_le(ntags)?;
-        }
-        for rec in records {
-            for &ph in &phys {
-                tag += 1;
-                if binary {
+        let np = phys.len();
+        if binary {
+            if n > 0 {
+                out.i32_le(kind)?;
+                out.i32_le((n * np) as i32)?;
+                out.i32_le(ntags)?;
+            }
+            for k in 0..n {
+                let rec = rec(k);
+                for &ph in &phys {
+                    tag += 1;
                     out.i32_le(tag)?;
                     out.i32_le(ph as i32)?;
                     out.i32_le(rec.entity.tag as i32)?;
@@ -158,28 +164,35 @@ pub(super) fn write(
                     for &v in &rec.nodes[..rec.len] {
                         out.i32_le(v as i32 + 1)?;
                     }
-                } else {
-                    out.int(tag)?;
-                    out.byte(b' ')?;
-                    out.int(rec.kind)?;
-                    out.byte(b' ')?;
-                    out.int(ntags)?;
-                    out.byte(b' ')?;
-                    out.int(ph)?;
-                    out.byte(b' ')?;
-                    out.int(rec.entity.tag)?;
-                    if partitioned {
-                        out.s(" 1 ")?;
-                        out.int(rec.partition)?;
-                    }
-                    for &v in &rec.nodes[..rec.len] {
-                        out.byte(b' ')?;
-                        out.int(v + 1)?;
-                    }
-                    out.byte(b'\n')?;
                 }
             }
+            return Ok(());
         }
+        // (records formatted in parallel, written in order)
+        let base = tag;
+        out.par_records(n * np, |out, k| {
+            let rec = rec(k / np);
+            let ph = phys[k % np];
+            out.int(base + k as i32 + 1)?;
+            out.byte(b' ')?;
+            out.int(rec.kind)?;
+            out.byte(b' ')?;
+            out.int(ntags)?;
+            out.byte(b' ')?;
+            out.int(ph)?;
+            out.byte(b' ')?;
+            out.int(rec.entity.tag)?;
+            if partitioned {
+                out.s(" 1 ")?;
+                out.int(rec.partition)?;
+            }
+            for &v in &rec.nodes[..rec.len] {
+                out.byte(b' ')?;
+                out.int(v + 1)?;
+            }
+            out.byte(b'\n')
+        })?;
+        tag += (n * np) as i32;
         Ok(())
     };
     for r in 0..index.points.len() {
@@ -191,14 +204,14 @@ pub(super) fn write(
             0
         };
         let (nodes, len) = node_list(&[p.node], &[]);
-        let mut it = std::iter::once(Record {
+        let rec = |_: usize| Record {
             kind: 15,
             entity: e,
             partition,
             nodes,
             len,
-        });
-        block(out, &mut it, 1, 15, e).map_err(io)?;
+        };
+        block(out, &rec, 1, 15, e).map_err(io)?;
     }
     for r in 0..index.curves.len() {
         let e = EntityRef {
@@ -207,7 +220,8 @@ pub(super) fn write(
         };
         let g = lines.group(r);
         let line_kind = if quadratic { 8 } else { 1 };
-        let mut it = g.iter().map(|&k| {
+        let rec = |i: usize| {
+            let k = g[i];
             let l = &m.lines[k as usize];
             let mid = if quadratic {
                 std::slice::from_ref(&m.line_mid[k as usize])
@@ -222,8 +236,8 @@ pub(super) fn write(
                 nodes,
                 len,
             }
-        });
-        block(out, &mut it, g.len(), line_kind, e).map_err(io)?;
+        };
+        block(out, &rec, g.len(), line_kind, e).map_err(io)?;
     }
     for r in 0..index.surfaces.len() {
         let e = EntityRef {
@@ -232,7 +246,8 @@ pub(super) fn write(
         };
         let g = tris.group(r);
         let tri_kind = if quadratic { 9 } else { 2 };
-        let mut it = g.iter().map(|&t| {
+        let rec = |i: usize| {
+            let t = g[i];
             let mid: &[u32] = if quadratic {
                 &m.triangle_mid[t as usize]
             } else {
@@ -250,8 +265,8 @@ pub(super) fn write(
                 nodes,
                 len,
             }
-        });
-        block(out, &mut it, g.len(), tri_kind, e).map_err(io)?;
+        };
+        block(out, &rec, g.len(), tri_kind, e).map_err(io)?;
     }
     if binary {
         out.byte(b'\n').map_err(io)?;
