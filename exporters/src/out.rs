@@ -136,18 +136,19 @@ impl<'w> Out<'w> {
     }
 
     /// Writes records `0..n` with `f`, formatted in parallel by chunks of [`RECORD_CHUNK`]
-    /// into buffers of their own and written in order: the bytes are those of one loop
-    /// over the records, whatever the number of threads.
+    /// into buffers of their own and written in order, a window of [`RECORD_WINDOW`]
+    /// chunks formatted while the window before it is written: the bytes are those of one
+    /// loop over the records, whatever the number of threads.
     pub(crate) fn par_records<F>(&mut self, n: usize, f: F) -> io::Result<()>
     where
         F: Fn(&mut Out, usize) -> io::Result<()> + Sync,
     {
         use rayon::prelude::*;
-        let mut start = 0;
-        while start < n {
+        type Window = Vec<io::Result<Vec<u8>>>;
+        let format = |start: usize| -> Window {
             let end = n.min(start + RECORD_CHUNK * RECORD_WINDOW);
             let starts: Vec<usize> = (start..end).step_by(RECORD_CHUNK).collect();
-            let bufs: Vec<io::Result<Vec<u8>>> = starts
+            starts
                 .into_par_iter()
                 .map(|s| {
                     let mut buf = Vec::new();
@@ -158,11 +159,28 @@ impl<'w> Out<'w> {
                     out.finish()?;
                     Ok(buf)
                 })
-                .collect();
-            for b in bufs {
-                self.bytes(&b?)?;
-            }
-            start = end;
+                .collect()
+        };
+        // each window is formatted while the one before it is written
+        let step = RECORD_CHUNK * RECORD_WINDOW;
+        let mut pending: Option<Window> = None;
+        let mut start = 0;
+        while start < n || pending.is_some() {
+            let mut next: Option<Window> = None;
+            let mut written = Ok(());
+            rayon::in_place_scope(|sc| {
+                if start < n {
+                    let slot = &mut next;
+                    let format = &format;
+                    sc.spawn(move |_| *slot = Some(format(start)));
+                }
+                if let Some(bufs) = pending.take() {
+                    written = bufs.into_iter().try_for_each(|b| self.bytes(&b?));
+                }
+            });
+            written?;
+            pending = next;
+            start += step;
         }
         Ok(())
     }
