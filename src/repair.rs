@@ -53,7 +53,7 @@
 
 use crate::classify::Tags;
 use crate::model::Model;
-use crate::quadtree::{FastMap as HashMap, FastSet as HashSet};
+use crate::quadtree::{FastMap, FastSet};
 use crate::quality::{min_angle, quality};
 use crate::triangulate::refine::{circumcentre, is_face, smallest_corner};
 use qdconvert_exporters::{EntityRef, Mesh};
@@ -208,7 +208,7 @@ fn below_at([a, b, c]: [P2; 3], cos_theta: f64) -> bool {
 /// The curve of each curve tag, with the edge's parameter range.
 struct Curves<'a> {
     model: &'a Model,
-    edge_of: HashMap<u32, usize>,
+    edge_of: FastMap<u32, usize>,
 }
 
 impl Curves<'_> {
@@ -359,13 +359,13 @@ struct Replacement {
 struct Ctx<'a> {
     mesh: &'a Mesh,
     inc: &'a Incidence,
-    line_of: &'a HashMap<(u32, u32), usize>,
+    line_of: &'a FastMap<(u32, u32), usize>,
     curves: &'a Curves<'a>,
     theta: f64,
     /// The area bound of the leaves' refinement: no patch may leave a triangle above it.
     area: crate::triangulate::refine::AreaBound,
     /// The faces' own area bounds (`max_area`), model units, by surface tag.
-    surface_area: &'a HashMap<u32, f64>,
+    surface_area: &'a FastMap<u32, f64>,
 }
 
 /// Repairs `mesh` of `model` in place (module doc). `theta` is the angle bound in degrees;
@@ -388,7 +388,7 @@ pub(crate) fn repair(
         model,
         edge_of: tags.edge_of_tag(),
     };
-    let surface_area: HashMap<u32, f64> = model
+    let surface_area: FastMap<u32, f64> = model
         .faces
         .iter()
         .enumerate()
@@ -413,7 +413,7 @@ pub(crate) fn repair(
     report.below_before = bad.len();
     let mut dropped: Vec<u32> = Vec::new();
     // seeds given up, by their nodes (nodes keep their numbers until the end of the repair)
-    let mut failed: HashSet<[u32; 3]> = HashSet::default();
+    let mut failed: FastSet<[u32; 3]> = FastSet::default();
     let budget = WORK_PER_TRIANGLE * mesh.triangles.len() + 4_000_000;
     let mut work = 0usize;
     'rounds: for round in 0..MAX_ROUNDS {
@@ -431,7 +431,7 @@ pub(crate) fn repair(
         report.rounds += 1;
         seeds.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         let inc = Incidence::new(mesh);
-        let line_of: HashMap<(u32, u32), usize> = mesh
+        let line_of: FastMap<(u32, u32), usize> = mesh
             .lines
             .iter()
             .enumerate()
@@ -593,7 +593,7 @@ fn input_angle(ctx: &Ctx, t: [u32; 3]) -> bool {
 /// subdomain and not taken). False when nothing could be added.
 fn beyond(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], sides: &[(u32, u32)]) -> bool {
     let part = ctx.mesh.triangle_partition[patch[0] as usize];
-    let set: HashSet<u32> = patch.iter().copied().collect();
+    let set: FastSet<u32> = patch.iter().copied().collect();
     let mut add: Vec<u32> = sides
         .iter()
         .flat_map(|&(a, b)| {
@@ -620,7 +620,7 @@ fn beyond(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], sides: &[(u32, u32)])
 /// subdomain and not taken. False when nothing could be added.
 fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
     let part = ctx.mesh.triangle_partition[patch[0] as usize];
-    let mut set: HashSet<u32> = patch.iter().copied().collect();
+    let mut set: FastSet<u32> = patch.iter().copied().collect();
     let before = patch.len();
     let mut add = Vec::new();
     for &t in patch.iter() {
@@ -652,7 +652,7 @@ fn remesh(
     let mesh = ctx.mesh;
     let theta = ctx.theta;
     let cos_theta = theta.to_radians().cos();
-    let in_patch: HashSet<u32> = patch.iter().copied().collect();
+    let in_patch: FastSet<u32> = patch.iter().copied().collect();
     let old: Vec<[P2; 3]> = patch
         .iter()
         .map(|&t| mesh.triangles[t as usize].map(|v| pos(mesh, v)))
@@ -736,9 +736,9 @@ fn remesh(
         on_cons.entry(c.b).or_default().push(i);
     }
     // nodes on curves a hair from their neighbour: dropped, their two lines joined
-    let mut drop: HashSet<u32> = HashSet::default();
+    let mut drop: FastSet<u32> = FastSet::default();
     let mut joined: Vec<(usize, usize)> = Vec::new(); // (kept constraint, removed constraint)
-    let mut dead: HashSet<usize> = HashSet::default();
+    let mut dead: FastSet<usize> = FastSet::default();
     for &v in &nodes {
         if mesh.node_entity[v as usize].dim != 1 || !enclosed(v) {
             continue;
@@ -787,7 +787,7 @@ fn remesh(
     };
     let frame = Frame::of(nodes.iter().map(|&v| pos(mesh, v)));
     let mut pts: Vec<Pt> = Vec::new();
-    let mut local: HashMap<u32, usize> = HashMap::default();
+    let mut local: FastMap<u32, usize> = FastMap::default();
     for &v in &nodes {
         if keep(v) {
             local.insert(v, pts.len());
@@ -821,8 +821,8 @@ fn remesh(
     let cap = 32 + 4 * patch.len();
     let mut steiner = 0usize;
     let mut splits = 0usize;
-    let mut unsplittable: HashSet<(usize, usize)> = HashSet::default();
-    let mut skip: HashSet<[usize; 3]> = HashSet::default();
+    let mut unsplittable: FastSet<(usize, usize)> = FastSet::default();
+    let mut skip: FastSet<[usize; 3]> = FastSet::default();
     let mut cdt = build(&pts, &segs)?;
     let mut lab = label(&cdt, &segs)?;
     'scan: while steiner + splits < cap {
@@ -1029,9 +1029,9 @@ fn remesh(
             e.2 = t.1;
         }
     }
-    let seg_set: HashSet<(usize, usize)> =
+    let seg_set: FastSet<(usize, usize)> =
         segs.iter().map(|s| (s.a.min(s.b), s.a.max(s.b))).collect();
-    let outer_set: HashSet<(usize, usize)> = segs
+    let outer_set: FastSet<(usize, usize)> = segs
         .iter()
         .filter(|s| s.outer)
         .map(|s| (s.a.min(s.b), s.a.max(s.b)))
@@ -1256,7 +1256,7 @@ fn split_in(
 fn apply(mesh: &mut Mesh, reps: Vec<Replacement>, dropped: &mut Vec<u32>) -> Rewritten {
     let mut rewritten = Rewritten::default();
     let mut holes: Vec<usize> = Vec::new();
-    let mut changed: HashMap<usize, Vec<u32>> = HashMap::default();
+    let mut changed: FastMap<usize, Vec<u32>> = FastMap::default();
     for rep in &reps {
         dropped.extend_from_slice(&rep.dropped_nodes);
         // mesh nodes of the new points
@@ -1383,8 +1383,8 @@ struct Rewritten {
 /// the bound, in triangle order. The same list as a scan of the whole mesh, since no
 /// existing node moves, at the cost of what was rewritten.
 fn rescan(mesh: &Mesh, old: &[(f64, u32)], rw: &Rewritten, bound: &Bound) -> Vec<(f64, u32)> {
-    let removed: HashSet<usize> = rw.removed.iter().copied().collect();
-    let moved: HashMap<usize, usize> = rw.moves.iter().copied().collect();
+    let removed: FastSet<usize> = rw.removed.iter().copied().collect();
+    let moved: FastMap<usize, usize> = rw.moves.iter().copied().collect();
     let at = |i: usize| moved.get(&i).copied().unwrap_or(i);
     let mut out: Vec<(f64, u32)> = old
         .iter()

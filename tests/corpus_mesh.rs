@@ -5,6 +5,7 @@
 //! vertex an ulp beside the root's bisector; a rounded corner drawn twice; a stroke outline
 //! piece shrunk to a point) must mesh.
 
+mod common;
 use qdconvert::check::sanity_check;
 use qdconvert::pipeline::{self, ConvertError, ConvertOptions};
 use qdconvert::quadtree::{MergeMode, MergeOptions};
@@ -64,13 +65,7 @@ fn once_failing_drawings_mesh() {
 
 #[test]
 fn corpus_sweep_meshes_or_fails_cleanly() {
-    let mut files = Vec::new();
-    for sub in ["dxf", "dwg", "svg"] {
-        let dir = corpus().join(sub);
-        let rd = std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
-        files.extend(rd.flatten().map(|e| e.path()));
-    }
-    files.sort();
+    let files = common::corpus_files(&["dxf", "dwg", "svg"], None);
     let (mut ok, mut failed) = (0, Vec::new());
     for f in &files {
         let name = f.file_name().unwrap().to_string_lossy().into_owned();

@@ -9,19 +9,10 @@
 mod common;
 use qdconvert::check::sanity_check;
 use qdconvert::pipeline::{self, ConvertOptions, Sizing};
-use std::path::Path;
 
 #[test]
 fn every_corpus_drawing_meets_an_area_bound() {
-    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
-    let mut files = Vec::new();
-    for dir in ["dxf", "dwg", "svg"] {
-        let d = corpus.join(dir);
-        for e in std::fs::read_dir(&d).unwrap_or_else(|e| panic!("{}: {e}", d.display())) {
-            files.push(e.unwrap().path());
-        }
-    }
-    files.sort();
+    let files = common::corpus_files(&["dxf", "dwg", "svg"], None);
     let (mut meshed, mut triangles) = (0, 0);
     for f in &files {
         let plain = ConvertOptions {

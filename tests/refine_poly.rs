@@ -48,13 +48,7 @@ fn read_poly(path: &Path) -> (Drawing, BBox) {
 /// 0 and this area bound keeps 22.9°.)
 #[test]
 fn corpus_poly_files_meet_the_angle_and_area_bounds() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus/poly");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "poly"))
-        .collect();
-    files.sort();
+    let files = common::corpus_files(&["poly"], Some("poly"));
     assert_eq!(files.len(), 6, "{files:?}");
     for (f, area) in files.iter().flat_map(|f| [(f, false), (f, true)]) {
         let (d, bb) = read_poly(f);

@@ -211,10 +211,10 @@ pub(crate) fn split(
     // pieces in chunks, each chunk's pairs intersected in parallel and taken in piece
     // order, the budgets checked piece by piece as they come (a chunk bounds the work done
     // past a budget)
-    for chunk in (0..ps.len()).collect::<Vec<_>>().chunks(MEET_CHUNK) {
-        let met: Vec<Met> = chunk
-            .par_iter()
-            .map_init(Vec::new, |hits, &pi| meetings(pi, hits))
+    for start in (0..ps.len()).step_by(MEET_CHUNK) {
+        let met: Vec<Met> = (start..ps.len().min(start + MEET_CHUNK))
+            .into_par_iter()
+            .map_init(Vec::new, |hits, pi| meetings(pi, hits))
             .collect();
         for (n, ev, inn) in met {
             tests += n;

@@ -21,21 +21,16 @@ impl Tree {
     pub(crate) fn label_leaves(&mut self) -> Result<(), PartitionError> {
         self.resolve_coincident();
         let leaves = self.leaves();
-        let chordy: Vec<bool> = leaves.iter().map(|&c| self.has_chords(c)).collect();
-        // the same by cell (labelling changes no chord): the sweep asks it of every
-        // neighbour it reaches
-        // (0: not among `leaves`, 1: no chords, 2: chords)
-        let mut chordy_cell = vec![0u8; self.cells.len()];
-        for (&c, &h) in leaves.iter().zip(&chordy) {
-            chordy_cell[c as usize] = 1 + h as u8;
+        // whether each leaf has chords, by cell (labelling changes no chord; the sweep asks
+        // it of every neighbour it reaches)
+        let mut chordy: Vec<Option<bool>> = vec![None; self.cells.len()];
+        for &c in &leaves {
+            chordy[c as usize] = Some(self.has_chords(c));
         }
-        let has_chords = |t: &Tree, n: u32| match chordy_cell.get(n as usize) {
-            Some(&k) if k > 0 => k == 2,
-            _ => t.has_chords(n),
-        };
+        let has_chords = |t: &Tree, n: u32| chordy[n as usize].unwrap_or_else(|| t.has_chords(n));
         let mut queue = VecDeque::new();
-        for (k, &c) in leaves.iter().enumerate() {
-            if chordy[k] {
+        for &c in &leaves {
+            if has_chords(self, c) {
                 continue;
             }
             if self.cells[c as usize].label != Label::Unknown {
@@ -50,8 +45,8 @@ impl Tree {
         }
         let mut across = Vec::new();
         // seeds from leaves with chords: their unlabeled chord-free neighbours
-        for (k, &c) in leaves.iter().enumerate() {
-            if !chordy[k] {
+        for &c in &leaves {
+            if !has_chords(self, c) {
                 continue;
             }
             for dir in DIRS {
@@ -86,9 +81,9 @@ impl Tree {
         // a component of chord-free leaves touching no chord is the exterior only when the
         // model has no chords at all; otherwise a leaf left unlabelled is one whose location
         // failed, and guessing would drop or add material without a word
-        let any_chords = chordy.iter().any(|&b| b);
-        for (k, &c) in leaves.iter().enumerate() {
-            if !chordy[k] && self.cells[c as usize].label == Label::Unknown {
+        let any_chords = chordy.contains(&Some(true));
+        for &c in &leaves {
+            if !has_chords(self, c) && self.cells[c as usize].label == Label::Unknown {
                 if any_chords {
                     let m = self.frame.to_model(self.cell_box(c).center());
                     return Err(PartitionError::Unlabelled { x: m.x, y: m.y });

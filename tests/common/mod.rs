@@ -68,6 +68,23 @@ pub fn mesh_with_threads(
         .install(|| qdconvert::mesh_model(model, opts).expect("the model meshes"))
 }
 
+/// The files of the corpus folders `subs` (`../shared/corpus/<sub>`), those ending in
+/// `.ext` only when given, sorted; a folder that cannot be read fails the test.
+pub fn corpus_files(subs: &[&str], ext: Option<&str>) -> Vec<PathBuf> {
+    let corpus = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/corpus");
+    let mut files = Vec::new();
+    for sub in subs {
+        let dir = corpus.join(sub);
+        let rd = std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+        files.extend(
+            rd.map(|e| e.unwrap().path())
+                .filter(|p| ext.is_none_or(|x| p.extension().is_some_and(|e| e == x))),
+        );
+    }
+    files.sort();
+    files
+}
+
 /// Each triangle's area (unsigned).
 pub fn triangle_areas(mesh: &qdconvert_exporters::Mesh) -> Vec<f64> {
     let p = |v: u32| qdconvert_geom::P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]);
