@@ -67,6 +67,22 @@
 //! there (the side is that edge: bent, it would leave the face between behind). Both are
 //! checked and accepted like the lattice merges.
 //!
+//! # In parallel
+//!
+//! The lattice merges of warp mode are judged in parallel and decided exactly as one by
+//! one in the order above ([`Tree::warp_lattice`]). A candidate reads and changes only the
+//! leaves around its lattice node (the cells whose perimeter holds it) and the state of its
+//! boundary node (merged or not, interior to its leaf or not), so it depends on no
+//! candidate but the earlier ones sharing a leaf or the node. Each candidate waits for the
+//! last earlier one sharing each of them; rounds take the candidates left with nothing to
+//! wait for, judge them in parallel against the merges made so far and make the accepted
+//! ones in order. A candidate whose leaves are uniform blocks is tried alone at its place
+//! in the round (its expansion replaces only those blocks, which the candidates waiting
+//! for it list again). On the 500-trace board, 75 845 candidates take 2 043 rounds: the
+//! order puts neighbours one after the other along the curves, and a round cannot
+//! decide a candidate before the one it waits for. Snap merges move boundary nodes and
+//! stay one by one, as do the short pieces and vertices onto sides.
+//!
 //! A merged pair is one node of the output: the boundary node's key (so it is classified
 //! on its vertex or curve) at the boundary node's position (warp) or the lattice node's
 //! (snap). [`Tree::perimeter`] maps merged lattice nodes to it. Leaves around a merged
@@ -160,6 +176,30 @@ pub struct MergeReport {
     pub collapsed: usize,
     /// Model vertices made nodes of a nearby cell side (warp mode).
     pub onto_sides: usize,
+}
+
+/// What judging a warp merge found (see [`Tree::judge_warp`]).
+struct Verdict {
+    /// Qualities of leaves measured because the cache did not hold them.
+    measured: Vec<(u32, f64)>,
+    /// The leaves' qualities with the merge made, when it is accepted.
+    now: Option<Vec<f64>>,
+}
+
+/// A warp candidate's turn in its round (see [`Tree::warp_lattice`]).
+enum Turn {
+    /// One of its nodes is merged already.
+    Taken,
+    /// Its leaves include uniform blocks: tried alone.
+    Expand,
+    /// Judged.
+    Judged(Verdict),
+}
+
+/// The leaves of a [`Tree::leaves_around`] list.
+fn live(leaves: &[u32; 4]) -> &[u32] {
+    let k = leaves.iter().position(|&c| c == NONE).unwrap_or(4);
+    &leaves[..k]
 }
 
 /// A candidate pair.
@@ -309,79 +349,273 @@ impl Tree {
         qc: &mut QualityCache,
     ) -> Vec<Candidate> {
         if mode == MergeMode::Warp {
-            self.measure_ahead(&cands, qc);
+            return self.warp_lattice(cands, qc);
         }
-        let mut refused = Vec::new();
-        for cd in cands {
-            let key = corner_key(cd.i, cd.j);
-            if self.merged.contains_key(&key) || self.merge_target.contains_key(&cd.node) {
-                continue;
-            }
-            let around = self.materialise_around(cd.i, cd.j);
-            let mut cells: Vec<u32> = around.iter().flatten().copied().collect();
-            cells.sort_unstable();
-            cells.dedup();
-            let before = if mode == MergeMode::Warp {
-                self.cached_min_quality(&cells, qc)
-            } else {
-                0.0
-            };
-            let old = self.nodes[cd.node as usize];
-            self.merged.insert(key, cd.node);
-            self.merge_target.insert(cd.node, key);
-            let mut saved = Vec::new();
-            if mode == MergeMode::Snap {
-                self.nodes[cd.node as usize] = self.lattice_pos(cd.i, cd.j);
-                // the pieces ending at the moved node: their on-a-grid-line flags change
-                for &c in &cells {
-                    let cell = &self.cells[c as usize];
-                    if let Some(ct) = &cell.content {
-                        if ct
+        cands
+            .into_iter()
+            .filter(|&cd| self.try_lattice(cd, mode, qc) == Some(false))
+            .collect()
+    }
+
+    /// Tries lattice merge `cd` now: `None` when one of its nodes is merged already, else
+    /// whether it was made.
+    fn try_lattice(
+        &mut self,
+        cd: Candidate,
+        mode: MergeMode,
+        qc: &mut QualityCache,
+    ) -> Option<bool> {
+        let key = corner_key(cd.i, cd.j);
+        if self.merged.contains_key(&key) || self.merge_target.contains_key(&cd.node) {
+            return None;
+        }
+        let around = self.materialise_around(cd.i, cd.j);
+        let mut cells: Vec<u32> = around.iter().flatten().copied().collect();
+        cells.sort_unstable();
+        cells.dedup();
+        let before = if mode == MergeMode::Warp {
+            self.cached_min_quality(&cells, qc)
+        } else {
+            0.0
+        };
+        let old = self.nodes[cd.node as usize];
+        self.merged.insert(key, cd.node);
+        self.merge_target.insert(cd.node, key);
+        let mut saved = Vec::new();
+        if mode == MergeMode::Snap {
+            self.nodes[cd.node as usize] = self.lattice_pos(cd.i, cd.j);
+            // the pieces ending at the moved node: their on-a-grid-line flags change
+            for &c in &cells {
+                let cell = &self.cells[c as usize];
+                if let Some(ct) = &cell.content {
+                    if ct
+                        .pieces
+                        .iter()
+                        .any(|pc| pc.a == cd.node || pc.b == cd.node)
+                    {
+                        saved.push((c, cell.content.clone()));
+                        let pieces: Vec<Piece> = ct
                             .pieces
                             .iter()
-                            .any(|pc| pc.a == cd.node || pc.b == cd.node)
-                        {
-                            saved.push((c, cell.content.clone()));
-                            let pieces: Vec<Piece> = ct
-                                .pieces
-                                .iter()
-                                .map(|pc| self.make_piece(pc.edge, pc.ta, pc.tb, pc.a, pc.b))
-                                .collect();
-                            if let Some(ct) = &mut self.cells[c as usize].content {
-                                ct.pieces = pieces;
-                            }
+                            .map(|pc| self.make_piece(pc.edge, pc.ta, pc.tb, pc.a, pc.b))
+                            .collect();
+                        if let Some(ct) = &mut self.cells[c as usize].content {
+                            ct.pieces = pieces;
                         }
                     }
                 }
             }
-            // warp merges must not lower the quality of the cells they touch; the thesis's
-            // snap merges are made whenever they keep the cells valid (its bound, eq. 2.4,
-            // is a property of the result)
-            let okv = self.accepts(
-                &cells,
-                self.check_of(mode),
-                (mode == MergeMode::Warp).then_some(before),
-                qc,
-            );
-            if okv && mode == MergeMode::Snap {
-                qc.forget(&cells);
+        }
+        // warp merges must not lower the quality of the cells they touch; the thesis's
+        // snap merges are made whenever they keep the cells valid (its bound, eq. 2.4,
+        // is a property of the result)
+        let okv = self.accepts(
+            &cells,
+            self.check_of(mode),
+            (mode == MergeMode::Warp).then_some(before),
+            qc,
+        );
+        if okv && mode == MergeMode::Snap {
+            qc.forget(&cells);
+        }
+        if okv {
+            self.merge_report.merged += 1;
+            for c in cells {
+                self.cells[c as usize].empty = false;
             }
-            if okv {
-                self.merge_report.merged += 1;
-                for c in cells {
-                    self.cells[c as usize].empty = false;
-                }
-            } else {
-                self.merged.remove(&key);
-                self.merge_target.remove(&cd.node);
-                self.nodes[cd.node as usize] = old;
-                for (c, content) in saved {
-                    self.cells[c as usize].content = content;
-                }
-                refused.push(cd);
+        } else {
+            self.merged.remove(&key);
+            self.merge_target.remove(&cd.node);
+            self.nodes[cd.node as usize] = old;
+            for (c, content) in saved {
+                self.cells[c as usize].content = content;
             }
         }
-        refused
+        Some(okv)
+    }
+
+    /// [`Tree::merge_lattice`] in warp mode, in rounds whose merges are judged in parallel
+    /// and decided as one by one in order (module doc, "In parallel"). A candidate reads
+    /// and changes only the leaves around its lattice node and the state of its boundary
+    /// node, so it waits for the last earlier candidate sharing a leaf or the node and for
+    /// no other. A round holds the candidates with nothing left to wait for; they are
+    /// judged in parallel against the merges made before the round and made in order. One
+    /// whose leaves are uniform blocks to expand is tried at its place in that order
+    /// instead (an expansion changes no other leaf; the leaves it replaces were shared only
+    /// with candidates that wait for it).
+    fn warp_lattice(&mut self, cands: Vec<Candidate>, qc: &mut QualityCache) -> Vec<Candidate> {
+        use rayon::prelude::*;
+        self.measure_ahead(&cands, qc);
+        let check = self.check_of(MergeMode::Warp);
+        let n = cands.len();
+        let mut leaves: Vec<[u32; 4]> = cands
+            .par_iter()
+            .map(|cd| self.leaves_around(cd.i, cd.j))
+            .collect();
+        // who waits for whom: (earlier, later) pairs in order of the later one, then as
+        // rows by the earlier one
+        let mut waits = vec![0u32; n];
+        let (starts, after) = {
+            let mut last_leaf: FastMap<u32, u32> = FastMap::default();
+            let mut last_node: FastMap<u32, u32> = FastMap::default();
+            let mut pairs: Vec<(u32, u32)> = Vec::new();
+            let mut first = [0u32; 5];
+            for (ci, cd) in cands.iter().enumerate() {
+                let ci = ci as u32;
+                let mut k = 0;
+                for &c in live(&leaves[ci as usize]) {
+                    if let Some(p) = last_leaf.insert(c, ci) {
+                        first[k] = p;
+                        k += 1;
+                    }
+                }
+                if let Some(p) = last_node.insert(cd.node, ci) {
+                    first[k] = p;
+                    k += 1;
+                }
+                let earlier = &mut first[..k];
+                earlier.sort_unstable();
+                let mut prev = u32::MAX;
+                for &p in earlier.iter() {
+                    if p != prev {
+                        pairs.push((p, ci));
+                        waits[ci as usize] += 1;
+                        prev = p;
+                    }
+                }
+            }
+            let mut starts = vec![0u32; n + 1];
+            for &(p, _) in &pairs {
+                starts[p as usize + 1] += 1;
+            }
+            for k in 0..n {
+                starts[k + 1] += starts[k];
+            }
+            let mut fill = starts.clone();
+            let mut after = vec![0u32; pairs.len()];
+            for (p, c) in pairs {
+                after[fill[p as usize] as usize] = c;
+                fill[p as usize] += 1;
+            }
+            (starts, after)
+        };
+        let mut refused: Vec<usize> = Vec::new();
+        let mut round: Vec<u32> = (0..n as u32)
+            .filter(|&ci| waits[ci as usize] == 0)
+            .collect();
+        while !round.is_empty() {
+            // leaves replaced by an expansion since they were listed
+            for &ci in &round {
+                let l = &mut leaves[ci as usize];
+                if live(l).iter().any(|&c| !self.cells[c as usize].is_leaf()) {
+                    let cd = cands[ci as usize];
+                    *l = self.leaves_around(cd.i, cd.j);
+                }
+            }
+            let verdicts: Vec<Turn> = {
+                let qc: &QualityCache = qc;
+                let leaves = &leaves;
+                round
+                    .par_iter()
+                    .map(|&ci| {
+                        let cd = cands[ci as usize];
+                        let cells = live(&leaves[ci as usize]);
+                        if self.merged.contains_key(&corner_key(cd.i, cd.j))
+                            || self.merge_target.contains_key(&cd.node)
+                        {
+                            Turn::Taken
+                        } else if cells.iter().any(|&c| {
+                            let cell = &self.cells[c as usize];
+                            cell.target > cell.depth
+                        }) {
+                            Turn::Expand
+                        } else {
+                            Turn::Judged(self.judge_warp(cd, cells, check, qc))
+                        }
+                    })
+                    .collect()
+            };
+            for (&ci, turn) in round.iter().zip(verdicts) {
+                let cd = cands[ci as usize];
+                let v = match turn {
+                    Turn::Taken => continue,
+                    Turn::Expand => {
+                        if self.try_lattice(cd, MergeMode::Warp, qc) == Some(false) {
+                            refused.push(ci as usize);
+                        }
+                        continue;
+                    }
+                    Turn::Judged(v) => v,
+                };
+                qc.0.extend(v.measured);
+                match v.now {
+                    Some(now) => {
+                        let key = corner_key(cd.i, cd.j);
+                        self.merged.insert(key, cd.node);
+                        self.merge_target.insert(cd.node, key);
+                        self.merge_report.merged += 1;
+                        for (&c, q) in live(&leaves[ci as usize]).iter().zip(now) {
+                            self.cells[c as usize].empty = false;
+                            qc.0.insert(c, q);
+                        }
+                    }
+                    None => refused.push(ci as usize),
+                }
+            }
+            let mut next = Vec::new();
+            for &ci in &round {
+                for &later in &after[starts[ci as usize] as usize..starts[ci as usize + 1] as usize]
+                {
+                    waits[later as usize] -= 1;
+                    if waits[later as usize] == 0 {
+                        next.push(later);
+                    }
+                }
+            }
+            next.sort_unstable();
+            round = next;
+        }
+        refused.sort_unstable();
+        refused.into_iter().map(|ci| cands[ci]).collect()
+    }
+
+    /// The leaves around lattice node `(i, j)` ([`Tree::around`]), each once, in
+    /// increasing order, then [`NONE`].
+    fn leaves_around(&self, i: u32, j: u32) -> [u32; 4] {
+        let mut out = [NONE; 4];
+        let mut k = 0;
+        for c in self.around(i, j).into_iter().flatten() {
+            if !out[..k].contains(&c) {
+                out[k] = c;
+                k += 1;
+            }
+        }
+        out[..k].sort_unstable();
+        out
+    }
+
+    /// Judges warp merge `cd` of the ordinary leaves `cells` against the merges recorded
+    /// so far, without recording it: the test of [`Tree::accepts`] with the qualities
+    /// before from the cache where it holds them.
+    fn judge_warp(&self, cd: Candidate, cells: &[u32], check: Check, qc: &QualityCache) -> Verdict {
+        let mut measured = Vec::new();
+        let mut before = f64::INFINITY;
+        for &c in cells {
+            let q = match qc.0.get(&c) {
+                Some(&q) => q,
+                None => {
+                    let q = self.leaf_quality(c);
+                    measured.push((c, q));
+                    q
+                }
+            };
+            before = before.min(q);
+        }
+        let extra = Some((corner_key(cd.i, cd.j), cd.node));
+        let now = self.judge(cells, check, extra, true).filter(|now| {
+            now.iter().copied().fold(f64::INFINITY, f64::min) >= before * (1.0 - 1e-3)
+        });
+        Verdict { measured, now }
     }
 
     /// Puts into the cache, measured in parallel, the qualities of the ordinary leaves
@@ -1022,8 +1256,7 @@ impl Tree {
     /// smallest quality now is at least `before` (less a thousandth of it: a merge that
     /// moves a node by a hair beside a sliver another merge removes does not count as
     /// lowering it); the new qualities go into the cache when the change is accepted (it
-    /// is then kept), and stay out when it is not (it is then undone). Each leaf is read
-    /// from the tree once for both tests.
+    /// is then kept), and stay out when it is not (it is then undone).
     fn accepts(
         &self,
         cells: &[u32],
@@ -1031,25 +1264,9 @@ impl Tree {
         before: Option<f64>,
         qc: &mut QualityCache,
     ) -> bool {
-        let mut now = Vec::with_capacity(cells.len());
-        let mut perim = Vec::new();
-        for &c in cells {
-            perim.clear();
-            self.perimeter(c, &mut perim);
-            let chords = self.chords(c);
-            let interior = self.interior_nodes(c);
-            let side = self.cell_box(c).size().x;
-            if self
-                .check_parts(&perim, &chords, &interior, check, side)
-                .is_err()
-            {
-                return false;
-            }
-            if before.is_some() {
-                let q = crate::triangulate::parts_min_quality(self, c, &perim, &chords, &interior);
-                now.push(q.unwrap_or(-1.0));
-            }
-        }
+        let Some(now) = self.judge(cells, check, None, before.is_some()) else {
+            return false;
+        };
         let Some(before) = before else {
             return true;
         };
@@ -1060,6 +1277,35 @@ impl Tree {
             }
         }
         ok
+    }
+
+    /// The smallest quality of each leaf of `cells` (`-1` for one that cannot be
+    /// triangulated; none measured unless `measure`), or `None` when one of them is not
+    /// valid (`check`), with the merges recorded and `extra` (a lattice key and the node
+    /// it would merge with). Each leaf is read from the tree once for both tests.
+    fn judge(
+        &self,
+        cells: &[u32],
+        check: Check,
+        extra: Option<(Key, u32)>,
+        measure: bool,
+    ) -> Option<Vec<f64>> {
+        let mut now = Vec::with_capacity(cells.len());
+        let mut perim = Vec::new();
+        for &c in cells {
+            perim.clear();
+            self.perimeter_with(c, &mut perim, extra);
+            let chords = self.chords(c);
+            let interior = self.interior_nodes_but(c, extra.map(|e| e.1));
+            let side = self.cell_box(c).size().x;
+            self.check_parts(&perim, &chords, &interior, check, side)
+                .ok()?;
+            if measure {
+                let q = crate::triangulate::parts_min_quality(self, c, &perim, &chords, &interior);
+                now.push(q.unwrap_or(-1.0));
+            }
+        }
+        Some(now)
     }
 
     /// The checks of a merge in `mode` for this partition: with an area bound (the run's or
@@ -1306,6 +1552,74 @@ mod tests {
             }
         }
         assert!(checked > 100, "{checked}");
+    }
+
+    #[test]
+    fn warp_merges_in_rounds_are_the_merges_one_by_one() {
+        // a soup of crossing lines and circles: thousands of candidates, neighbours sharing
+        // leaves, uniform blocks to expand; the rounds must decide every candidate as the
+        // plain loop in order does
+        use crate::model::Mcp;
+        use qdconvert_geom::Curve;
+        use qdconvert_importers::{Drawing, LengthUnit, Meta};
+        let mut d = Drawing::new("soup.dxf", LengthUnit::Unitless);
+        let mut u = crate::testutil::uniform(7);
+        let mut p = || P2::new(100.0 * u(), 100.0 * u());
+        for _ in 0..24 {
+            let (a, b) = (p(), p());
+            d.add_curve(Curve::line(a, b), Meta::new("LINE", None));
+        }
+        for _ in 0..16 {
+            let c = p();
+            d.add_curve(
+                Curve::circle(c, 2.0 + c.x / 20.0),
+                Meta::new("CIRCLE", None),
+            );
+        }
+        let healed = crate::heal::heal(&d, &Default::default()).expect("heals");
+        let opts = PartitionOptions {
+            default_face_mcp: Some(Mcp::Depth(5)),
+            default_edge_mcp: Some(Mcp::Depth(9)),
+            merge: MergeOptions::default(),
+            ..Default::default()
+        };
+        let mut rounds = Tree::new(&healed.model, &opts, false);
+        rounds.partition().expect("partitions");
+        rounds.finish_lines();
+        rounds.finish_blocks();
+        let mut plain = rounds.clone();
+        let cands = rounds.sorted_candidates(MergeMode::Warp);
+        assert!(cands.len() > 2000, "{} candidates", cands.len());
+        let cells_before = rounds.cells.len();
+        let refused_rounds = rounds.warp_lattice(cands.clone(), &mut QualityCache::default());
+        let mut qc = QualityCache::default();
+        let refused_plain: Vec<Candidate> = cands
+            .into_iter()
+            .filter(|&cd| plain.try_lattice(cd, MergeMode::Warp, &mut qc) == Some(false))
+            .collect();
+        assert!(rounds.cells.len() > cells_before, "no block was expanded");
+        let key = |c: &Candidate| (c.i, c.j, c.node);
+        assert_eq!(
+            refused_rounds.iter().map(key).collect::<Vec<_>>(),
+            refused_plain.iter().map(key).collect::<Vec<_>>()
+        );
+        assert!(!refused_plain.is_empty());
+        let sorted = |m: &FastMap<Key, u32>| {
+            let mut v: Vec<(Key, u32)> = m.iter().map(|(&k, &n)| (k, n)).collect();
+            v.sort_unstable();
+            v
+        };
+        assert_eq!(sorted(&rounds.merged), sorted(&plain.merged));
+        assert!(rounds.merged.len() > 1000, "{} merged", rounds.merged.len());
+        assert_eq!(rounds.merge_report, plain.merge_report);
+        assert_eq!(rounds.leaves().len(), plain.leaves().len());
+        for (a, b) in rounds.leaves().into_iter().zip(plain.leaves()) {
+            let (ca, cb) = (&rounds.cells[a as usize], &plain.cells[b as usize]);
+            assert_eq!(
+                (ca.ix, ca.iy, ca.depth, ca.empty),
+                (cb.ix, cb.iy, cb.depth, cb.empty)
+            );
+        }
     }
 
     #[test]

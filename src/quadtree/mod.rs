@@ -723,6 +723,12 @@ impl Tree {
     /// Model vertices strictly inside a leaf, and extra curve nodes strictly inside, as
     /// special node indices.
     pub(crate) fn interior_nodes(&self, c: u32) -> Vec<u32> {
+        self.interior_nodes_but(c, None)
+    }
+
+    /// [`Tree::interior_nodes`] as if node `merging` were merged with a lattice node too
+    /// (a merge being judged without being recorded).
+    pub(crate) fn interior_nodes_but(&self, c: u32, merging: Option<u32>) -> Vec<u32> {
         let bb = self.cell_box(c);
         let inside = |p: P2| p.x > bb.min.x && p.x < bb.max.x && p.y > bb.min.y && p.y < bb.max.y;
         let mut out = Vec::new();
@@ -741,10 +747,14 @@ impl Tree {
                 }
             }
         }
-        if !self.merge_target.is_empty() || !self.slot_nodes.is_empty() {
+        if !self.merge_target.is_empty() || !self.slot_nodes.is_empty() || merging.is_some() {
             // a node a lattice node merged with, or that took a crossing's place on a grid
             // line, is on the perimeter
-            out.retain(|n| !self.merge_target.contains_key(n) && !self.slot_nodes.contains_key(n));
+            out.retain(|n| {
+                Some(*n) != merging
+                    && !self.merge_target.contains_key(n)
+                    && !self.slot_nodes.contains_key(n)
+            });
         }
         out.sort_unstable();
         out.dedup();

@@ -67,14 +67,35 @@ impl Tree {
     /// Nodes on the perimeter of a materialised leaf, counter-clockwise from its lower-left
     /// corner, as keys with their positions (appended to `out`).
     pub(crate) fn perimeter(&self, c: u32, out: &mut Vec<(Key, P2)>) {
+        self.perimeter_with(c, out, None);
+    }
+
+    /// [`Tree::perimeter`] with one more merge (see [`Tree::perimeter_slots_with`]).
+    pub(crate) fn perimeter_with(
+        &self,
+        c: u32,
+        out: &mut Vec<(Key, P2)>,
+        extra: Option<(Key, u32)>,
+    ) {
         let mut slots = Vec::with_capacity(12);
-        self.perimeter_slots(c, &mut slots);
+        self.perimeter_slots_with(c, &mut slots, extra);
         out.extend(slots.iter().map(|s| (s.key, s.pos)));
     }
 
     /// [`Tree::perimeter`] with, for every node, the grid line of the side it starts (the
     /// perimeter edge to the next node lies on that side) and its place along that line.
     pub(crate) fn perimeter_slots(&self, c: u32, out: &mut Vec<Slot>) {
+        self.perimeter_slots_with(c, out, None);
+    }
+
+    /// [`Tree::perimeter_slots`] as if lattice node `extra.0` were merged with node
+    /// `extra.1` too (a merge being judged without being recorded).
+    pub(crate) fn perimeter_slots_with(
+        &self,
+        c: u32,
+        out: &mut Vec<Slot>,
+        extra: Option<(Key, u32)>,
+    ) {
         let first = out.len();
         let cell = &self.cells[c as usize];
         let md = self.opts.max_depth;
@@ -191,18 +212,23 @@ impl Tree {
                 };
             }
         }
-        if !self.merged.is_empty() {
-            self.apply_merges(first, out);
+        if !self.merged.is_empty() || extra.is_some() {
+            self.apply_merges(first, out, extra);
         }
     }
 
     /// Replaces the merged lattice nodes in `out[first..]` (one perimeter) by the node they
     /// merged with, and drops the repeats that leaves (the boundary node was next to its
-    /// lattice node on a side).
-    fn apply_merges(&self, first: usize, out: &mut Vec<Slot>) {
+    /// lattice node on a side); `extra` is one more merge (see
+    /// [`Tree::perimeter_slots_with`]).
+    fn apply_merges(&self, first: usize, out: &mut Vec<Slot>, extra: Option<(Key, u32)>) {
         for e in &mut out[first..] {
             if let KeyKind::Corner(..) = key_kind(e.key) {
-                if let Some(&n) = self.merged.get(&e.key) {
+                let to = match extra {
+                    Some((k, n)) if k == e.key => Some(n),
+                    _ => self.merged.get(&e.key).copied(),
+                };
+                if let Some(n) = to {
                     e.key = special_key(n);
                     e.pos = self.nodes[n as usize];
                 }
