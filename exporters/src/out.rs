@@ -138,12 +138,20 @@ impl<'w> Out<'w> {
     /// Writes records `0..n` with `f`, formatted in parallel by chunks of [`RECORD_CHUNK`]
     /// into buffers of their own and written in order, a window of [`RECORD_WINDOW`]
     /// chunks formatted while the window before it is written: the bytes are those of one
-    /// loop over the records, whatever the number of threads.
+    /// loop over the records, whatever the number of threads. Records that fit in one chunk
+    /// are that loop (a board's thousands of small entity blocks spent half their time
+    /// handing tasks to threads).
     pub(crate) fn par_records<F>(&mut self, n: usize, f: F) -> io::Result<()>
     where
         F: Fn(&mut Out, usize) -> io::Result<()> + Sync,
     {
         use rayon::prelude::*;
+        if n <= RECORD_CHUNK {
+            for i in 0..n {
+                f(self, i)?;
+            }
+            return Ok(());
+        }
         type Window = Vec<io::Result<Vec<u8>>>;
         let format = |start: usize| -> Window {
             let end = n.min(start + RECORD_CHUNK * RECORD_WINDOW);
