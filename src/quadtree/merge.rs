@@ -612,9 +612,7 @@ impl Tree {
             before = before.min(q);
         }
         let extra = Some((corner_key(cd.i, cd.j), cd.node));
-        let now = self.judge(cells, check, extra, true).filter(|now| {
-            now.iter().copied().fold(f64::INFINITY, f64::min) >= before * (1.0 - 1e-3)
-        });
+        let now = self.judge(cells, check, extra, Some(before * (1.0 - 1e-3)));
         Verdict { measured, now }
     }
 
@@ -1264,46 +1262,52 @@ impl Tree {
         before: Option<f64>,
         qc: &mut QualityCache,
     ) -> bool {
-        let Some(now) = self.judge(cells, check, None, before.is_some()) else {
+        let floor = before.map(|b| b * (1.0 - 1e-3));
+        let Some(now) = self.judge(cells, check, None, floor) else {
             return false;
         };
-        let Some(before) = before else {
-            return true;
-        };
-        let ok = now.iter().copied().fold(f64::INFINITY, f64::min) >= before * (1.0 - 1e-3);
-        if ok {
-            for (&c, q) in cells.iter().zip(now) {
-                qc.0.insert(c, q);
-            }
+        for (&c, q) in cells.iter().zip(now) {
+            qc.0.insert(c, q);
         }
-        ok
+        true
     }
 
     /// The smallest quality of each leaf of `cells` (`-1` for one that cannot be
-    /// triangulated; none measured unless `measure`), or `None` when one of them is not
-    /// valid (`check`), with the merges recorded and `extra` (a lattice key and the node
-    /// it would merge with). Each leaf is read from the tree once for both tests.
+    /// triangulated), or `None` when one of them is not valid (`check`) or, with `floor`,
+    /// when one's quality is below it; with the merges recorded and `extra` (a lattice key
+    /// and the node it would merge with). Without `floor` nothing is measured. Every leaf
+    /// is checked before any is triangulated, and triangulation stops at the first leaf
+    /// below the floor: the answer is that of measuring them all.
     fn judge(
         &self,
         cells: &[u32],
         check: Check,
         extra: Option<(Key, u32)>,
-        measure: bool,
+        floor: Option<f64>,
     ) -> Option<Vec<f64>> {
-        let mut now = Vec::with_capacity(cells.len());
-        let mut perim = Vec::new();
+        type Parts = (Vec<(Key, P2)>, Vec<Piece>, Vec<u32>);
+        let mut parts: Vec<Parts> = Vec::with_capacity(cells.len());
         for &c in cells {
-            perim.clear();
+            let mut perim = Vec::with_capacity(12);
             self.perimeter_with(c, &mut perim, extra);
             let chords = self.chords(c);
             let interior = self.interior_nodes_but(c, extra.map(|e| e.1));
             let side = self.cell_box(c).size().x;
             self.check_parts(&perim, &chords, &interior, check, side)
                 .ok()?;
-            if measure {
-                let q = crate::triangulate::parts_min_quality(self, c, &perim, &chords, &interior);
-                now.push(q.unwrap_or(-1.0));
+            parts.push((perim, chords, interior));
+        }
+        let Some(floor) = floor else {
+            return Some(Vec::new());
+        };
+        let mut now = Vec::with_capacity(cells.len());
+        for (&c, (perim, chords, interior)) in cells.iter().zip(&parts) {
+            let q = crate::triangulate::parts_min_quality(self, c, perim, chords, interior)
+                .unwrap_or(-1.0);
+            if q < floor {
+                return None;
             }
+            now.push(q);
         }
         Some(now)
     }
