@@ -92,7 +92,7 @@ def main():
             m = meshio.read(out)
             p, t = m.points[:, :2], m.cells_dict["triangle"]
             tm = stats["times"]
-            ours_s = tm["partition"] + tm["triangulate"] + tm["repair"] + tm["classify"]
+            ours_s = tm["partition"] + tm.get("merge", 0.0) + tm["triangulate"] + tm["repair"] + tm["classify"]
             lines = m.cells_dict["line"]
             used = np.unique(lines)
             index = {v: i for i, v in enumerate(used)}

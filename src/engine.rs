@@ -76,8 +76,11 @@ pub(crate) fn proc_kib(path: &str, key: &str) -> Option<u64> {
 /// Wall time of each phase, seconds.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
-    /// Spatial partition.
+    /// Spatial partition, its node merging left out.
     pub partition: f64,
+    /// Node merging on the finished partition ([`crate::quadtree::merge`]).
+    #[serde(default)]
+    pub merge: f64,
     /// Successive triangulation of the boundary leaves with their quality refinement (the
     /// uniform blocks' templates are emitted during classification).
     pub triangulate: f64,
@@ -308,7 +311,8 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
         geometric_error,
         second_order,
         timings: Timings {
-            partition: (t1 - t0).as_secs_f64(),
+            partition: (t1 - t0).as_secs_f64() - tree.merge_seconds,
+            merge: tree.merge_seconds,
             triangulate: (t2 - t1).as_secs_f64(),
             repair: (t3 - t_rep).as_secs_f64(),
             cleanup: (t4 - t3).as_secs_f64(),

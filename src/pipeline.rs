@@ -10,7 +10,7 @@ use crate::frame::Frame;
 use crate::heal::{heal, HealError, HealOptions, HealReport};
 use crate::model::{Mcp, Model, RefinePoint};
 use crate::quality::QualityStats;
-use qdconvert_exporters::{ExportError, Mesh, WriteOptions};
+use qdconvert_exporters::{ExportError, Mesh, WriteOptions, Written};
 use qdconvert_geom::Curve;
 use qdconvert_geom::P2;
 use qdconvert_importers::{Drawing, ImportError, ImportOptions, LengthUnit};
@@ -125,8 +125,10 @@ pub struct PhaseTimes {
     pub import: f64,
     /// Healing into a model.
     pub heal: f64,
-    /// Spatial partition.
+    /// Spatial partition, its node merging left out.
     pub partition: f64,
+    /// Node merging on the partition.
+    pub merge: f64,
     /// Successive triangulation.
     pub triangulate: f64,
     /// Local repair of the triangles left below the angle bound.
@@ -138,8 +140,10 @@ pub struct PhaseTimes {
     /// Statistics of the mesh (quality, geometric error, per surface) and its scaling to
     /// the output's units.
     pub statistics: f64,
-    /// Writing the output.
+    /// Writing the output, its syncing left out.
     pub write: f64,
+    /// Syncing the output files and their directories to the disk (0 with `--no-sync`).
+    pub sync: f64,
     /// All of it.
     pub total: f64,
 }
@@ -489,22 +493,26 @@ pub fn mesh_and_write(
     }
     let t_write = Instant::now();
     let statistics = (t_write - t_stats).as_secs_f64();
-    let outputs: Vec<PathBuf> = match output {
-        Some(o) => qdconvert_exporters::write(&mesh, o, &opts.write)?,
-        None => Vec::new(),
+    let written = match output {
+        Some(o) => qdconvert_exporters::write_measured(&mesh, o, &opts.write)?,
+        None => Written::default(),
     };
-    let write = t_write.elapsed().as_secs_f64();
+    let sync = written.sync_seconds;
+    let outputs: Vec<PathBuf> = written.files;
+    let write = t_write.elapsed().as_secs_f64() - sync;
     let ms: &MeshStats = &meshed.stats;
     let times = PhaseTimes {
         import: p.times.0,
         heal: p.times.1,
         partition: ms.timings.partition,
+        merge: ms.timings.merge,
         triangulate: ms.timings.triangulate,
         repair: ms.timings.repair,
         cleanup: ms.timings.cleanup,
         classify: ms.timings.classify,
         statistics: ms.timings.statistics + statistics,
         write,
+        sync,
         total: p.times.0 + p.times.1 + t_start.elapsed().as_secs_f64(),
     };
     let stats = Stats {

@@ -333,16 +333,22 @@ fn stats_json_has_the_documented_keys() {
         "import",
         "heal",
         "partition",
+        "merge",
         "triangulate",
         "classify",
         "repair",
         "cleanup",
         "statistics",
         "write",
+        "sync",
         "total",
     ] {
         assert!(v["times"][k].as_f64().is_some(), "times.{k}");
     }
+    assert!(
+        v["times"]["sync"].as_f64().unwrap() > 0.0,
+        "the output is synced"
+    );
     // the phases account for the whole run: what falls between them is small bookkeeping
     // (the slack allows for the machine's other load landing in a gap)
     let times = v["times"].as_object().unwrap();
@@ -1104,4 +1110,28 @@ fn long_version_names_the_open_cascade_it_reads_with() {
     } else {
         assert!(text.contains("not built in"), "{text}");
     }
+}
+
+#[test]
+fn no_sync_writes_the_same_file_without_syncing_it() {
+    let d = tmp();
+    let mut files = Vec::new();
+    for (name, extra) in [("synced", None), ("renamed", Some("--no-sync"))] {
+        let s = d.path().join(format!("{name}.json"));
+        let out = d.path().join(format!("{name}.msh"));
+        let mut cmd = qd();
+        cmd.arg(board())
+            .args(["--mcp", "4", "--stats"])
+            .arg(&s)
+            .arg("-o")
+            .arg(&out);
+        if let Some(x) = extra {
+            cmd.arg(x);
+        }
+        cmd.assert().success();
+        let sync = stats(&s)["times"]["sync"].as_f64().unwrap();
+        assert_eq!(sync == 0.0, extra.is_some(), "{name}: sync {sync}");
+        files.push(std::fs::read(&out).unwrap());
+    }
+    assert!(files[0] == files[1], "the same bytes");
 }

@@ -2,7 +2,8 @@
 //!
 //! Every file is first written to a temporary file in its destination directory (so the
 //! final rename stays within one file system), flushed, `fsync`ed, and only then renamed
-//! over the destination; the directory is synced afterwards. A failure at any point removes
+//! over the destination; the directory is synced afterwards ([`Durability::Synced`], the
+//! default; [`Durability::Renamed`] leaves the syncing out, see there). A failure at any point removes
 //! the temporary files, so a destination is either left as it was or holds the complete new
 //! file — never a partial one. For multi-file outputs (`.pvtu` pieces, a glTF sidecar
 //! buffer) each file is atomic on its own and the main file is renamed last, so a reader
@@ -17,6 +18,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use crate::error::ExportError;
+use crate::{Durability, Written};
 
 /// Size of the write buffer of each output file.
 const BUFFER_BYTES: usize = 1 << 20;
@@ -73,7 +75,7 @@ fn remove_stale(dir: &Path) {
 /// Writes `bytes` to `path` atomically (module documentation): a small file such as the
 /// statistics or the heal report.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
-    let mut set = FileSet::new();
+    let mut set = FileSet::new(Durability::Synced);
     set.write_file(path, |w| {
         w.write_all(bytes).map_err(|e| ExportError::Io {
             path: None,
@@ -86,13 +88,18 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
 /// A set of files written together and committed (renamed into place) in creation order.
 pub(crate) struct FileSet {
     pending: Vec<(PathBuf, tempfile::NamedTempFile)>,
+    durability: Durability,
+    /// Time spent syncing so far.
+    synced: std::time::Duration,
 }
 
 impl FileSet {
-    /// An empty set.
-    pub(crate) fn new() -> Self {
+    /// An empty set whose files are made as durable as `durability` says.
+    pub(crate) fn new(durability: Durability) -> Self {
         FileSet {
             pending: Vec::new(),
+            durability,
+            synced: std::time::Duration::ZERO,
         }
     }
 
@@ -136,16 +143,20 @@ impl FileSet {
             })?;
             w.flush().map_err(|e| ExportError::io(path, e))?;
         }
-        tmp.as_file()
-            .sync_all()
-            .map_err(|e| ExportError::io(path, e))?;
+        if self.durability == Durability::Synced {
+            let t = std::time::Instant::now();
+            tmp.as_file()
+                .sync_all()
+                .map_err(|e| ExportError::io(path, e))?;
+            self.synced += t.elapsed();
+        }
         self.pending.push((path.to_path_buf(), tmp));
         Ok(())
     }
 
-    /// Renames every file into place, in the order written, and syncs the directories.
-    /// Returns the paths written.
-    pub(crate) fn commit(self) -> Result<Vec<PathBuf>, ExportError> {
+    /// Renames every file into place, in the order written, and syncs the directories
+    /// ([`Durability::Synced`]). Returns the paths written and the time spent syncing.
+    pub(crate) fn commit(mut self) -> Result<Written, ExportError> {
         let mut done = Vec::with_capacity(self.pending.len());
         let mut dirs: Vec<PathBuf> = Vec::new();
         for (path, tmp) in self.pending {
@@ -160,14 +171,22 @@ impl FileSet {
             }
             done.push(path);
         }
-        for dir in dirs {
-            // Make the renames durable. Not every platform can open a directory for syncing;
-            // the files themselves are already synced, so a failure to open is not an error.
-            if let Ok(d) = File::open(&dir) {
-                d.sync_all().map_err(|e| ExportError::io(&dir, e))?;
+        if self.durability == Durability::Synced {
+            let t = std::time::Instant::now();
+            for dir in dirs {
+                // Make the renames durable. Not every platform can open a directory for
+                // syncing; the files themselves are already synced, so a failure to open is
+                // not an error.
+                if let Ok(d) = File::open(&dir) {
+                    d.sync_all().map_err(|e| ExportError::io(&dir, e))?;
+                }
             }
+            self.synced += t.elapsed();
         }
-        Ok(done)
+        Ok(Written {
+            files: done,
+            sync_seconds: self.synced.as_secs_f64(),
+        })
     }
 }
 

@@ -18,7 +18,7 @@
 
 use std::collections::BTreeMap;
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
@@ -29,16 +29,17 @@ use crate::error::ExportError;
 use crate::index::MeshIndex;
 use crate::mesh::Mesh;
 use crate::out::Out;
-use crate::{Format, GltfBuffer, WriteOptions};
+use crate::{Format, GltfBuffer, WriteOptions, Written};
 
 /// Writes `mesh` as glTF: `.glb` when `format` is [`Format::Glb`], else `.gltf` with the
-/// buffer as [`WriteOptions::gltf_buffer`] says. Returns the files written, main file last.
+/// buffer as [`WriteOptions::gltf_buffer`] says. Returns the files written, main file last,
+/// and the time spent syncing.
 pub fn write(
     mesh: &Mesh,
     path: &Path,
     format: Format,
     opts: &WriteOptions,
-) -> Result<Vec<PathBuf>, ExportError> {
+) -> Result<Written, ExportError> {
     if !matches!(format, Format::Gltf | Format::Glb) {
         return Err(ExportError::BadOptions(format!(
             "the glTF writer cannot write .{}",
@@ -48,7 +49,7 @@ pub fn write(
     opts.encoding_for(format)?;
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let plan = Plan::new(&index)?;
-    let mut files = FileSet::new();
+    let mut files = FileSet::new(opts.durability);
     match (format, opts.gltf_buffer) {
         (Format::Glb, _) => {
             files.write_file(path, |w| write_glb(&index, &plan, w))?;

@@ -161,6 +161,31 @@ pub enum GltfBuffer {
     Sidecar,
 }
 
+/// How durable the files [`write()`] leaves are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Durability {
+    /// Each file is `fsync`ed before it is renamed into place, and its directory after
+    /// (default): once `write` returns, the files survive a crash of the system or a power
+    /// loss.
+    #[default]
+    Synced,
+    /// Renamed into place without syncing: a reader never sees a partial file and a crash
+    /// of the process loses nothing, but a crash of the system may lose the new files (the
+    /// old ones then stay as they were). For batches of many small files, where syncing
+    /// can take longer than meshing.
+    Renamed,
+}
+
+/// What [`write_measured`] wrote.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Written {
+    /// The files written, the main file last (as [`write()`] returns them).
+    pub files: Vec<PathBuf>,
+    /// Wall time spent syncing files and directories, seconds (0 with
+    /// [`Durability::Renamed`]).
+    pub sync_seconds: f64,
+}
+
 /// Options of [`write()`]. `WriteOptions::default()` gives each format's usual form.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct WriteOptions {
@@ -188,6 +213,9 @@ pub struct WriteOptions {
     pub vtk_lines: bool,
     /// `.gltf`: where the binary buffer goes; default embedded.
     pub gltf_buffer: GltfBuffer,
+    /// Whether the files are synced to the disk before and after they are renamed into
+    /// place; default synced.
+    pub durability: Durability,
 }
 
 impl WriteOptions {
@@ -232,6 +260,15 @@ pub fn write(
     path: impl AsRef<Path>,
     opts: &WriteOptions,
 ) -> Result<Vec<PathBuf>, ExportError> {
+    write_measured(mesh, path, opts).map(|w| w.files)
+}
+
+/// [`write()`], also telling how long syncing the files took.
+pub fn write_measured(
+    mesh: &Mesh,
+    path: impl AsRef<Path>,
+    opts: &WriteOptions,
+) -> Result<Written, ExportError> {
     let path = path.as_ref();
     let format = match opts.format {
         Some(f) => f,

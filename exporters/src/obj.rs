@@ -9,23 +9,24 @@
 //! whitespace replaced by `_` (OBJ names end at whitespace). Line elements are not written.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::atomic::FileSet;
 use crate::error::ExportError;
 use crate::index::MeshIndex;
 use crate::mesh::{EntityRef, Mesh};
 use crate::out::Out;
-use crate::{Format, WriteOptions};
+use crate::{Format, WriteOptions, Written};
 
 #[cfg(doc)]
 use crate::mesh::Plane;
 
-/// Writes `mesh` as a Wavefront `.obj` file. Returns the file written.
-pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBuf>, ExportError> {
+/// Writes `mesh` as a Wavefront `.obj` file. Returns the file written and the time spent
+/// syncing.
+pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Written, ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     opts.encoding_for(Format::Obj)?;
-    let mut files = FileSet::new();
+    let mut files = FileSet::new(opts.durability);
     files.write_file(path, |w| write_indexed(&index, w))?;
     files.commit()
 }

@@ -34,14 +34,14 @@
 
 use std::collections::BTreeMap;
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::atomic::FileSet;
 use crate::error::ExportError;
 use crate::index::MeshIndex;
 use crate::mesh::{EntityRef, Mesh};
 use crate::out::Out;
-use crate::{Encoding, Format, WriteOptions};
+use crate::{Encoding, Format, WriteOptions, Written};
 
 #[cfg(doc)]
 use crate::mesh::Plane;
@@ -51,12 +51,12 @@ const VTK_TRIANGLE: u8 = 5;
 const VTK_QUADRATIC_EDGE: u8 = 21;
 const VTK_QUADRATIC_TRIANGLE: u8 = 22;
 
-/// Writes `mesh` as one `.vtu` file. Returns the file written.
-pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBuf>, ExportError> {
+/// Writes `mesh` as one `.vtu` file. Returns the file written and the time spent syncing.
+pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Written, ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let binary = opts.encoding_for(Format::Vtu)? == Encoding::Binary;
     let piece = Piece::whole(&index, opts.vtk_lines);
-    let mut files = FileSet::new();
+    let mut files = FileSet::new(opts.durability);
     files.write_file(path, |w| write_piece(&index, &piece, binary, w))?;
     files.commit()
 }
@@ -70,12 +70,13 @@ pub fn write_to(mesh: &Mesh, w: &mut dyn Write, opts: &WriteOptions) -> Result<(
 }
 
 /// Writes `mesh` as a `.pvtu` file at `path` and one `.vtu` piece per partition beside it.
-/// Returns the files written, the pieces first and the `.pvtu` last.
+/// Returns the files written, the pieces first and the `.pvtu` last, and the time spent
+/// syncing.
 pub fn write_parallel(
     mesh: &Mesh,
     path: &Path,
     opts: &WriteOptions,
-) -> Result<Vec<PathBuf>, ExportError> {
+) -> Result<Written, ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let binary = opts.encoding_for(Format::Pvtu)? == Encoding::Binary;
     if mesh.is_quadratic() {
@@ -87,7 +88,7 @@ pub fn write_parallel(
         ExportError::BadOptions(format!("output path {path:?} has no UTF-8 file name"))
     })?;
     let dir = path.parent().unwrap_or(Path::new(""));
-    let mut files = FileSet::new();
+    let mut files = FileSet::new(opts.durability);
     let mut names = Vec::new();
     let mut local = vec![u32::MAX; mesh.nodes.len()];
     for (p, (tris, lines)) in Piece::split(&index, opts.vtk_lines) {

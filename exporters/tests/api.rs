@@ -5,7 +5,8 @@ mod common;
 use std::path::Path;
 
 use qdconvert_exporters::{
-    msh, obj, vtu, write, Coordinates, Encoding, EntityRef, ExportError, Format, Mesh, WriteOptions,
+    msh, obj, vtu, write, write_measured, Coordinates, Durability, Encoding, EntityRef,
+    ExportError, Format, Mesh, WriteOptions, Written,
 };
 
 fn files_in(dir: &Path) -> Vec<String> {
@@ -405,4 +406,35 @@ fn corrupted_meshes_never_panic() {
         errors > 100,
         "most corruptions should be caught, only {errors} were"
     );
+}
+
+#[test]
+fn renamed_files_are_the_synced_files_without_the_syncing() {
+    // the same bytes either way; syncing is timed, and left out when only renamed
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = common::meshes::two_triangles();
+    for f in Format::ALL {
+        let name = |d: &str| dir.path().join(format!("{d}.{}", f.extension()));
+        let synced = write_measured(&mesh, name("synced"), &WriteOptions::default()).unwrap();
+        let opts = WriteOptions {
+            durability: Durability::Renamed,
+            ..WriteOptions::default()
+        };
+        let renamed = write_measured(&mesh, name("renamed"), &opts).unwrap();
+        assert!(synced.sync_seconds > 0.0, "{f:?}: {synced:?}");
+        assert_eq!(renamed.sync_seconds, 0.0, "{f:?}");
+        assert_eq!(synced.files.len(), renamed.files.len(), "{f:?}");
+        assert_eq!(synced.files.last(), Some(&name("synced")), "{f:?}");
+        assert_eq!(renamed.files.last(), Some(&name("renamed")), "{f:?}");
+        let main = |w: &Written| std::fs::read(w.files.last().unwrap()).unwrap();
+        if f != Format::Pvtu {
+            // (a .pvtu names its pieces after its own stem)
+            assert_eq!(main(&synced), main(&renamed), "{f:?}");
+        }
+    }
+    let left: Vec<_> = files_in(dir.path())
+        .into_iter()
+        .filter(|p| p.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
 }

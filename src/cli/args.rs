@@ -347,6 +347,11 @@ pub struct WriteArgs {
     /// .gltf: binary buffer in a .bin file beside it instead of embedded.
     #[arg(long, help_heading = "Output")]
     pub gltf_sidecar: bool,
+    /// Rename outputs into place without syncing them to the disk first: still never a
+    /// partial file, but a system crash may lose the new files (for batches of small files,
+    /// where syncing can take longer than meshing).
+    #[arg(long, help_heading = "Output")]
+    pub no_sync: bool,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

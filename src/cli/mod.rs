@@ -15,7 +15,9 @@ use qdconvert::heal::{HealOptions, RegionMode};
 use qdconvert::model::Mcp;
 use qdconvert::pipeline::{self, ConvertOptions, OutputUnits, Sizing, Unit};
 use qdconvert::quadtree::{MergeMode, MergeOptions};
-use qdconvert_exporters::{Coordinates, Encoding, GltfBuffer, MshVersion, WriteOptions};
+use qdconvert_exporters::{
+    Coordinates, Durability, Encoding, GltfBuffer, MshVersion, WriteOptions,
+};
 use qdconvert_importers::{ImportOptions, PlaneChoice, StrokeMode};
 use rayon::prelude::*;
 use std::io::IsTerminal;
@@ -347,6 +349,9 @@ pub(crate) fn options(m: &ModelArgs, w: Option<&WriteArgs>) -> Result<ConvertOpt
         } else {
             GltfBuffer::Embedded
         };
+        if w.no_sync {
+            write.durability = Durability::Renamed;
+        }
     }
     Ok(ConvertOptions {
         import,
@@ -957,8 +962,8 @@ fn stats_table(s: &pipeline::Stats) -> Vec<(String, String)> {
     t.push((
         "times (s)".to_string(),
         format!(
-            "import {:.3}, heal {:.3}, partition {:.3}, triangulate {:.3}, classify {:.3}, repair {:.3}, clean-up and checks {:.3}, statistics {:.3}, write {:.3}",
-            tm.import, tm.heal, tm.partition, tm.triangulate, tm.classify, tm.repair, tm.cleanup, tm.statistics, tm.write
+            "import {:.3}, heal {:.3}, partition {:.3}, merge {:.3}, triangulate {:.3}, classify {:.3}, repair {:.3}, clean-up and checks {:.3}, statistics {:.3}, write {:.3}, sync {:.3}",
+            tm.import, tm.heal, tm.partition, tm.merge, tm.triangulate, tm.classify, tm.repair, tm.cleanup, tm.statistics, tm.write, tm.sync
         ),
     ));
     t

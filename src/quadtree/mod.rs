@@ -296,6 +296,8 @@ pub struct Tree {
     split_at: FastMap<(Key, Key), u32>,
     /// What merging did.
     pub(crate) merge_report: MergeReport,
+    /// Wall time merging took, seconds.
+    pub(crate) merge_seconds: f64,
 }
 
 impl Tree {
@@ -332,7 +334,9 @@ impl Tree {
         t.partition()?;
         t.finish_lines();
         t.finish_blocks();
+        let t_merge = std::time::Instant::now();
         t.merge_nodes();
+        t.merge_seconds = t_merge.elapsed().as_secs_f64();
         t.resolve_coincident();
         t.leaf_order = t.leaves();
         Ok(t)
@@ -418,6 +422,7 @@ impl Tree {
             slot_nodes: FastMap::default(),
             split_at: FastMap::default(),
             merge_report: MergeReport::default(),
+            merge_seconds: 0.0,
         };
         for (i, v) in model.vertices.iter().enumerate() {
             let p = snap_to_lattice(clamp_unit(to_unit.apply(v.pos)), md);

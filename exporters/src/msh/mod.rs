@@ -40,21 +40,21 @@ mod v2;
 mod v4;
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::atomic::FileSet;
 use crate::error::ExportError;
 use crate::index::MeshIndex;
 use crate::mesh::Mesh;
 use crate::out::Out;
-use crate::{Encoding, Format, MshVersion, WriteOptions};
+use crate::{Encoding, Format, MshVersion, WriteOptions, Written};
 
 /// Writes `mesh` as a Gmsh `.msh` file at `path` (version, encoding and coordinates from
-/// `opts`). Returns the file written.
-pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBuf>, ExportError> {
+/// `opts`). Returns the file written and the time spent syncing.
+pub fn write(mesh: &Mesh, path: &Path, opts: &WriteOptions) -> Result<Written, ExportError> {
     let index = MeshIndex::new(mesh, opts.coordinates)?;
     let encoding = opts.encoding_for(Format::Msh)?;
-    let mut files = FileSet::new();
+    let mut files = FileSet::new(opts.durability);
     files.write_file(path, |w| write_indexed(&index, opts, encoding, w))?;
     files.commit()
 }
