@@ -379,6 +379,7 @@ pub(crate) fn refine_leaf(
     let mut steiner: Vec<P2> = Vec::new();
     let mut splits: Vec<Split> = Vec::new();
     let mut skip: HashSet<[usize; 3]> = HashSet::new();
+    let sin2_theta = theta.to_radians().sin().powi(2);
     'rounds: loop {
         // every bad triangle inside the leaf that is not set aside, worst first; each is
         // handled if it is still a triangle when its turn comes, then the leaf is scanned
@@ -391,8 +392,11 @@ pub(crate) fn refine_leaf(
                 let p = v.position();
                 P2::new(p.x, p.y)
             });
-            let ang = min_angle(ps[0], ps[1], ps[2]);
             let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
+            if !big && surely_not_below(ps, sin2_theta) {
+                continue;
+            }
+            let ang = min_angle(ps[0], ps[1], ps[2]);
             if !(ang < theta || big) {
                 continue;
             }
@@ -538,6 +542,29 @@ pub(crate) fn refine_leaf(
     Ok((mesh, splits, stats))
 }
 
+/// True when the smallest angle of triangle `ps` is surely not below the bound whose sine
+/// squared is `sin2_theta` (an angle below 90°): the sine of the smallest angle, between
+/// the two longer sides, is above the bound's by a margin far wider than the rounding of
+/// either computation, so [`min_angle`] would not find it below either. False when it
+/// cannot tell (then [`min_angle`] decides): the scan of a leaf's triangles takes no
+/// trigonometry for the triangles that are fine.
+fn surely_not_below(ps: [P2; 3], sin2_theta: f64) -> bool {
+    let e = [ps[1] - ps[0], ps[2] - ps[1], ps[0] - ps[2]];
+    let l = e.map(|v| v.dot(v));
+    // the shortest side is opposite the smallest angle
+    let k = if l[0] <= l[1] && l[0] <= l[2] {
+        0
+    } else if l[1] <= l[2] {
+        1
+    } else {
+        2
+    };
+    let cross = e[0].cross(e[1]);
+    let (l1, l2) = (l[(k + 1) % 3], l[(k + 2) % 3]);
+    let sin2 = cross * cross / (l1 * l2);
+    sin2 > sin2_theta * (1.0 + 1e-6)
+}
+
 /// With an area bound, the perimeter edges and chords (straight or curved) of leaf `c`
 /// longer than the side `l_t` of the equilateral triangle of the leaf's largest area (eq.
 /// 2.2), as splits: the refinement's Steiner points then fall inside the leaf instead of
@@ -646,6 +673,42 @@ mod tests {
         let c = circumcentre([P2::new(0.0, 0.0), P2::new(2.0, 0.0), P2::new(0.0, 1.0)]).unwrap();
         assert!((c.x - 1.0).abs() < 1e-15 && (c.y - 0.5).abs() < 1e-15);
         assert!(circumcentre([P2::new(0.0, 0.0), P2::new(1.0, 0.0), P2::new(2.0, 0.0)]).is_none());
+    }
+
+    #[test]
+    fn a_triangle_surely_not_below_the_bound_is_not_below_it() {
+        // never a triangle min_angle puts below the bound; most of the others are told
+        let mut u = crate::testutil::uniform(5);
+        for theta in [20.0f64, 28.0, 33.8] {
+            let s2 = theta.to_radians().sin().powi(2);
+            let (mut told, mut fine) = (0, 0);
+            for k in 0..100_000 {
+                // some triangles a hair off the bound: an isosceles one with its apex angle at it
+                let ps = if k % 10 == 0 {
+                    let a = (theta + (u() - 0.5) * 1e-9).to_radians();
+                    [
+                        P2::new(0.0, 0.0),
+                        P2::new(1.0, 0.0),
+                        P2::new(a.cos(), a.sin()),
+                    ]
+                } else {
+                    let s = 10f64.powf(-9.0 * u());
+                    [0, 1, 2].map(|_| P2::new(s * u(), s * u()))
+                };
+                let below = min_angle(ps[0], ps[1], ps[2]) < theta;
+                let sure = surely_not_below(ps, s2);
+                assert!(!(sure && below), "{ps:?} at {theta}");
+                if k % 10 != 0 && !below {
+                    // (the triangles a hair off the bound are left to min_angle)
+                    fine += 1;
+                    told += usize::from(sure);
+                }
+            }
+            assert!(
+                told as f64 > 0.99 * fine as f64,
+                "{told} of {fine} at {theta}"
+            );
+        }
     }
 
     #[test]
