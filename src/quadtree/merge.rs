@@ -76,9 +76,9 @@
 //! candidate but the earlier ones sharing a leaf or the node. Each candidate waits for the
 //! last earlier one sharing each of them; rounds take the candidates left with nothing to
 //! wait for, judge them in parallel against the merges made so far and make the accepted
-//! ones in order. A candidate whose leaves are uniform blocks is tried alone at its place
-//! in the round (its expansion replaces only those blocks, which the candidates waiting
-//! for it list again). On the 500-trace board, 75 845 candidates take 2 043 rounds: the
+//! ones in order. The uniform blocks around a round's candidates are expanded before the
+//! round is judged (an expansion replaces only those blocks, which the candidates waiting
+//! for them list again). On the 500-trace board, 75 845 candidates take 2 043 rounds: the
 //! order puts neighbours one after the other along the curves, and a round cannot
 //! decide a candidate before the one it waits for. Snap merges move boundary nodes and
 //! stay one by one, as do the short pieces and vertices onto sides.
@@ -184,16 +184,6 @@ struct Verdict {
     measured: Vec<(u32, f64)>,
     /// The leaves' qualities with the merge made, when it is accepted.
     now: Option<Vec<f64>>,
-}
-
-/// A warp candidate's turn in its round (see [`Tree::warp_lattice`]).
-enum Turn {
-    /// One of its nodes is merged already.
-    Taken,
-    /// Its leaves include uniform blocks: tried alone.
-    Expand,
-    /// Judged.
-    Judged(Verdict),
 }
 
 /// The leaves of a [`Tree::leaves_around`] list.
@@ -439,10 +429,10 @@ impl Tree {
     /// and changes only the leaves around its lattice node and the state of its boundary
     /// node, so it waits for the last earlier candidate sharing a leaf or the node and for
     /// no other. A round holds the candidates with nothing left to wait for; they are
-    /// judged in parallel against the merges made before the round and made in order. One
-    /// whose leaves are uniform blocks to expand is tried at its place in that order
-    /// instead (an expansion changes no other leaf; the leaves it replaces were shared only
-    /// with candidates that wait for it).
+    /// judged in parallel against the merges made before the round and made in order. The
+    /// uniform blocks around a round's candidates are expanded before it is judged (an
+    /// expansion changes no other leaf; the blocks it replaces were shared only with
+    /// candidates that wait for it).
     fn warp_lattice(&mut self, cands: Vec<Candidate>, qc: &mut QualityCache) -> Vec<Candidate> {
         use rayon::prelude::*;
         self.measure_ahead(&cands, qc);
@@ -504,15 +494,28 @@ impl Tree {
             .filter(|&ci| waits[ci as usize] == 0)
             .collect();
         while !round.is_empty() {
-            // leaves replaced by an expansion since they were listed
+            // leaves replaced by an expansion since they were listed, and the uniform blocks
+            // of the round's candidates expanded (as the candidate's own try would, first;
+            // no other candidate of the round reads them)
             for &ci in &round {
+                let cd = cands[ci as usize];
                 let l = &mut leaves[ci as usize];
                 if live(l).iter().any(|&c| !self.cells[c as usize].is_leaf()) {
-                    let cd = cands[ci as usize];
                     *l = self.leaves_around(cd.i, cd.j);
                 }
+                let block = live(l).iter().any(|&c| {
+                    let cell = &self.cells[c as usize];
+                    cell.target > cell.depth
+                });
+                if block
+                    && !self.merged.contains_key(&corner_key(cd.i, cd.j))
+                    && !self.merge_target.contains_key(&cd.node)
+                {
+                    self.materialise_around(cd.i, cd.j);
+                    leaves[ci as usize] = self.leaves_around(cd.i, cd.j);
+                }
             }
-            let verdicts: Vec<Turn> = {
+            let verdicts: Vec<Option<Verdict>> = {
                 let qc: &QualityCache = qc;
                 let leaves = &leaves;
                 round
@@ -523,30 +526,17 @@ impl Tree {
                         if self.merged.contains_key(&corner_key(cd.i, cd.j))
                             || self.merge_target.contains_key(&cd.node)
                         {
-                            Turn::Taken
-                        } else if cells.iter().any(|&c| {
-                            let cell = &self.cells[c as usize];
-                            cell.target > cell.depth
-                        }) {
-                            Turn::Expand
+                            None
                         } else {
-                            Turn::Judged(self.judge_warp(cd, cells, check, qc))
+                            Some(self.judge_warp(cd, cells, check, qc))
                         }
                     })
                     .collect()
             };
             for (&ci, turn) in round.iter().zip(verdicts) {
                 let cd = cands[ci as usize];
-                let v = match turn {
-                    Turn::Taken => continue,
-                    Turn::Expand => {
-                        if self.try_lattice(cd, MergeMode::Warp, qc) == Some(false) {
-                            refused.push(ci as usize);
-                        }
-                        continue;
-                    }
-                    Turn::Judged(v) => v,
-                };
+                // (none: one of its nodes is merged already)
+                let Some(v) = turn else { continue };
                 qc.0.extend(v.measured);
                 match v.now {
                     Some(now) => {
