@@ -812,40 +812,69 @@ impl Tree {
     /// "Short pieces"). Its place on its grid line is taken by that node. Returns the collapses
     /// refused.
     fn collapse_short_pieces(&mut self, qc: &mut QualityCache) -> usize {
+        use rayon::prelude::*;
         let mut refused = 0;
-        let mut cands: Vec<(f64, u32, u32, u32)> = Vec::new(); // (r, p, q, edge)
-        for &c in &self.leaves() {
-            let Some(ct) = &self.cells[c as usize].content else {
-                continue;
-            };
-            // the finest side at a node of this leaf is at most the leaf's own
-            let own = cell_side(self.cells[c as usize].target);
-            for pc in &ct.pieces {
-                for (p, q) in [(pc.a, pc.b), (pc.b, pc.a)] {
-                    if !matches!(self.kinds[p as usize], NodeKind::OnEdge(..))
-                        || self.merge_target.contains_key(&p)
-                    {
-                        continue;
-                    }
-                    let mt = self.edge_mt[pc.edge as usize];
-                    let (pp, pq) = (self.nodes[p as usize], self.nodes[q as usize]);
-                    if pp.dist(pq) > mt * own {
-                        continue;
-                    }
-                    let s = self
-                        .leaves_touching(pp)
-                        .iter()
-                        .map(|&l| cell_side(self.cells[l as usize].target))
-                        .fold(f64::INFINITY, f64::min);
-                    let r = pp.dist(pq) / s;
-                    if r <= mt {
-                        cands.push((r, p, q, pc.edge));
+        // (r, p, q, edge), found leaf by leaf in parallel (the sort below orders them)
+        let found: Vec<Vec<(f64, u32, u32, u32)>> = self
+            .leaves()
+            .par_iter()
+            .map(|&c| {
+                let mut cands = Vec::new();
+                let Some(ct) = &self.cells[c as usize].content else {
+                    return cands;
+                };
+                // the finest side at a node of this leaf is at most the leaf's own
+                let own = cell_side(self.cells[c as usize].target);
+                for pc in &ct.pieces {
+                    for (p, q) in [(pc.a, pc.b), (pc.b, pc.a)] {
+                        if !matches!(self.kinds[p as usize], NodeKind::OnEdge(..))
+                            || self.merge_target.contains_key(&p)
+                        {
+                            continue;
+                        }
+                        let mt = self.edge_mt[pc.edge as usize];
+                        let (pp, pq) = (self.nodes[p as usize], self.nodes[q as usize]);
+                        if pp.dist(pq) > mt * own {
+                            continue;
+                        }
+                        let s = self
+                            .leaves_touching(pp)
+                            .iter()
+                            .map(|&l| cell_side(self.cells[l as usize].target))
+                            .fold(f64::INFINITY, f64::min);
+                        let r = pp.dist(pq) / s;
+                        if r <= mt {
+                            cands.push((r, p, q, pc.edge));
+                        }
                     }
                 }
-            }
-        }
+                cands
+            })
+            .collect();
+        let mut cands: Vec<(f64, u32, u32, u32)> = found.into_iter().flatten().collect();
         cands.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
         cands.dedup_by(|a, b| a.1 == b.1 && a.2 == b.2);
+        // the leaves around each crossing (collapses change no leaf's extent), and the
+        // qualities of those the cache does not hold, measured in parallel: the values the
+        // loop would measure when it first needs them (a leaf changes only by an accepted
+        // collapse around it, which puts its new value into the cache)
+        let touching: Vec<Vec<u32>> = cands
+            .par_iter()
+            .map(|&(_, p, _, _)| self.leaves_touching(self.nodes[p as usize]))
+            .collect();
+        let mut ahead: Vec<u32> = touching
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|&c| {
+                let cell = &self.cells[c as usize];
+                cell.target == cell.depth && !qc.0.contains_key(&c)
+            })
+            .collect();
+        ahead.par_sort_unstable();
+        ahead.dedup();
+        let qs: Vec<f64> = ahead.par_iter().map(|&c| self.leaf_quality(c)).collect();
+        qc.0.extend(ahead.into_iter().zip(qs));
         // distinct pieces per edge (a piece along a side is held by both leaves)
         let mut pieces: Vec<(u32, u32, u32)> = Vec::new();
         for c in self.leaves() {
@@ -863,7 +892,7 @@ impl Tree {
         for &(e, _, _) in &pieces {
             count[e as usize] += 1;
         }
-        for (_, p, q, e) in cands {
+        for ((_, p, q, e), leaves) in cands.into_iter().zip(touching) {
             if count[e as usize] <= self.edge_min_pieces[e as usize] {
                 continue;
             }
@@ -876,7 +905,6 @@ impl Tree {
             let Some(line) = self.line_of(p) else {
                 continue;
             };
-            let leaves = self.leaves_touching(self.nodes[p as usize]);
             let before = self.cached_min_quality(&leaves, qc);
             let saved: Vec<(u32, Option<Box<Content>>, Label)> = leaves
                 .iter()
