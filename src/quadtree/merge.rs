@@ -612,17 +612,24 @@ impl Tree {
     /// merge around it, which puts its new value into the cache, and the uniform blocks
     /// that merges expand (left out here) do not change the leaves beside them.
     fn measure_ahead(&self, cands: &[Candidate], qc: &mut QualityCache) {
-        use rayon::prelude::*;
-        let mut cells: Vec<u32> = cands
+        let cells = cands
             .iter()
             .flat_map(|cd| self.around(cd.i, cd.j))
-            .flatten()
+            .flatten();
+        self.measure_into(cells, qc);
+    }
+
+    /// Puts into the cache, measured in parallel, the qualities of the ordinary leaves of
+    /// `cells` (repeats allowed) that it does not hold.
+    fn measure_into(&self, cells: impl Iterator<Item = u32>, qc: &mut QualityCache) {
+        use rayon::prelude::*;
+        let mut cells: Vec<u32> = cells
             .filter(|&c| {
                 let cell = &self.cells[c as usize];
                 cell.target == cell.depth && !qc.0.contains_key(&c)
             })
             .collect();
-        cells.sort_unstable();
+        cells.par_sort_unstable();
         cells.dedup();
         let qs: Vec<f64> = cells.par_iter().map(|&c| self.leaf_quality(c)).collect();
         qc.0.extend(cells.into_iter().zip(qs));
@@ -862,19 +869,7 @@ impl Tree {
             .par_iter()
             .map(|&(_, p, _, _)| self.leaves_touching(self.nodes[p as usize]))
             .collect();
-        let mut ahead: Vec<u32> = touching
-            .iter()
-            .flatten()
-            .copied()
-            .filter(|&c| {
-                let cell = &self.cells[c as usize];
-                cell.target == cell.depth && !qc.0.contains_key(&c)
-            })
-            .collect();
-        ahead.par_sort_unstable();
-        ahead.dedup();
-        let qs: Vec<f64> = ahead.par_iter().map(|&c| self.leaf_quality(c)).collect();
-        qc.0.extend(ahead.into_iter().zip(qs));
+        self.measure_into(touching.iter().flatten().copied(), qc);
         // distinct pieces per edge (a piece along a side is held by both leaves)
         let mut pieces: Vec<(u32, u32, u32)> = Vec::new();
         for c in self.leaves() {
