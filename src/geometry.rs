@@ -52,24 +52,56 @@ pub fn tri_area(a: P2, b: P2, c: P2) -> f64 {
 /// True when the closed polygon `poly` (at least three vertices, consecutive vertices
 /// distinct) is simple and counter-clockwise: no two of its sides meet except consecutive
 /// sides at their shared vertex, no side folds back onto the previous one, and its area is
-/// positive. Exact (every decision is an orientation sign). The sides are swept in `x`, so
-/// only pairs whose boxes meet are tested: a cell's perimeter split many times along its
-/// sides (area refinement) is tested in `O(n log n)` plus its close pairs, not `O(n²)`.
+/// positive. Exact (every decision is an orientation sign). From six sides on they are
+/// swept in `x`, so only pairs whose boxes meet are tested: a cell's perimeter split many
+/// times along its sides (area refinement) is tested in `O(n log n)` plus its close pairs,
+/// not `O(n²)`.
 pub fn is_simple_ccw(poly: &[P2]) -> bool {
+    // (the sweep's sorting costs more than it saves below six sides: 168 against 73 ns at
+    // four, 370 against 652 ns at eight, 4.2 against 54 µs at 64)
+    let meet = |poly: &[P2]| {
+        if poly.len() < 6 {
+            sides_meet_all_pairs(poly)
+        } else {
+            sides_meet_swept(poly)
+        }
+    };
+    poly.len() >= 3 && !folds_or_repeats(poly) && !meet(poly) && polygon_area2(poly) > 0.0
+}
+
+/// True when a vertex of the closed polygon repeats the one before it, or a side runs
+/// back along the one before it.
+fn folds_or_repeats(poly: &[P2]) -> bool {
     let n = poly.len();
-    if n < 3 {
-        return false;
-    }
-    for i in 0..n {
+    (0..n).any(|i| {
         let (a, b, c) = (poly[i], poly[(i + 1) % n], poly[(i + 2) % n]);
-        if a == b {
-            return false;
-        }
         // a fold: b→c runs back along a→b
-        if crate::predicates::orient(a, b, c) == 0.0 && (b - a).dot(c - b) < 0.0 {
-            return false;
-        }
-    }
+        a == b || (crate::predicates::orient(a, b, c) == 0.0 && (b - a).dot(c - b) < 0.0)
+    })
+}
+
+/// True when sides `ab` and `cd` (not consecutive in their polygon) cross, touch or share
+/// an end.
+fn sides_meet(a: P2, b: P2, c: P2, d: P2) -> bool {
+    crate::predicates::segments_conflict(a, b, c, d) || a == c || a == d || b == c || b == d
+}
+
+/// True when two sides of the closed polygon that are not consecutive meet
+/// ([`sides_meet`]), every pair tested.
+fn sides_meet_all_pairs(poly: &[P2]) -> bool {
+    let n = poly.len();
+    (0..n).any(|i| {
+        (i + 2..n).any(|j| {
+            let consecutive = i == 0 && j == n - 1; // through vertex 0
+            !consecutive && sides_meet(poly[i], poly[(i + 1) % n], poly[j], poly[(j + 1) % n])
+        })
+    })
+}
+
+/// [`sides_meet_all_pairs`], found by sweeping the sides in `x`: only the pairs whose boxes meet
+/// are tested.
+fn sides_meet_swept(poly: &[P2]) -> bool {
+    let n = poly.len();
     let side = |i: usize| (poly[i], poly[(i + 1) % n]);
     // sides by the low end of their x range; a side meets only those starting before its
     // high end
@@ -88,23 +120,14 @@ pub fn is_simple_ccw(poly: &[P2]) -> bool {
                 break;
             }
             let (c, d) = side(j);
-            if c.y.max(d.y) < lo_y || c.y.min(d.y) > hi_y {
-                continue;
-            }
-            if (i + 1) % n == j || (j + 1) % n == i {
-                continue; // consecutive
-            }
-            if crate::predicates::segments_conflict(a, b, c, d)
-                || a == c
-                || a == d
-                || b == c
-                || b == d
-            {
-                return false;
+            let apart = c.y.max(d.y) < lo_y || c.y.min(d.y) > hi_y;
+            let consecutive = (i + 1) % n == j || (j + 1) % n == i;
+            if !apart && !consecutive && sides_meet(a, b, c, d) {
+                return true;
             }
         }
     }
-    polygon_area2(poly) > 0.0
+    false
 }
 
 /// Twice the signed area of a polygon (positive counter-clockwise).
@@ -145,38 +168,6 @@ mod tests {
         );
     }
 
-    /// [`is_simple_ccw`] testing every pair of sides (its definition).
-    fn simple_ccw_all_pairs(poly: &[P2]) -> bool {
-        let n = poly.len();
-        if n < 3 {
-            return false;
-        }
-        for i in 0..n {
-            let (a, b, c) = (poly[i], poly[(i + 1) % n], poly[(i + 2) % n]);
-            if a == b || (crate::predicates::orient(a, b, c) == 0.0 && (b - a).dot(c - b) < 0.0) {
-                return false;
-            }
-        }
-        for i in 0..n {
-            let (a, b) = (poly[i], poly[(i + 1) % n]);
-            for j in i + 2..n {
-                if i == 0 && j == n - 1 {
-                    continue;
-                }
-                let (c, d) = (poly[j], poly[(j + 1) % n]);
-                if crate::predicates::segments_conflict(a, b, c, d)
-                    || a == c
-                    || a == d
-                    || b == c
-                    || b == d
-                {
-                    return false;
-                }
-            }
-        }
-        polygon_area2(poly) > 0.0
-    }
-
     #[test]
     fn the_sweep_decides_as_every_pair() {
         // polygons on a small grid (collinear sides, shared points, touching sides, folds)
@@ -207,7 +198,14 @@ mod tests {
                 v[i] = P2::new(u() * 1.2 - 0.1, u() * 1.2 - 0.1);
                 v
             };
-            let want = simple_ccw_all_pairs(&poly);
+            assert_eq!(
+                sides_meet_swept(&poly),
+                sides_meet_all_pairs(&poly),
+                "{poly:?}"
+            );
+            let want = !folds_or_repeats(&poly)
+                && !sides_meet_all_pairs(&poly)
+                && polygon_area2(&poly) > 0.0;
             assert_eq!(is_simple_ccw(&poly), want, "{poly:?}");
             simple += usize::from(want);
         }

@@ -348,7 +348,9 @@ impl Tree {
     }
 
     /// Tries lattice merge `cd` now: `None` when one of its nodes is merged already, else
-    /// whether it was made.
+    /// whether it was made. Snap merges are made this way; in warp mode this is the rule
+    /// one by one that [`Tree::warp_lattice`] reproduces in rounds (its unit test compares
+    /// the two).
     fn try_lattice(
         &mut self,
         cd: Candidate,
