@@ -26,7 +26,8 @@ pub enum Sizing {
     Explicit,
     /// No size was given: faces get depth [`AUTO_FACE_DEPTH`] and every edge a depth from
     /// its length and its gap to the nearest edge it does not meet ([`crate::sizing`]):
-    /// cells about half the smaller of the two, at most [`AUTO_MAX_DEPTH`], so the smallest
+    /// cells no wider than [`AUTO_GAP_CELL`] times the gap and [`AUTO_LENGTH_CELL`] times
+    /// the length, at most [`AUTO_MAX_DEPTH`], so the smallest
     /// features (short edges, thin strips, narrow necks) are resolved and large faces stay
     /// coarse inside; a curved edge gets cells no larger than its bend radius times
     /// [`crate::sizing::CURVE_CELL_TURN`], and the vertices where fields are singular two
@@ -38,6 +39,15 @@ pub enum Sizing {
 pub const AUTO_FACE_DEPTH: u8 = 4;
 /// Deepest edge depth the automatic size asks for.
 pub const AUTO_MAX_DEPTH: u8 = 12;
+/// Widest automatic cell on an edge, as a fraction of its gap ([`crate::sizing`]): cells
+/// no wider than the gap, so a strip (a trace, a slot, a stroked outline) is one to two
+/// cells across and its triangles are about its width, as a quality mesher makes them.
+/// At 0.5 (two to four cells across) the corpus drawings had 2.15 times the triangles at
+/// the same quality (`benches/README.md`, "Automatic sizes: cells as wide as the gap").
+pub const AUTO_GAP_CELL: f64 = 1.0;
+/// Widest automatic cell on an edge, as a fraction of its length: a short edge gets at
+/// least two cells along it.
+pub const AUTO_LENGTH_CELL: f64 = 0.5;
 
 /// Everything a conversion needs.
 #[derive(Clone, Debug, Default)]
@@ -584,8 +594,10 @@ pub fn apply_auto_sizes(model: &mut Model) {
             continue;
         }
         let len = model.curves[e.curve.0 as usize].length(e.t0, e.t1);
-        let feature = gap.strip.map_or(len, |g| g.min(len));
-        let mut d = Mcp::Length(0.5 * feature)
+        let cell = gap.strip.map_or(AUTO_LENGTH_CELL * len, |g| {
+            (AUTO_GAP_CELL * g).min(AUTO_LENGTH_CELL * len)
+        });
+        let mut d = Mcp::Length(cell)
             .depth(root, AUTO_MAX_DEPTH)
             .max(AUTO_FACE_DEPTH);
         // where the edge comes closer to another than its depth resolves over a short
@@ -593,7 +605,7 @@ pub fn apply_auto_sizes(model: &mut Model) {
         // depth it asks for apart
         let curve = &model.curves[e.curve.0 as usize];
         for &(t0, t1, g) in &gap.local {
-            let dg = Mcp::Length(0.5 * g).depth(root, AUTO_MAX_DEPTH);
+            let dg = Mcp::Length(AUTO_GAP_CELL * g).depth(root, AUTO_MAX_DEPTH);
             if dg <= d {
                 continue;
             }

@@ -2,14 +2,17 @@
 //!
 //! An edge's *gap* is the distance from it to another edge that shares no vertex with it:
 //! the width of a thin strip (a stroked frame, a PCB trace, a slot), the distance across a
-//! narrow neck, a hole close to an outline. With cells wider than the gap, the strip is
-//! crossed by cell sides at arbitrary places and its triangles are slivers; with cells at
-//! most half the gap, each side of the strip gets its own cells (thesis §2.1.1.2: the MCP
-//! is what the user would otherwise set per edge). Edges that share a vertex are excluded —
-//! they meet, and the distance at the meeting point is no feature. A gap along most of an
-//! edge (a strip's side) sizes the whole edge; a gap over a short stretch of it (a pad
-//! beside another pad, a circle near an outline at one place) sizes that stretch alone,
-//! through refinement points, so one close spot does not refine a whole outline
+//! narrow neck, a hole close to an outline. With cells much wider than the gap, the strip
+//! is crossed by cell sides at arbitrary places and its triangles are slivers; with cells
+//! at most the gap ([`crate::pipeline::AUTO_GAP_CELL`]), a strip is one to two cells
+//! across, and the cells' refinement and the repair make its triangles about its width, as
+//! a quality mesher does (thesis §2.1.1.2: the MCP is what the user would otherwise set
+//! per edge; cells at most half the gap, the first rule, gave every strip two to four
+//! cells across and twice the triangles at the same angles). Edges that share a vertex are
+//! excluded — they meet, and the distance at the meeting point is no feature. A gap along
+//! most of an edge (a strip's side) sizes the whole edge; a gap over a short stretch of it
+//! (a pad beside another pad, a circle near an outline at one place) sizes that stretch
+//! alone, through refinement points, so one close spot does not refine a whole outline
 //! ([`EdgeGap`]).
 //!
 //! Edges are flattened to chords within 1e-3 of the model's size and searched in a
@@ -442,8 +445,9 @@ mod tests {
                 panic!("no depth");
             };
             if len > 5.0 {
-                // the strip's long sides: cells of at most half its width, 10 / 2^7 < 0.1
-                assert_eq!(d, 7, "long side");
+                // the strip's long sides: cells of at most its width, 10 / 2^6 < 0.2 <
+                // 10 / 2^5 (one to two cells across)
+                assert_eq!(d, 6, "long side");
             } else if len > 1.0 {
                 // the square's sides: their length asks for less than the faces' depth 4
                 assert_eq!(d, 4, "square side");
@@ -513,13 +517,13 @@ mod tests {
         let mut m = hole_near_a_side();
         crate::pipeline::apply_auto_sizes(&mut m);
         let root = crate::pipeline::root_side(&m);
-        // the neck asks for cells of at most half its width, at points along both sides of
-        // it; the circle's own depth stays the one its curvature asks for
+        // the neck asks for cells of at most its width, at points along both sides of it;
+        // the circle's own depth stays the one its curvature asks for
         let deep: Vec<&crate::model::RefinePoint> = m
             .refine_points
             .iter()
             .filter(|r| {
-                matches!(r.mcp, crate::model::Mcp::Depth(d) if root / f64::from(1u32 << d) <= 0.025)
+                matches!(r.mcp, crate::model::Mcp::Depth(d) if root / f64::from(1u32 << d) <= 0.05)
             })
             .collect();
         assert!(!deep.is_empty());
