@@ -44,10 +44,24 @@
 //! patch grow by two more tries than the last (2, 4, then [`MAX_TRIES`]) and spend more
 //! work ([`SEED_WORK`]), so every seed is tried cheaply before any gets a large patch.
 //!
+//! # In parallel
+//!
+//! Within a round the seeds are taken in order, and a seed depends on the earlier ones
+//! only through the triangles their patches took (a patch grows over none of them) and
+//! through the work spent. Its tries read which triangles are taken only around its
+//! largest patch (the triangles sharing a node with it), and they spend work against their
+//! own span, so the seeds are tried ahead in parallel, [`SEED_BATCH`] at a time, against the
+//! patches taken before the batch; then, in order, a seed's outcome is kept when no
+//! triangle around its largest patch was taken in the batch and the work left had its whole
+//! span; otherwise it is tried again there, against what is taken by then. The outcome of
+//! every seed is thus the one the seeds one by one give, for any number of threads
+//! (one thread tries one seed at a time; the unit test compares both).
+//!
 //! Guarantees: the mesh stays conforming and classified (the checks after it verify this),
 //! every node on a model curve lies on the curve, line elements stay chains in curve order,
-//! and the number of triangles below the bound never grows; it runs sequentially on the
-//! deterministic mesh, so the result is the same for any number of threads. Bounded: at
+//! and the number of triangles below the bound never grows; the result is that of the
+//! seeds taken one by one on the deterministic mesh, so it is the same for any number of
+//! threads. Bounded: at
 //! most `32 + 4 n` points per patch of `n` triangles, [`MAX_ROUNDS`] rounds, and a work
 //! budget for the whole mesh ([`WORK_PER_TRIANGLE`]), whose exhaustion is reported.
 
@@ -377,12 +391,34 @@ pub(crate) fn repair(
     theta: f64,
     area: crate::triangulate::refine::AreaBound,
 ) -> RepairReport {
+    let batch = if rayon::current_num_threads() > 1 {
+        SEED_BATCH
+    } else {
+        1
+    };
+    let budget = WORK_PER_TRIANGLE * mesh.triangles.len() + 4_000_000;
+    repair_in_batches(model, tags, mesh, theta, area, batch, budget).0
+}
+
+/// [`repair`] with the seeds of a round tried `batch_len` at a time (module doc, "In
+/// parallel") and a work budget of `budget`; the result is the same for any `batch_len`.
+/// Also returns how many seeds were tried again in order.
+fn repair_in_batches(
+    model: &Model,
+    tags: &Tags,
+    mesh: &mut Mesh,
+    theta: f64,
+    area: crate::triangulate::refine::AreaBound,
+    batch_len: usize,
+    budget: usize,
+) -> (RepairReport, usize) {
     let mut report = RepairReport {
         min_angle: theta,
         ..RepairReport::default()
     };
+    let mut retried = 0;
     if !(theta > 0.0) || mesh.triangles.is_empty() || mesh.is_quadratic() {
-        return report;
+        return (report, retried);
     }
     let curves = Curves {
         model,
@@ -414,7 +450,6 @@ pub(crate) fn repair(
     let mut dropped: Vec<u32> = Vec::new();
     // seeds given up, by their nodes (nodes keep their numbers until the end of the repair)
     let mut failed: FastSet<[u32; 3]> = FastSet::default();
-    let budget = WORK_PER_TRIANGLE * mesh.triangles.len() + 4_000_000;
     let mut work = 0usize;
     'rounds: for round in 0..MAX_ROUNDS {
         // small patches first, for every seed; larger ones in later rounds for what is left
@@ -447,57 +482,68 @@ pub(crate) fn repair(
             surface_area: &surface_area,
         };
         let mut taken = vec![false; mesh.triangles.len()];
+        // the batch in which each triangle was taken (0: not in the current one)
+        let mut taken_in = vec![0u32; mesh.triangles.len()];
         let mut reps: Vec<Replacement> = Vec::new();
-        for &(_, seed) in &seeds {
-            if taken[seed as usize] {
-                continue;
-            }
-            if work > budget {
-                report.budget_reached = true;
-                if reps.is_empty() {
-                    break 'rounds;
+        let span = SEED_WORK >> (3 - round.min(3));
+        'batches: for (b, batch) in seeds.chunks(batch_len.max(1)).enumerate() {
+            let stamp = b as u32 + 1;
+            // every seed of the batch tried against the patches taken before the batch
+            let ahead: Vec<Option<Outcome>> = {
+                use rayon::prelude::*;
+                let taken = &taken;
+                batch
+                    .par_iter()
+                    .map(|&(_, seed)| {
+                        (!taken[seed as usize]).then(|| try_seed(&ctx, seed, taken, tries, span))
+                    })
+                    .collect()
+            };
+            for (&(_, seed), outcome) in batch.iter().zip(ahead) {
+                if taken[seed as usize] {
+                    continue;
                 }
-                break;
-            }
-            let t = mesh.triangles[seed as usize];
-            if input_angle(&ctx, t) {
-                report.input_angle += 1;
-                failed.insert(sorted3(t));
-                continue;
-            }
-            let mut best: Option<(f64, Replacement)> = None;
-            let mut patch: Vec<u32> = vec![seed];
-            let mut blocked: Vec<(u32, u32)> = Vec::new();
-            let limit = (work + (SEED_WORK >> (3 - round.min(3)))).min(budget);
-            for _ in 0..tries {
-                // grow by a ring, and toward the outer sides the last try could not split
-                let toward = !blocked.is_empty() && beyond(&ctx, &mut patch, &taken, &blocked);
-                let grown = grow(&ctx, &mut patch, &taken) || toward;
-                if !grown || patch.len() > MAX_PATCH || work > limit {
-                    break;
-                }
-                blocked.clear();
-                if let Some((score, rep)) = remesh(&ctx, &patch, &mut blocked, &mut work, limit) {
-                    let done = score >= theta;
-                    if best.as_ref().is_none_or(|b| score > b.0) {
-                        best = Some((score, rep));
+                if work > budget {
+                    report.budget_reached = true;
+                    if reps.is_empty() {
+                        break 'rounds;
                     }
-                    if done {
-                        break;
-                    }
+                    break 'batches;
                 }
-            }
-            match best {
-                Some((_, rep)) => {
-                    for &t in &rep.removed {
-                        taken[t as usize] = true;
+                // the outcome holds when it had the whole span of work and no patch taken
+                // in this batch lies around it (those are all it read of `taken`)
+                let outcome = match outcome {
+                    Some(o)
+                        if work + span <= budget
+                            && !o.around(&ctx).any(|t| taken_in[t as usize] == stamp) =>
+                    {
+                        o
                     }
-                    reps.push(rep);
-                }
-                None if tries < MAX_TRIES => deferred = true,
-                None => {
-                    report.refused += 1;
+                    _ => {
+                        retried += 1;
+                        try_seed(&ctx, seed, &taken, tries, span.min(budget - work))
+                    }
+                };
+                work += outcome.work;
+                let t = mesh.triangles[seed as usize];
+                if outcome.input_angle {
+                    report.input_angle += 1;
                     failed.insert(sorted3(t));
+                    continue;
+                }
+                match outcome.best {
+                    Some((_, rep)) => {
+                        for &t in &rep.removed {
+                            taken[t as usize] = true;
+                            taken_in[t as usize] = stamp;
+                        }
+                        reps.push(rep);
+                    }
+                    None if tries < MAX_TRIES => deferred = true,
+                    None => {
+                        report.refused += 1;
+                        failed.insert(sorted3(t));
+                    }
                 }
             }
         }
@@ -530,7 +576,73 @@ pub(crate) fn repair(
         })
         .collect();
     remove_nodes(mesh, dropped);
-    report
+    (report, retried)
+}
+
+/// Seeds of a round tried ahead in parallel at a time, before their outcomes are taken
+/// in order (module doc, "In parallel").
+const SEED_BATCH: usize = 256;
+
+/// What one seed's patches gave.
+struct Outcome {
+    /// The seed's smallest angle is an input angle (nothing tried).
+    input_angle: bool,
+    /// The best patch remeshed, with its smallest angle.
+    best: Option<(f64, Replacement)>,
+    /// Work spent.
+    work: usize,
+    /// The largest patch tried.
+    patch: Vec<u32>,
+}
+
+impl Outcome {
+    /// The triangles whose `taken` state the tries read: every triangle sharing a node
+    /// with the largest patch (the rings [`grow`] looked at and the triangles beyond the
+    /// sides [`beyond`] looked at are among them).
+    fn around<'a>(&'a self, ctx: &'a Ctx) -> impl Iterator<Item = u32> + 'a {
+        self.patch.iter().flat_map(move |&t| {
+            ctx.mesh.triangles[t as usize]
+                .into_iter()
+                .flat_map(move |v| ctx.inc.of(v).iter().copied())
+        })
+    }
+}
+
+/// The tries of one seed (module doc, step 2): patches grown ring by ring, each remeshed,
+/// until one reaches the bound, `tries` are made, the patch is too large or `span` work
+/// is spent. Reads `taken` only for the triangles around its largest patch
+/// ([`Outcome::around`]).
+fn try_seed(ctx: &Ctx, seed: u32, taken: &[bool], tries: usize, span: usize) -> Outcome {
+    let mut out = Outcome {
+        input_angle: false,
+        best: None,
+        work: 0,
+        patch: vec![seed],
+    };
+    if input_angle(ctx, ctx.mesh.triangles[seed as usize]) {
+        out.input_angle = true;
+        return out;
+    }
+    let mut blocked: Vec<(u32, u32)> = Vec::new();
+    for _ in 0..tries {
+        // grow by a ring, and toward the outer sides the last try could not split
+        let toward = !blocked.is_empty() && beyond(ctx, &mut out.patch, taken, &blocked);
+        let grown = grow(ctx, &mut out.patch, taken) || toward;
+        if !grown || out.patch.len() > MAX_PATCH || out.work > span {
+            break;
+        }
+        blocked.clear();
+        if let Some((score, rep)) = remesh(ctx, &out.patch, &mut blocked, &mut out.work, span) {
+            let done = score >= ctx.theta;
+            if out.best.as_ref().is_none_or(|b| score > b.0) {
+                out.best = Some((score, rep));
+            }
+            if done {
+                break;
+            }
+        }
+    }
+    out
 }
 
 /// The angle bound of the repair and the test of a triangle against it.
@@ -1492,6 +1604,66 @@ fn remove_nodes(mesh: &mut Mesh, mut dropped: Vec<u32>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A plate with 8 × 8 holes meshed at depth 7 by the plain method (no merging, no
+    /// refinement, no repair): hundreds of seeds, many of them side by side.
+    fn holes_plate_cells() -> (Model, Mesh) {
+        let mut b = crate::model::ModelBuilder::new();
+        let (outer, _) = b.polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(9.0, 0.0),
+            P2::new(9.0, 9.0),
+            P2::new(0.0, 9.0),
+        ]);
+        let holes = (0..64)
+            .map(|k| b.circle(P2::new(1.0 + (k % 8) as f64, 1.0 + (k / 8) as f64), 0.3))
+            .collect();
+        b.face(outer, holes);
+        let model = b.build().unwrap();
+        let mut o = crate::MeshOptions::default();
+        o.partition.default_face_mcp = Some(crate::model::Mcp::Depth(7));
+        o.refine.repair = false;
+        o.refine.min_angle = 0.0;
+        o.partition.merge = crate::quadtree::MergeOptions::off();
+        let mesh = crate::mesh_model(&model, &o).unwrap().mesh;
+        (model, mesh)
+    }
+
+    /// Seeds tried ahead in batches give what the seeds one by one give (module doc, "In
+    /// parallel"): the same mesh and report for batches of 1, 3 and 256 seeds, with the
+    /// whole budget and with one small enough to cut the seeds' spans; the batches did
+    /// retry seeds.
+    #[test]
+    fn seeds_in_batches_are_the_seeds_one_by_one() {
+        let (model, cells) = holes_plate_cells();
+        let tags = Tags::new(&model, false);
+        let area = crate::triangulate::refine::AreaBound::model(
+            &crate::triangulate::RefineOptions::default(),
+            9.0,
+        );
+        for budget in [usize::MAX / 2, 20_000] {
+            let run = |batch| {
+                let mut mesh = cells.clone();
+                let (r, retried) =
+                    repair_in_batches(&model, &tags, &mut mesh, 20.0, area, batch, budget);
+                (mesh, r, retried)
+            };
+            let (one, r1, retried1) = run(1);
+            assert!(r1.below_before > 100 && r1.patches > 50, "{r1:?}");
+            // one at a time, a seed is tried again only where the budget cuts its span,
+            // which the small budget does
+            assert_eq!(retried1 > 0, budget < 1_000_000, "{r1:?}");
+            for batch in [3, 256] {
+                let (mesh, r, retried) = run(batch);
+                assert_eq!(r, r1, "batch {batch}, budget {budget}");
+                assert_eq!(mesh.nodes, one.nodes, "batch {batch}, budget {budget}");
+                assert_eq!(mesh.triangles, one.triangles, "batch {batch}");
+                assert_eq!(mesh.lines, one.lines, "batch {batch}");
+                assert_eq!(mesh.node_entity, one.node_entity, "batch {batch}");
+                assert!(retried > 0, "batch {batch}: no seed was retried");
+            }
+        }
+    }
 
     /// New triangles come out in the same order whatever order the triangulation listed
     /// them in, and each keeps its orientation.
