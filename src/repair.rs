@@ -42,7 +42,12 @@
 //!
 //! Rounds repeat this on what is left (at most [`MAX_ROUNDS`]); a round lets a seed's
 //! patch grow by two more tries than the last (2, 4, then [`MAX_TRIES`]) and spend more
-//! work ([`SEED_WORK`]), so every seed is tried cheaply before any gets a large patch.
+//! work ([`SEED_WORK`]), so every seed is tried cheaply before any gets a large patch. A
+//! seed none of whose patches was better is given up, unless a patch could not grow over
+//! a triangle an earlier patch of the round had taken: it is tried again in the next round,
+//! when those triangles are ordinary ones (on a 5 000-trace board, a free node 3e-7 below a
+//! trace's side left two 0.005° triangles whose patches could not reach around it, the
+//! triangles beside it taken by a neighbouring seed's patch of the same round).
 //!
 //! # In parallel
 //!
@@ -382,6 +387,15 @@ struct Ctx<'a> {
     surface_area: &'a FastMap<u32, f64>,
 }
 
+/// Every line element of `mesh` by its two nodes ([`key`]).
+fn line_index(mesh: &Mesh) -> FastMap<(u32, u32), usize> {
+    mesh.lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (key(l[0], l[1]), i))
+        .collect()
+}
+
 /// Repairs `mesh` of `model` in place (module doc). `theta` is the angle bound in degrees;
 /// `area` the refinement's area bound, which every remeshed patch keeps.
 pub(crate) fn repair(
@@ -466,12 +480,7 @@ fn repair_in_batches(
         report.rounds += 1;
         seeds.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         let inc = Incidence::new(mesh);
-        let line_of: FastMap<(u32, u32), usize> = mesh
-            .lines
-            .iter()
-            .enumerate()
-            .map(|(i, l)| (key(l[0], l[1]), i))
-            .collect();
+        let line_of = line_index(mesh);
         let ctx = Ctx {
             mesh,
             inc: &inc,
@@ -539,7 +548,9 @@ fn repair_in_batches(
                         }
                         reps.push(rep);
                     }
-                    None if tries < MAX_TRIES => deferred = true,
+                    None if tries < MAX_TRIES || (outcome.hemmed && round + 1 < MAX_ROUNDS) => {
+                        deferred = true
+                    }
                     None => {
                         report.refused += 1;
                         failed.insert(sorted3(t));
@@ -593,6 +604,10 @@ struct Outcome {
     work: usize,
     /// The largest patch tried.
     patch: Vec<u32>,
+    /// A patch could not grow over a triangle of its subdomain because an earlier patch
+    /// of the round had taken it: the seed is tried again in the next round, when that
+    /// patch's triangles are ordinary ones.
+    hemmed: bool,
 }
 
 impl Outcome {
@@ -618,6 +633,7 @@ fn try_seed(ctx: &Ctx, seed: u32, taken: &[bool], tries: usize, span: usize) -> 
         best: None,
         work: 0,
         patch: vec![seed],
+        hemmed: false,
     };
     if input_angle(ctx, ctx.mesh.triangles[seed as usize]) {
         out.input_angle = true;
@@ -626,8 +642,9 @@ fn try_seed(ctx: &Ctx, seed: u32, taken: &[bool], tries: usize, span: usize) -> 
     let mut blocked: Vec<(u32, u32)> = Vec::new();
     for _ in 0..tries {
         // grow by a ring, and toward the outer sides the last try could not split
-        let toward = !blocked.is_empty() && beyond(ctx, &mut out.patch, taken, &blocked);
-        let grown = grow(ctx, &mut out.patch, taken) || toward;
+        let toward =
+            !blocked.is_empty() && beyond(ctx, &mut out.patch, taken, &blocked, &mut out.hemmed);
+        let grown = grow(ctx, &mut out.patch, taken, &mut out.hemmed) || toward;
         if !grown || out.patch.len() > MAX_PATCH || out.work > span {
             break;
         }
@@ -702,8 +719,15 @@ fn input_angle(ctx: &Ctx, t: [u32; 3]) -> bool {
 }
 
 /// Adds to the patch the triangles beyond its outer sides `sides` (of the seed's
-/// subdomain and not taken). False when nothing could be added.
-fn beyond(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], sides: &[(u32, u32)]) -> bool {
+/// subdomain and not taken; `hemmed` is set when one was left because it was taken).
+/// False when nothing could be added.
+fn beyond(
+    ctx: &Ctx,
+    patch: &mut Vec<u32>,
+    taken: &[bool],
+    sides: &[(u32, u32)],
+    hemmed: &mut bool,
+) -> bool {
     let part = ctx.mesh.triangle_partition[patch[0] as usize];
     let set: FastSet<u32> = patch.iter().copied().collect();
     let mut add: Vec<u32> = sides
@@ -715,10 +739,10 @@ fn beyond(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], sides: &[(u32, u32)])
                 .copied()
                 .filter(move |&t| ctx.mesh.triangles[t as usize].contains(&b))
         })
+        .filter(|&t| ctx.mesh.triangle_partition[t as usize] == part && !set.contains(&t))
         .filter(|&t| {
+            *hemmed |= taken[t as usize];
             !taken[t as usize]
-                && ctx.mesh.triangle_partition[t as usize] == part
-                && !set.contains(&t)
         })
         .collect();
     add.sort_unstable();
@@ -729,8 +753,9 @@ fn beyond(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], sides: &[(u32, u32)])
 }
 
 /// Adds the next ring to the patch: every triangle sharing a node with it, of the seed's
-/// subdomain and not taken. False when nothing could be added.
-fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
+/// subdomain and not taken (`hemmed` is set when one was left because it was taken).
+/// False when nothing could be added.
+fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], hemmed: &mut bool) -> bool {
     let part = ctx.mesh.triangle_partition[patch[0] as usize];
     let mut set: FastSet<u32> = patch.iter().copied().collect();
     let before = patch.len();
@@ -738,10 +763,12 @@ fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool]) -> bool {
     for &t in patch.iter() {
         for &v in &ctx.mesh.triangles[t as usize] {
             for &u in ctx.inc.of(v) {
-                if !taken[u as usize]
-                    && ctx.mesh.triangle_partition[u as usize] == part
-                    && set.insert(u)
-                {
+                if ctx.mesh.triangle_partition[u as usize] != part {
+                    continue;
+                }
+                if taken[u as usize] {
+                    *hemmed |= !set.contains(&u);
+                } else if set.insert(u) {
                     add.push(u);
                 }
             }
@@ -1663,6 +1690,63 @@ mod tests {
                 assert!(retried > 0, "batch {batch}: no seed was retried");
             }
         }
+    }
+
+    /// A seed's tries say when a patch could not grow over a triangle an earlier patch
+    /// had taken (the seed is then tried again in the next round), and only then: with
+    /// nothing taken, or with only triangles far from it taken, the seed is not hemmed;
+    /// with the triangles around one of its nodes taken it is, and its patches hold none
+    /// of them.
+    #[test]
+    fn a_seed_beside_a_taken_patch_is_hemmed() {
+        let (model, mesh) = holes_plate_cells();
+        let tags = Tags::new(&model, false);
+        let inc = Incidence::new(&mesh);
+        let line_of = line_index(mesh);
+        let curves = Curves {
+            model: &model,
+            edge_of: tags.edge_of_tag(),
+        };
+        let surface_area = FastMap::default();
+        let ctx = Ctx {
+            mesh: &mesh,
+            inc: &inc,
+            line_of: &line_of,
+            curves: &curves,
+            theta: 20.0,
+            area: crate::triangulate::refine::AreaBound::model(
+                &crate::triangulate::RefineOptions::default(),
+                9.0,
+            ),
+            surface_area: &surface_area,
+        };
+        let bound = Bound::new(20.0);
+        let mut seeds: Vec<(f64, u32)> = (0..mesh.triangles.len())
+            .filter_map(|i| bound.bad(&mesh, i))
+            .filter(|&(_, i)| !input_angle(&ctx, mesh.triangles[i as usize]))
+            .collect();
+        seeds.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        let seed = seeds[0].1;
+        let n = mesh.triangles.len();
+        let free = try_seed(&ctx, seed, &vec![false; n], MAX_TRIES, SEED_WORK);
+        assert!(!free.hemmed);
+        // the triangles around one node of the seed, but the seed, taken
+        let node = mesh.triangles[seed as usize][0];
+        let mut taken = vec![false; n];
+        for &t in inc.of(node) {
+            taken[t as usize] = t != seed;
+        }
+        assert!(taken.iter().any(|&t| t));
+        let near = try_seed(&ctx, seed, &taken, MAX_TRIES, SEED_WORK);
+        assert!(near.hemmed);
+        assert!(near.patch.iter().all(|&t| !taken[t as usize]));
+        // taken triangles the patches never reach do not hem it
+        let around: FastSet<u32> = free.around(&ctx).collect();
+        let far: Vec<bool> = (0..n as u32).map(|t| !around.contains(&t)).collect();
+        assert!(far.iter().any(|&t| t));
+        let apart = try_seed(&ctx, seed, &far, MAX_TRIES, SEED_WORK);
+        assert!(!apart.hemmed);
+        assert_eq!(apart.patch, free.patch);
     }
 
     /// New triangles come out in the same order whatever order the triangulation listed
