@@ -1702,7 +1702,7 @@ mod tests {
         let (model, mesh) = holes_plate_cells();
         let tags = Tags::new(&model, false);
         let inc = Incidence::new(&mesh);
-        let line_of = line_index(mesh);
+        let line_of = line_index(&mesh);
         let curves = Curves {
             model: &model,
             edge_of: tags.edge_of_tag(),
