@@ -37,8 +37,10 @@
 //!    the other edges; a contradiction refuses the patch;
 //! 5. the new triangles replace the patch only when they tile it exactly (their outer
 //!    sides are its outer constraints) and are better: a smallest angle larger than the
-//!    patch's and no more triangles below the bound. Each takes the cell depth of the old
-//!    triangle its centroid lies in.
+//!    patch's and no more triangles below the bound, or else a patch whose smallest angle
+//!    was below [`NEAR_BOUND`] of the bound and no longer is (a 9.3° triangle in a trace's
+//!    strip became two of 19.8° there, which the count alone refused). Each takes the cell
+//!    depth of the old triangle its centroid lies in.
 //!
 //! Rounds repeat this on what is left (at most [`MAX_ROUNDS`]); a round lets a seed's
 //! patch grow by two more tries than the last (2, 4, then [`MAX_TRIES`]) and spend more
@@ -64,7 +66,8 @@
 //!
 //! Guarantees: the mesh stays conforming and classified (the checks after it verify this),
 //! every node on a model curve lies on the curve, line elements stay chains in curve order,
-//! and the number of triangles below the bound never grows; the result is that of the
+//! the number of triangles below [`NEAR_BOUND`] of the bound never grows, and that below
+//! the bound grows only by triangles within a quarter of it; the result is that of the
 //! seeds taken one by one on the deterministic mesh, so it is the same for any number of
 //! threads. Bounded: at
 //! most `32 + 4 n` points per patch of `n` triangles, [`MAX_ROUNDS`] rounds, and a work
@@ -108,6 +111,12 @@ pub const WORK_PER_TRIANGLE: usize = 50;
 /// first rounds give an eighth, a quarter, a half of it, so every seed gets a cheap try
 /// before hopeless ones (two curves a hair apart) can use up the budget.
 pub const SEED_WORK: usize = 200_000;
+
+/// A patch may leave more triangles below the bound than it had when its smallest angle
+/// rises from below this share of the bound to at least it (module doc, step 5): 15° at
+/// the default 20°, the smallest angle the quality target asks for, where the share below
+/// 20° is what it counts.
+pub const NEAR_BOUND: f64 = 0.75;
 
 /// Worst places left, listed in the report.
 const WORST_LISTED: usize = 8;
@@ -1154,7 +1163,7 @@ fn remesh(
     // points its sweep skipped in the order of a randomly seeded hash set, so its faces
     // come out in an order that changes from run to run (the triangles themselves do not)
     canonical_order(&mut tris);
-    if !(new_min > old_min) || new_below > old_below {
+    if !better((old_min, old_below), (new_min, new_below), theta) {
         return None;
     }
     // the new triangles tile the patch exactly: their outer sides are its outer
@@ -1269,6 +1278,16 @@ fn remesh(
                 .collect(),
         },
     ))
+}
+
+/// True when a patch's new triangles, with smallest angle and count below the bound
+/// `new`, are better than its old ones `old` (module doc, step 5): a larger smallest angle
+/// and no more triangles below `theta`, or a smallest angle lifted from below
+/// [`NEAR_BOUND`] of `theta` to at least it.
+fn better(old: (f64, usize), new: (f64, usize), theta: f64) -> bool {
+    let near = NEAR_BOUND * theta;
+    let lifted = old.0 < near && new.0 >= near;
+    new.0 > old.0 && (new.1 <= old.1 || lifted)
 }
 
 /// A patch triangle below the bound: smallest angle, sorted and face-order points,
@@ -1747,6 +1766,25 @@ mod tests {
         let apart = try_seed(&ctx, seed, &far, MAX_TRIES, SEED_WORK);
         assert!(!apart.hemmed);
         assert_eq!(apart.patch, free.patch);
+    }
+
+    /// A patch is better with a larger smallest angle and no more triangles below the
+    /// bound, or when its smallest angle leaves the band below 0.75 of the bound, whatever
+    /// the count (a 9.3° triangle in a trace's strip became two of 19.8°); never with a
+    /// smaller or equal smallest angle, nor with more triangles below the bound for a gain
+    /// that stays within a quarter of it or below it.
+    #[test]
+    fn a_patch_is_better_by_its_smallest_angle_then_its_count() {
+        assert!(better((9.34, 1), (19.80, 2), 20.0));
+        assert!(better((9.34, 1), (15.0, 5), 20.0));
+        assert!(better((12.0, 3), (15.0, 3), 20.0));
+        assert!(better((12.0, 3), (25.0, 0), 20.0));
+        assert!(!better((19.5, 1), (19.6, 2), 20.0));
+        assert!(!better((9.34, 1), (14.9, 2), 20.0));
+        assert!(!better((15.0, 1), (19.9, 2), 20.0));
+        assert!(!better((12.0, 1), (12.0, 0), 20.0));
+        assert!(!better((12.0, 1), (11.0, 0), 20.0));
+        assert!(!better((12.0, 1), (f64::NAN, 0), 20.0));
     }
 
     /// New triangles come out in the same order whatever order the triangulation listed
