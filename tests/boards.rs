@@ -2,7 +2,8 @@
 //! healer: the copper a board paints must come out as the regions the generator drew, one
 //! face per trace with its pads and vias, the pour with a hole per antipad, a face per via
 //! pad in an antipad and the outline's frame, and the healed model must be valid (no
-//! user-facing error about edge numbers).
+//! user-facing error about edge numbers). A board meshed at automatic sizes must meet the
+//! quality target.
 
 mod common;
 
@@ -229,21 +230,31 @@ fn regression_board_450_seed_1() {
     check_regions(&b, &h, "board n450 seed 1, back-to-back jogs");
 }
 
+/// The SVG of the `traces`-trace board of seed 1, written into `dir`, and the options of
+/// the default command (automatic sizes).
+fn board_at_auto_sizes(
+    traces: usize,
+    dir: &std::path::Path,
+) -> (std::path::PathBuf, qdconvert::pipeline::ConvertOptions) {
+    use qdconvert::pipeline::{ConvertOptions, Sizing};
+    let path = dir.join("b.svg");
+    std::fs::write(&path, Board::generate(traces, 1).svg()).expect("write SVG");
+    let opts = ConvertOptions {
+        sizing: Sizing::Auto,
+        ..ConvertOptions::default()
+    };
+    (path, opts)
+}
+
 /// Healing and the automatic sizes run their searches in parallel (the crossing search by
 /// chunks of pieces, the arrangement's vertex rings and loop terms, the validation's
 /// crossing search, the gap search): a 400-trace board, which has several chunks of
 /// pieces, gives the same model, sizes and heal report with one thread and with two.
 #[test]
 fn a_board_heals_and_sizes_the_same_for_any_thread_count() {
-    use qdconvert::pipeline::{prepare, ConvertOptions, Sizing};
+    use qdconvert::pipeline::prepare;
     let dir = tempfile::tempdir().expect("temp dir");
-    let b = Board::generate(400, 1);
-    let path = dir.path().join("b.svg");
-    std::fs::write(&path, b.svg()).expect("write SVG");
-    let opts = ConvertOptions {
-        sizing: Sizing::Auto,
-        ..ConvertOptions::default()
-    };
+    let (path, opts) = board_at_auto_sizes(400, dir.path());
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -265,5 +276,53 @@ fn a_board_heals_and_sizes_the_same_for_any_thread_count() {
     assert!(
         r1 == r2,
         "the heal report differs between one and two threads"
+    );
+}
+
+/// A 200-trace board meshed at automatic sizes (the default command) meets the quality
+/// target (issue "solver-grade quality by default"): no angle below 15° and at most 1 % of
+/// the triangles below 20°. Before the local repair tried again the seeds another patch had
+/// hemmed in, and took patches that lift their smallest angle out of the band below 15°
+/// whatever their count, this board kept a 10.6° triangle.
+#[test]
+fn a_board_meshes_at_automatic_sizes_above_15_degrees() {
+    use qdconvert::pipeline::{mesh_and_write, prepare};
+    use qdconvert::quality::min_angle;
+    use qdconvert_geom::P2;
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (path, opts) = board_at_auto_sizes(200, dir.path());
+    let d = read(&path, &ImportOptions::default()).expect("read the board's SVG");
+    let p = prepare(d, &opts, 0.0).expect("heal the board");
+    let out = mesh_and_write(&p, None, &opts).expect("mesh the board");
+    let m = &out.mesh;
+    assert!(
+        m.triangles.len() > 50_000,
+        "{} triangles",
+        m.triangles.len()
+    );
+    let at = |v: u32| P2::new(m.nodes[v as usize][0], m.nodes[v as usize][1]);
+    let mut worst = (f64::INFINITY, P2::new(0.0, 0.0));
+    let mut below20 = 0usize;
+    for t in &m.triangles {
+        let [a, b, c] = t.map(at);
+        let ang = min_angle(a, b, c);
+        if ang < 20.0 {
+            below20 += 1;
+        }
+        if ang < worst.0 {
+            worst = (ang, (a + b + c) * (1.0 / 3.0));
+        }
+    }
+    assert!(
+        worst.0 >= 15.0,
+        "smallest angle {:.2}° at ({:.4}, {:.4})",
+        worst.0,
+        worst.1.x,
+        worst.1.y
+    );
+    assert!(
+        below20 * 100 <= m.triangles.len(),
+        "{below20} of {} triangles below 20°",
+        m.triangles.len()
     );
 }
