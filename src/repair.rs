@@ -23,7 +23,9 @@
 //!    interfaces as constraints; its free nodes (on a surface, no triangle outside the
 //!    patch) are dropped, and so is a node on a curve a hair from the next node of its
 //!    curve (the two line elements become one, whose chord passes within
-//!    [`DROP_SAGITTA`] of its length from the dropped node);
+//!    [`DROP_SAGITTA`] of its length from the dropped node), and from the third round on
+//!    a node of the seed on a straight run of its curve wherever it lies along it
+//!    ([`DROP_STRAIGHT`]: a narrow rectangle of a trace's strip opens);
 //! 4. the kept points and constraints are triangulated (constrained Delaunay, in a frame
 //!    of about unit size, so the result does not depend on the model's scale) and
 //!    refined: the worst triangle below the bound gets its circumcentre, unless that
@@ -101,6 +103,14 @@ pub const DROP_NEAR: f64 = 0.25;
 
 /// See [`DROP_NEAR`].
 pub const DROP_SAGITTA: f64 = 0.05;
+
+/// From the third round on, a node of the seed triangle on a curve is dropped wherever it
+/// lies between its two neighbours when it is within this share of their distance from the
+/// chord between them (the curve runs straight there, so the joined element is the curve):
+/// a rectangle of a trace's strip cut by two grid lines closer than the strip is wide
+/// opens this way. The first rounds keep those nodes, so what they can mend is mended with
+/// the boundary's own spacing.
+pub const DROP_STRAIGHT: f64 = 1e-9;
 
 /// Work budget of the whole repair: triangles visited by the patches' scans, per triangle
 /// of the mesh (plus four million), so a drawing full of unfixable spots cannot make the
@@ -394,6 +404,9 @@ struct Ctx<'a> {
     area: crate::triangulate::refine::AreaBound,
     /// The faces' own area bounds (`max_area`), model units, by surface tag.
     surface_area: &'a FastMap<u32, f64>,
+    /// The seeds' nodes on straight runs of their curves may be dropped
+    /// ([`DROP_STRAIGHT`]): in the rounds after the first two.
+    drop_straight: bool,
 }
 
 /// Every line element of `mesh` by its two nodes ([`key`]).
@@ -498,6 +511,7 @@ fn repair_in_batches(
             theta,
             area,
             surface_area: &surface_area,
+            drop_straight: round >= 2,
         };
         let mut taken = vec![false; mesh.triangles.len()];
         // the batch in which each triangle was taken (0: not in the current one)
@@ -883,7 +897,9 @@ fn remesh(
         on_cons.entry(c.a).or_default().push(i);
         on_cons.entry(c.b).or_default().push(i);
     }
-    // nodes on curves a hair from their neighbour: dropped, their two lines joined
+    // nodes on curves a hair from their neighbour, and the seed's nodes on straight runs
+    // of their curves: dropped, their two lines joined
+    let seed = mesh.triangles[patch[0] as usize];
     let mut drop: FastSet<u32> = FastSet::default();
     let mut joined: Vec<(usize, usize)> = Vec::new(); // (kept constraint, removed constraint)
     let mut dead: FastSet<usize> = FastSet::default();
@@ -921,8 +937,11 @@ fn remesh(
         let (pa, pv, pb) = (pos(mesh, a), pos(mesh, v), pos(mesh, b));
         let (da, db) = (pa.dist(pv), pv.dist(pb));
         let near = da.min(db) < DROP_NEAR * da.max(db);
-        let sag = crate::geometry::dist_to_segment(pv, pa, pb) <= DROP_SAGITTA * pa.dist(pb);
-        if near && sag && !ctx.line_of.contains_key(&key(a, b)) {
+        let off = crate::geometry::dist_to_segment(pv, pa, pb);
+        let sag = off <= DROP_SAGITTA * pa.dist(pb);
+        // a node of the seed on a straight run of its curve, wherever it lies along it
+        let straight = ctx.drop_straight && seed.contains(&v) && off <= DROP_STRAIGHT * pa.dist(pb);
+        if ((near && sag) || straight) && !ctx.line_of.contains_key(&key(a, b)) {
             drop.insert(v);
             dead.insert(first);
             dead.insert(second);
@@ -1711,6 +1730,32 @@ mod tests {
         }
     }
 
+    /// A round's context: the angle bound 20°, the default refinement's area bound for a
+    /// model `extent` wide, no face bounds.
+    fn ctx_for<'a>(
+        mesh: &'a Mesh,
+        inc: &'a Incidence,
+        line_of: &'a FastMap<(u32, u32), usize>,
+        curves: &'a Curves<'a>,
+        surface_area: &'a FastMap<u32, f64>,
+        extent: f64,
+        drop_straight: bool,
+    ) -> Ctx<'a> {
+        Ctx {
+            mesh,
+            inc,
+            line_of,
+            curves,
+            theta: 20.0,
+            area: crate::triangulate::refine::AreaBound::model(
+                &crate::triangulate::RefineOptions::default(),
+                extent,
+            ),
+            surface_area,
+            drop_straight,
+        }
+    }
+
     /// A seed's tries say when a patch could not grow over a triangle an earlier patch
     /// had taken (the seed is then tried again in the next round), and only then: with
     /// nothing taken, or with only triangles far from it taken, the seed is not hemmed;
@@ -1727,18 +1772,7 @@ mod tests {
             edge_of: tags.edge_of_tag(),
         };
         let surface_area = FastMap::default();
-        let ctx = Ctx {
-            mesh: &mesh,
-            inc: &inc,
-            line_of: &line_of,
-            curves: &curves,
-            theta: 20.0,
-            area: crate::triangulate::refine::AreaBound::model(
-                &crate::triangulate::RefineOptions::default(),
-                9.0,
-            ),
-            surface_area: &surface_area,
-        };
+        let ctx = ctx_for(&mesh, &inc, &line_of, &curves, &surface_area, 9.0, false);
         let bound = Bound::new(20.0);
         let mut seeds: Vec<(f64, u32)> = (0..mesh.triangles.len())
             .filter_map(|i| bound.bad(&mesh, i))
@@ -1766,6 +1800,110 @@ mod tests {
         let apart = try_seed(&ctx, seed, &far, MAX_TRIES, SEED_WORK);
         assert!(!apart.hemmed);
         assert_eq!(apart.patch, free.patch);
+    }
+
+    /// A strip 0.22 wide whose straight sides hold nodes at 0, 0.3, 0.366, 0.466 and 1
+    /// (the grid lines that crossed it), each column split into two triangles: the column
+    /// 0.066 wide has two 16.7° triangles. Remeshing the ring around one of them, only
+    /// the rounds that may drop the seed's nodes on straight runs of its curves drop any:
+    /// two of the three on the strip's sides go (their elements joined; a node beside a
+    /// dropped one stays), the rest of the sides' nodes stay on the sides, and both
+    /// patches reach 20° (here the refinement can also split the sides; on the boards
+    /// the columns it left are what the drop opens).
+    #[test]
+    fn a_narrow_column_of_a_straight_strip_opens_by_dropping_its_nodes() {
+        let xs = [0.0, 0.3, 0.366, 0.466, 1.0];
+        let w = 0.22;
+        let n = xs.len() as u32;
+        let mut mesh = Mesh::default();
+        for &y in &[0.0, w] {
+            for &x in &xs {
+                mesh.nodes.push([x, y]);
+                let corner = x == 0.0 || x == 1.0;
+                mesh.node_entity.push(EntityRef {
+                    dim: if corner { 0 } else { 1 },
+                    tag: 1,
+                });
+            }
+        }
+        // bottom nodes 0..n, top nodes n..2n; bottom curve 1, top curve 2, ends 3 and 4
+        for k in 0..n - 1 {
+            let (a, b, c, d) = (k, k + 1, n + k + 1, n + k);
+            mesh.triangles.push([a, b, c]);
+            mesh.triangles.push([a, c, d]);
+            mesh.lines.push([a, b]);
+            mesh.line_curve.push(1);
+            mesh.lines.push([c, d]);
+            mesh.line_curve.push(2);
+        }
+        mesh.lines.push([n - 1, 2 * n - 1]);
+        mesh.line_curve.push(3);
+        mesh.lines.push([n, 0]);
+        mesh.line_curve.push(4);
+        let t = mesh.triangles.len();
+        mesh.triangle_surface = vec![1; t];
+        mesh.triangle_partition = vec![0; t];
+        mesh.triangle_depth = vec![5; t];
+        let mut b = crate::model::ModelBuilder::new();
+        let (outer, _) = b.polygon(&[
+            P2::new(0.0, 0.0),
+            P2::new(1.0, 0.0),
+            P2::new(1.0, w),
+            P2::new(0.0, w),
+        ]);
+        b.face(outer, vec![]);
+        let model = b.build().unwrap();
+        let inc = Incidence::new(&mesh);
+        let line_of = line_index(&mesh);
+        let curves = Curves {
+            model: &model,
+            edge_of: FastMap::default(),
+        };
+        let surface_area = FastMap::default();
+        let ctx = |drop| ctx_for(&mesh, &inc, &line_of, &curves, &surface_area, 1.0, drop);
+        // the seed: the narrow column's first triangle
+        let seed = 2u32;
+        let [p, q, r] = mesh.triangles[seed as usize].map(|v| pos(&mesh, v));
+        assert!(min_angle(p, q, r) < 17.0);
+        let taken = vec![false; t];
+        let seed_angle = min_angle(p, q, r);
+        // one ring around the seed: the three columns around the narrow one
+        let mut patch = vec![seed];
+        let mut hemmed = false;
+        assert!(grow(&ctx(false), &mut patch, &taken, &mut hemmed));
+        let remeshed = |drop_straight| {
+            let (mut blocked, mut work) = (Vec::new(), 0);
+            remesh(
+                &ctx(drop_straight),
+                &patch,
+                &mut blocked,
+                &mut work,
+                SEED_WORK,
+            )
+        };
+        let kept = remeshed(false);
+        assert!(kept.as_ref().is_none_or(|k| k.1.dropped == 0));
+        let kept = kept.map_or(seed_angle, |k| k.0);
+        let (score, rep) = remeshed(true).expect("a better patch");
+        assert!(
+            score > seed_angle && score >= kept,
+            "{score}, keeping the nodes {kept}"
+        );
+        // two of the seed's three nodes on the sides go: 0.3 below and 0.366 above (0.366
+        // below is the next node of a joined element, kept in this remeshing)
+        assert_eq!(rep.dropped, 2);
+        for v in [1, n + 2] {
+            assert!(rep.dropped_nodes.contains(&v), "node {v} kept");
+        }
+        for pt in &rep.pts {
+            if pt.entity.dim == 1 {
+                assert!(
+                    pt.p.y == 0.0 || pt.p.y == w,
+                    "a side node off the sides: {:?}",
+                    pt.p
+                );
+            }
+        }
     }
 
     /// A patch is better with a larger smallest angle and no more triangles below the
