@@ -790,7 +790,8 @@ fn grow(ctx: &Ctx, patch: &mut Vec<u32>, taken: &[bool], hemmed: &mut bool) -> b
                     continue;
                 }
                 if taken[u as usize] {
-                    *hemmed |= !set.contains(&u);
+                    // (a patch never holds a taken triangle)
+                    *hemmed = true;
                 } else if set.insert(u) {
                     add.push(u);
                 }
@@ -1816,13 +1817,13 @@ mod tests {
         let w = 0.22;
         let n = xs.len() as u32;
         let mut mesh = Mesh::default();
-        for &y in &[0.0, w] {
+        for (side, &y) in [0.0, w].iter().enumerate() {
             for &x in &xs {
                 mesh.nodes.push([x, y]);
                 let corner = x == 0.0 || x == 1.0;
                 mesh.node_entity.push(EntityRef {
                     dim: if corner { 0 } else { 1 },
-                    tag: 1,
+                    tag: if corner { 1 } else { side as u32 + 1 },
                 });
             }
         }
