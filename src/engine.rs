@@ -320,7 +320,19 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
             statistics: (t5 - t4).as_secs_f64(),
         },
     };
+    free_later(tree);
     Ok(Meshed { mesh, stats })
+}
+
+/// Drops `x` on a thread of its own, so that the caller goes on at once: freeing the
+/// millions of small allocations of a big board's tree and leaf meshes takes a good part of
+/// a second, which no later step waits for (nothing reads `x` again, so the result cannot
+/// depend on when the drop runs). Where no thread can be started, the refused closure, and
+/// `x` with it, is dropped here.
+pub(crate) fn free_later<T: Send + 'static>(x: T) {
+    let _ = std::thread::Builder::new()
+        .name("qdconvert-free".into())
+        .spawn(move || drop(x));
 }
 
 /// The size of the mesh [`mesh_model`] would make, from the partition alone.

@@ -283,7 +283,10 @@ fn a_board_heals_and_sizes_the_same_for_any_thread_count() {
 /// target (issue "solver-grade quality by default"): no angle below 15° and at most 1 % of
 /// the triangles below 20°. Before the local repair tried again the seeds another patch had
 /// hemmed in, and took patches that lift their smallest angle out of the band below 15°
-/// whatever their count, this board kept a 10.6° triangle.
+/// whatever their count, this board kept a 10.6° triangle. The cells' refinement stops when
+/// its rounds stall ([`qdconvert::triangulate::refine::MIN_ROUNDS`]): here after 5 of its 16
+/// rounds (it ran all 16 before, ending with 3 081 triangles below 20° for the repair instead
+/// of 2 744).
 #[test]
 fn a_board_meshes_at_automatic_sizes_above_15_degrees() {
     use qdconvert::pipeline::{mesh_and_write, prepare};
@@ -294,6 +297,11 @@ fn a_board_meshes_at_automatic_sizes_above_15_degrees() {
     let d = read(&path, &ImportOptions::default()).expect("read the board's SVG");
     let p = prepare(d, &opts, 0.0).expect("heal the board");
     let out = mesh_and_write(&p, None, &opts).expect("mesh the board");
+    let rounds = out.stats.refine.rounds;
+    assert!(
+        (qdconvert::triangulate::refine::MIN_ROUNDS..opts.mesh.refine.max_rounds).contains(&rounds),
+        "{rounds} rounds of refinement"
+    );
     let m = &out.mesh;
     assert!(
         m.triangles.len() > 50_000,

@@ -206,5 +206,16 @@ pub(crate) fn assemble(
     entities(model, &tags, &mut mesh, opts.exterior, &|()| {
         air_box_chains(&ctx)
     });
+    let Ctx {
+        leaf_pos,
+        plans,
+        blocks,
+        links,
+        meshes,
+        seams,
+        seam_ids,
+        ..
+    } = ctx;
+    crate::engine::free_later((leaf_pos, plans, blocks, links, meshes, seams, seam_ids));
     mesh
 }

@@ -82,6 +82,20 @@ fn angle_score<'a>(
     (below, min)
 }
 
+/// [`angle_score`] of many leaf meshes, in parallel (the same sums and minimum for any
+/// number of threads).
+fn angle_score_par<'a>(
+    tree: &Tree,
+    meshes: impl rayon::iter::ParallelIterator<Item = &'a CellMesh>,
+    theta: f64,
+    kept: &(dyn Fn(Label) -> bool + Sync),
+) -> (usize, f64) {
+    use rayon::iter::ParallelIterator;
+    meshes
+        .map(|m| angle_score(tree, std::iter::once(m), theta, kept))
+        .reduce(|| (0, f64::INFINITY), |a, b| (a.0 + b.0, a.1.min(b.1)))
+}
+
 impl CellMesh {
     /// Renames the local nodes to those of the leaf at position `pos` (the leaf order
     /// changed between rounds of the refinement).
@@ -255,6 +269,8 @@ pub(crate) fn triangulate_tree(
         .map(|(p, &c)| (p as u32, c))
         .collect();
     let mut round = 0u32;
+    // kept triangles below the bound over the leaves after the last round
+    let mut below_before = u64::MAX;
     // the tree and triangulation before any split, kept to fall back to
     let mut first: Option<Unrefined> = None;
     let mut plain: Vec<Option<CellMesh>> = Vec::new();
@@ -318,7 +334,20 @@ pub(crate) fn triangulate_tree(
                 r.1 .1.iter().copied()
             })
             .collect();
-        if splits.is_empty() || round >= max_rounds {
+        // without an area bound, the rounds stop once they stall (`refine::MIN_ROUNDS`)
+        let below: u64 = by_cell
+            .iter()
+            .enumerate()
+            .filter(|(c, _)| t.cells[*c].is_leaf())
+            .filter_map(|(_, r)| r.as_ref())
+            .map(|r| u64::from(r.1 .2.below))
+            .sum();
+        let stalled = !area_bounded
+            && round >= refine::MIN_ROUNDS
+            && ((below_before - below.min(below_before)) as f64)
+                < refine::STALL_FRACTION * below_before as f64;
+        below_before = below;
+        if splits.is_empty() || round >= max_rounds || stalled {
             report.rounds = round;
             if round > 0 {
                 tree.leaf_order = tree.leaves();
@@ -337,12 +366,13 @@ pub(crate) fn triangulate_tree(
                     })
                 })
                 .collect();
-            let score = angle_score(
+            let score = angle_score_par(
                 t,
-                results.iter().flatten().map(|r| &r.0),
+                results.par_iter().flatten().map(|r| &r.0),
                 opts.min_angle,
                 kept,
             );
+            crate::engine::free_later(std::mem::take(&mut by_cell));
             if let Some((base_tree, base_meshes, base_score, _)) = first {
                 // refinement must not make the mesh worse: with more triangles below the
                 // bound, or a smallest angle less than half the unrefined one, the leaves
@@ -361,6 +391,7 @@ pub(crate) fn triangulate_tree(
                         },
                     ));
                 }
+                crate::engine::free_later((base_tree, base_meshes));
             }
             for (_, _, st) in results.iter().flatten() {
                 report.leaves += (st.steiner > 0) as usize;
@@ -390,7 +421,7 @@ pub(crate) fn triangulate_tree(
         if first.is_none() {
             // the round-0 triangulation without refinement, for the comparison at the end
             let plain = std::mem::take(&mut plain);
-            let score = angle_score(t, plain.iter().flatten(), opts.min_angle, kept);
+            let score = angle_score_par(t, plain.par_iter().flatten(), opts.min_angle, kept);
             // (four splits a triangle: `triangle_double_hex.poly` at 28° needs some 900
             // splits for its 730 unrefined triangles; at one a triangle it stopped after
             // 816 with 75 triangles below the bound, and the repair left one of 27.3°)

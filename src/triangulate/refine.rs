@@ -33,7 +33,9 @@
 //!
 //! [`crate::triangulate::triangulate_tree`] triangulates every leaf (in parallel), applies
 //! all requested splits in a fixed order, and repeats until no leaf asks for one or the
-//! round limit is reached. Leaves depend only on their own perimeter and content, and the
+//! round limit is reached; without an area bound, also once a round after the first
+//! [`MIN_ROUNDS`] removes less than [`STALL_FRACTION`] of the triangles below the bound
+//! (the count is a sum over the leaves, so it does not depend on the threads). Leaves depend only on their own perimeter and content, and the
 //! splits are applied sequentially in leaf order, so the result is the same for any number
 //! of threads. Guarantee: every triangle the refinement did not leave for one of the
 //! counted reasons has all angles at least `min_angle`; the mesh stays conforming (sides
@@ -59,13 +61,27 @@ pub(crate) const SIZE_FLOOR: f64 = 1.0 / 32.0;
 /// needs 19; at 16 it left 1 156 triangles below 28°, 714 after the repair, at 5.71°).
 pub const AREA_ROUNDS: u32 = 48;
 
+/// Rounds of splits always run (without an area bound). After them the rounds stop once
+/// one removes less than [`STALL_FRACTION`] of the triangles below the bound over the tree:
+/// from there on the splits mostly run down to the size floor beside small input angles,
+/// making more triangles below the bound than they mend (the 2 000-trace board at 20°:
+/// 78 767 below after round 0, 25 048 after round 4, 24 776 after 5, then up to 30 180 after
+/// 16), and the local repair ([`crate::repair`]) mends the rest with fewer triangles.
+pub const MIN_ROUNDS: u32 = 4;
+
+/// See [`MIN_ROUNDS`]: a round that removes less than this share of the triangles below
+/// the bound is the last.
+pub const STALL_FRACTION: f64 = 1.0 / 32.0;
+
 /// Options of the quality refinement. Defaults in brackets.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefineOptions {
     /// Triangles with an angle below this (degrees) are refined; 0 turns the refinement
     /// off [20]. Above about 30° the refinement may not end before its limits.
     pub min_angle: f64,
-    /// Rounds of side and chord splits [16; with an area bound at least [`AREA_ROUNDS`]].
+    /// Most rounds of side and chord splits [16; with an area bound at least
+    /// [`AREA_ROUNDS`]]; without an area bound they stop earlier when they stall (see
+    /// [`MIN_ROUNDS`]).
     pub max_rounds: u32,
     /// After the mesh is assembled, remesh small patches across cell sides around the
     /// triangles still below the bound ([`crate::repair`]) [on].
@@ -236,6 +252,10 @@ pub(crate) struct LeafRefinement {
     pub capped: bool,
     /// Bad triangles left at the size floor.
     pub small: u32,
+    /// Kept triangles of the leaf's outcome with an angle below the bound
+    /// ([`crate::triangulate::triangulate_tree`] stops the rounds when their sum over the
+    /// tree stops falling).
+    pub below: u32,
 }
 
 /// What the refinement did over the whole tree.
@@ -295,10 +315,17 @@ pub(crate) fn refine_leaf(
         min_angle(ps[0], ps[1], ps[2]) < theta
             || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax
     };
-    let bad = base.tris.iter().zip(&base.labels).any(|(t, &l)| {
+    let mut bad = false;
+    for (t, &l) in base.tris.iter().zip(&base.labels) {
         let ps = t.map(|k| super::key_pos_in(tree, &base, k));
-        kept(l) && worse(ps)
-    });
+        if kept(l) && worse(ps) {
+            bad = true;
+            stats.below += (min_angle(ps[0], ps[1], ps[2]) < theta) as u32;
+        }
+    }
+    if !bad {
+        return Ok((base, Vec::new(), stats));
+    }
     // the region (label) of a point of the leaf, from the unrefined triangulation
     let base_tris: Vec<([P2; 3], crate::quadtree::Label)> = base
         .tris
@@ -314,9 +341,6 @@ pub(crate) fn refine_leaf(
                 && crate::predicates::orient(t[2], t[0], p) >= 0.0
         })
     };
-    if !bad {
-        return Ok((base, Vec::new(), stats));
-    }
     let mut slots: Vec<Slot> = Vec::with_capacity(16);
     tree.perimeter_slots(c, &mut slots);
     let perim: Vec<(Key, P2)> = slots.iter().map(|s| (s.key, s.pos)).collect();
@@ -539,6 +563,7 @@ pub(crate) fn refine_leaf(
         return Ok((base, splits, stats));
     }
     let mesh = cdt_leaf(tree, pos, c, &perim, &interior, &chords, label, &steiner)?;
+    stats.below = super::angle_score(tree, std::iter::once(&mesh), theta, kept).0 as u32;
     Ok((mesh, splits, stats))
 }
 
