@@ -35,6 +35,23 @@ pub use engine::{mesh_model, EngineError, MeshOptions, MeshStats, Meshed};
 /// Helpers shared by the unit tests.
 #[cfg(test)]
 pub(crate) mod testutil {
+    /// The square `[x0, x0 + s]²` as a loop of four lines, and its corner vertices
+    /// counter-clockwise from `(x0, x0)`.
+    pub(crate) fn square(
+        b: &mut crate::model::ModelBuilder,
+        x0: f64,
+        s: f64,
+    ) -> (crate::model::Loop, Vec<crate::model::VertexId>) {
+        use qdconvert_geom::P2;
+        let x1 = x0 + s;
+        b.polygon(&[
+            P2::new(x0, x0),
+            P2::new(x1, x0),
+            P2::new(x1, x1),
+            P2::new(x0, x1),
+        ])
+    }
+
     /// A deterministic stream of numbers in [0, 1) from `seed` (a 64-bit linear
     /// congruential generator: the same scatter on every run and platform).
     pub(crate) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {

@@ -41,9 +41,9 @@ pub(super) struct Ctx<'a> {
     pub(super) blocks: Vec<Option<BlockPlan>>,
     pub(super) links: Vec<Option<Links>>,
     pub(super) meshes: Vec<Option<CellMesh>>,
-    /// Seam nodes sorted by owner then key; and (key, id) sorted by key.
+    /// Seam nodes sorted by owner then key (a leaf's seam node has the id of its place in
+    /// the leaf's range, after the leaf's block nodes).
     pub(super) seams: Vec<Seam>,
-    pub(super) seam_ids: Vec<(Key, u32)>,
     pub(super) total_tris: u64,
     pub(super) parts: u32,
 }
@@ -52,9 +52,16 @@ impl Ctx<'_> {
     /// The leaf position owning a tree key.
     #[inline]
     pub(super) fn owner(&self, k: Key) -> u32 {
+        self.owner_near(k, 0)
+    }
+
+    /// [`Ctx::owner`] of a key, searched from cell `near` ([`Tree::find_leaf_near`]; a
+    /// leaf's own cell for the keys of its triangles, which are on or beside its box).
+    #[inline]
+    pub(super) fn owner_near(&self, k: Key, near: u32) -> u32 {
         match key_kind(k) {
             KeyKind::Local(leaf, _) => leaf,
-            _ => self.leaf_pos[self.tree.find_leaf(self.tree.key_pos(k)) as usize],
+            _ => self.leaf_pos[self.tree.find_leaf_near(near, self.tree.key_pos(k)) as usize],
         }
     }
 
@@ -66,8 +73,14 @@ impl Ctx<'_> {
 
     /// The output id of a node, if it is numbered.
     pub(super) fn node_id(&self, k: Key) -> Option<u32> {
+        self.node_id_near(k, 0)
+    }
+
+    /// [`Ctx::node_id`], with the key's owner searched from cell `near` (see
+    /// [`Ctx::owner_near`]).
+    pub(super) fn node_id_near(&self, k: Key, near: u32) -> Option<u32> {
+        let pos = self.owner_near(k, near);
         if let KeyKind::Corner(i, j) = key_kind(k) {
-            let pos = self.owner(k);
             if let Some(b) = &self.blocks[pos as usize] {
                 let base = self.plans[pos as usize].node_base;
                 let sh = self.tree.opts.max_depth - b.t;
@@ -86,10 +99,11 @@ impl Ctx<'_> {
                     .map(|x| base + nn + b.extras_sorted[x].1);
             }
         }
-        self.seam_ids
-            .binary_search_by_key(&k, |e| e.0)
+        let plan = &self.plans[pos as usize];
+        self.seams[plan.seam_start as usize..plan.seam_end as usize]
+            .binary_search_by_key(&k, |s| s.key)
             .ok()
-            .map(|x| self.seam_ids[x].1)
+            .map(|x| plan.node_base + plan.block_nodes + x as u32)
     }
 
     /// Subdomain of a leaf whose first triangle has index `start` (contiguous groups of
@@ -277,7 +291,10 @@ pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
             if s == 0 {
                 continue;
             }
-            let ids = t.map(|k| ctx.node_id(k).expect("every used node is numbered"));
+            let ids = t.map(|k| {
+                ctx.node_id_near(k, ctx.leaves[pos])
+                    .expect("every used node is numbered")
+            });
             let p = t.map(|k| ctx.model(key_pos_in(ctx.tree, cm, k)));
             out.tri(at, ids, p, s, depth, part);
             at += 1;

@@ -19,8 +19,10 @@
 //! So a node's number is a function of the final tree alone, computed without a global
 //! table: the interior of a block by formula, everything else (the seams between blocks
 //! and the boundary leaves, which grow with the boundary and not with the area) from one
-//! sorted list. Leaves are triangulated and emitted in parallel into disjoint slices of the
-//! output.
+//! list sorted by owning leaf, where a node's number is its place in its owner's range (the
+//! owner of a triangle's corner is found from the triangle's own leaf upwards, a few cells
+//! away, not from the root). Leaves are triangulated and emitted in parallel into disjoint
+//! slices of the output.
 //!
 //! # Classification
 //!
@@ -147,7 +149,6 @@ pub(crate) fn assemble(
         links: Vec::new(),
         meshes,
         seams: Vec::new(),
-        seam_ids: Vec::new(),
         total_tris: 0,
         parts: opts.partitions.max(1),
     };
@@ -213,9 +214,8 @@ pub(crate) fn assemble(
         links,
         meshes,
         seams,
-        seam_ids,
         ..
     } = ctx;
-    crate::engine::free_later((leaf_pos, plans, blocks, links, meshes, seams, seam_ids));
+    crate::engine::free_later((leaf_pos, plans, blocks, links, meshes, seams));
     mesh
 }

@@ -22,7 +22,7 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
                         continue;
                     }
                     for &k in t {
-                        let owner = ctx.owner(k);
+                        let owner = ctx.owner_near(k, leaves[p]);
                         if !ctx.kept_block(owner) {
                             v.push(Seam {
                                 key: k,
@@ -40,7 +40,7 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
                         let k = special_key(n);
                         v.push(Seam {
                             key: k,
-                            owner: ctx.owner(k),
+                            owner: ctx.owner_near(k, c),
                             rank: u64::MAX,
                             surface: 0,
                         });
@@ -57,7 +57,7 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
                 let s = ctx.plans[p].surface;
                 let check = |li: u64, lj: u64, v: &mut Vec<Seam>| {
                     let k = corner_key(li as u32, lj as u32);
-                    let owner = ctx.owner(k);
+                    let owner = ctx.owner_near(k, leaves[p]);
                     if !ctx.kept_block(owner) {
                         v.push(Seam {
                             key: k,
@@ -120,7 +120,8 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
 }
 
 /// Gives every leaf its place in the output: the ranges of its seam nodes, its node and
-/// triangle bases; then the output id of every seam node.
+/// triangle bases (a seam node's id is then its place in its owner's range, see
+/// [`Ctx::node_id`]).
 pub(super) fn place_leaves(ctx: &mut Ctx, seams: Vec<Seam>) {
     let leaves = ctx.leaves;
     let tags = ctx.tags;
@@ -149,15 +150,7 @@ pub(super) fn place_leaves(ctx: &mut Ctx, seams: Vec<Seam>) {
         assert!(nb < u32::MAX as u64, "more than 2^32 nodes");
         ctx.total_tris = tb;
     }
-    let mut seam_ids: Vec<(Key, u32)> = Vec::with_capacity(seams.len());
-    for (i, s) in seams.iter().enumerate() {
-        let plan = &ctx.plans[s.owner as usize];
-        let id = plan.node_base + plan.block_nodes + (i as u32 - plan.seam_start);
-        seam_ids.push((s.key, id));
-    }
-    seam_ids.par_sort_unstable_by_key(|e| e.0);
     ctx.seams = seams;
-    ctx.seam_ids = seam_ids;
 }
 
 /// The global ids of every meshed block's border nodes and its grid lines in model

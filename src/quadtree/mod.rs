@@ -788,6 +788,30 @@ impl Tree {
         }
     }
 
+    /// [`Tree::find_leaf`] starting from cell `c`, which need not hold `p`: up from `c` to
+    /// the first cell on the root's path to `p` (its half-open box holds `p`, closed where
+    /// it touches the root's east or north side), then down. The same leaf as from the root
+    /// (the path is a function of `p`), in a few steps when `p` is near `c`: the corners of
+    /// a leaf's triangles are on or beside its box.
+    #[inline]
+    pub(crate) fn find_leaf_near(&self, mut c: u32, p: P2) -> u32 {
+        loop {
+            let cell = &self.cells[c as usize];
+            if cell.parent == NONE {
+                return self.find_leaf_from(c, p);
+            }
+            let s = cell_side(cell.depth);
+            let (x0, y0) = (cell.ix as f64 * s, cell.iy as f64 * s);
+            let (x1, y1) = (x0 + s, y0 + s);
+            let in_x = p.x >= x0 && (p.x < x1 || x1 >= 1.0);
+            let in_y = p.y >= y0 && (p.y < y1 || y1 >= 1.0);
+            if in_x && in_y {
+                return self.find_leaf_from(c, p);
+            }
+            c = cell.parent;
+        }
+    }
+
     /// Number of leaves of the final tree (the implicit leaves of uniform blocks included).
     pub fn num_leaves(&self) -> usize {
         self.leaf_order
@@ -816,5 +840,62 @@ impl Tree {
     /// The unit frame of the root cell.
     pub fn frame(&self) -> Frame {
         self.frame
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Mcp, ModelBuilder};
+
+    /// From any leaf, the leaf holding a point is the one found from the root: points on
+    /// the grid lines of every depth (leaf corners and sides, the root's own sides
+    /// included), inside leaves, and just outside the root.
+    #[test]
+    fn a_leaf_found_from_a_nearby_cell_is_the_one_found_from_the_root() {
+        let mut b = ModelBuilder::new();
+        let (outer, vs) = crate::testutil::square(&mut b, 0.0, 1.0);
+        let disk = b.circle(P2::new(0.4, 0.55), 0.23);
+        b.face(outer, vec![disk.clone()]);
+        b.face(disk, vec![]);
+        b.vertex_attrs(vs[2]).mcp = Some(Mcp::Depth(9));
+        let m = b.build().unwrap();
+        let opts = PartitionOptions {
+            default_face_mcp: Some(Mcp::Depth(3)),
+            default_edge_mcp: Some(Mcp::Depth(7)),
+            ..Default::default()
+        };
+        let t = Tree::build(&m, &opts, false).unwrap();
+        let leaves = t.leaves();
+        assert!(leaves.len() > 200, "{} leaves", leaves.len());
+        let mut next = crate::testutil::uniform(7);
+        let mut points = Vec::new();
+        for _ in 0..3000 {
+            // a dyadic grid point of a random depth, or any point
+            let d = (next() * 11.0) as u32;
+            let n = f64::from(1u32 << d);
+            let (x, y) = (
+                (next() * (n + 1.0)).floor() / n,
+                (next() * (n + 1.0)).floor() / n,
+            );
+            points.push(P2::new(x.min(1.0), y.min(1.0)));
+            points.push(P2::new(next(), y.min(1.0)));
+            points.push(P2::new(next(), next()));
+        }
+        points.push(P2::new(1.0 + 1e-12, 0.5));
+        points.push(P2::new(-1e-12, 1.0 + 1e-12));
+        for (i, &p) in points.iter().enumerate() {
+            let want = t.find_leaf(p);
+            // from the leaf itself, from a leaf nearby in the leaf order, from any leaf
+            let k = leaves.iter().position(|&c| c == want).unwrap();
+            for from in [
+                want,
+                leaves[(k + 1).min(leaves.len() - 1)],
+                leaves[k.saturating_sub(3)],
+                leaves[(i * 7919) % leaves.len()],
+            ] {
+                assert_eq!(t.find_leaf_near(from, p), want, "{p:?} from {from}");
+            }
+        }
     }
 }
