@@ -98,10 +98,17 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
                     }
                 }
             }
+            // a leaf's triangles share their corners: its first use of each key is the
+            // only one that can be the first over all leaves
+            v.sort_unstable_by_key(|s| (s.key, s.rank));
+            v.dedup_by_key(|s| s.key);
             v
         })
         .collect();
-    let mut seams: Vec<Seam> = uses.into_iter().flatten().collect();
+    let mut seams: Vec<Seam> = Vec::with_capacity(uses.iter().map(Vec::len).sum());
+    for v in uses {
+        seams.extend(v);
+    }
     for (v, &tag) in tags.vertex_tag.iter().enumerate() {
         if tag != 0 {
             let k = special_key(tree.vertex_node[v]);
