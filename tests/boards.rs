@@ -200,15 +200,14 @@ fn pad_overlap_with_body(w: f64, r: f64) -> f64 {
 }
 
 /// Where healing cannot make the arrangement consistent, it says so: on a board whose
-/// traces zigzag in segments shorter than their width, a trace's corner, a pad circle and a
-/// cap arc meet within 1e-3 mm at grazing angles, one face too many comes out (a pad
-/// fragment), and the heal report names the place where the regions' winding numbers
-/// disagree.
+/// traces zigzag in segments shorter than their width (seed 3 of the 150-trace board), the
+/// heal report names the place where the regions' winding numbers disagree (near (7.3803,
+/// 10.2500)). When that spot is healed, this test needs another board that still warns.
 #[test]
 fn a_board_healed_with_a_stray_face_says_where() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let b = Board::generate_with(450, 1, true);
-    let h = heal_svg(&b, dir.path(), "n450s1");
+    let b = Board::generate_with(150, 3, true);
+    let h = heal_svg(&b, dir.path(), "n150s3");
     assert!(
         h.report
             .warnings
@@ -219,10 +218,11 @@ fn a_board_healed_with_a_stray_face_says_where() {
     );
 }
 
-/// A board whose heal still finds one face too many: a pad fragment left beside its trace
-/// where two curves cross at a grazing angle close to a third.
+/// A board whose traces zigzag in diagonal segments exactly as long as they are wide: the
+/// round caps of two such segments about one centre end up on circles 6e-5 apart after the
+/// ends are snapped, and must still be cut where they cross (left uncut, the regions'
+/// winding numbers disagreed there and a pad fragment came out as a face of its own).
 #[test]
-#[ignore = "known bug: n450 seed 1 heals into 465 faces instead of 464 (a pad fragment)"]
 fn regression_board_450_seed_1() {
     let dir = tempfile::tempdir().expect("temp dir");
     let b = Board::generate_with(450, 1, true);

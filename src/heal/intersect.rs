@@ -30,11 +30,14 @@ pub(crate) struct Piece<'a> {
 
 /// All meeting points of two pieces: `(s, t)` with `a.curve(s) ≈ b.curve(t)`, including
 /// touching end points. `exact` is the distance under which two points are one; `coincide`
-/// the distance under which two circles are taken as the same circle, and the farthest a
-/// crossing of nearly parallel curves may lie from an end contact and still be that contact;
-/// `touch` the widest gap at which a circle and a line or circle that pass each other
-/// without meeting touch (at their closest points: a fillet drawn tangent to a circle, a
-/// few 1e-9 off after rounding, which no partition could separate).
+/// the farthest a crossing of nearly parallel curves may lie from an end contact and still
+/// be that contact; `touch` the widest gap at which a circle and a line or circle that pass
+/// each other without meeting touch (at their closest points: a fillet drawn tangent to a
+/// circle, a few 1e-9 off after rounding, which no partition could separate), and the
+/// distance under which two circles (centres and radii) are taken as the same circle, met
+/// only at end contacts. Circles farther apart are crossed like any two circles, however
+/// close: two arcs on circles 6e-5 apart cross, and a crossing left unfound is an
+/// arrangement whose edges cross away from any vertex.
 pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64, touch: f64) -> Vec<(f64, f64)> {
     let touch = touch.max(exact);
     let mut f = Found {
@@ -88,7 +91,7 @@ pub(crate) fn meet(a: Piece, b: Piece, exact: f64, coincide: f64, touch: f64) ->
         }
         (None, None, Curve::Arc(x), Curve::Arc(y)) => {
             let d = x.center.dist(y.center);
-            if !(d <= coincide && (x.radius - y.radius).abs() <= coincide) {
+            if !(d <= touch && (x.radius - y.radius).abs() <= touch) {
                 let (sx, sy) = (slack_angle(exact, x.radius), slack_angle(exact, y.radius));
                 for (tx, ty) in circle_circle(x.center, x.radius, y.center, y.radius, exact, touch)
                 {
@@ -710,6 +713,20 @@ mod tests {
         let q1 = Curve::arc(p(0., 0.), 1.0, 0.0, PI);
         let q2 = Curve::arc(p(0., 0.), 1.0, PI / 2.0, PI);
         check(&q1, &q2, 2);
+    }
+
+    /// Arcs on circles closer than `coincide` but farther apart than `touch` cross where they
+    /// cross: two round caps about one centre, one refitted through a snapped end (6e-5
+    /// apart on a board), meet twice, each meeting on both arcs.
+    #[test]
+    fn arcs_on_circles_within_the_snap_tolerance_cross() {
+        let a = Curve::arc(p(0., 0.), 0.145, 0.0, PI);
+        let b = Curve::arc(p(0., 6.0966e-5), 0.145 - 4.3103e-5, 0.0, PI);
+        let r = meet(whole(&a), whole(&b), 1e-11, 1.2e-4, 5e-8);
+        assert_eq!(r.len(), 2, "{r:?}");
+        for &(s, t) in &r {
+            assert!(a.eval(s).dist(b.eval(t)) <= 1e-10, "{:?}", a.eval(s));
+        }
     }
 
     /// Curves that pass each other within `touch` without meeting touch once, at their

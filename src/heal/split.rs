@@ -528,15 +528,16 @@ fn hold_ends_a_hair_off(w: &mut Work, ps: &[(usize, f64, f64)], tree: &BoxTree) 
 }
 
 /// Arcs whose circles are one circle for the healer — centres and radii within the snap
-/// tolerance, the test [`meet`] uses to take two arcs for the same circle and look for no
-/// crossing between them — are put on exactly one circle: the circle of the first of them
+/// tolerance — are put on exactly one circle: the circle of the first of them
 /// in the drawing's order. Their end vertices move onto it (radially, by at most that
 /// distance; the other curves ending there follow), so the search finds where each arc's
 /// ends lie on the other, cuts them there, and the overlapping pieces become one edge.
 /// Left on two circles a few 1e-7 apart (a round cap refitted through an end that was
 /// snapped, beside the cap of the next stroke about the same centre), they were cut at no
 /// common vertex and their pieces crossed where the model is validated. An arc with an end
-/// held on another curve keeps its circle (the vertex cannot leave its host). Each arc whose
+/// held on another curve keeps its circle (the vertex cannot leave its host), and an arc
+/// refitted as it follows another arc's moved end may leave the circle it shared; [`meet`]
+/// crosses arcs whose circles are not one within the touch distance. Each arc whose
 /// ends moved farther than the floating-point resolution is reported as a snap, with that
 /// distance (circles apart only by rounding are made one without a word).
 fn one_circle_for_coincident_arcs(w: &mut Work) {
