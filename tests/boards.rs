@@ -230,6 +230,20 @@ fn regression_board_450_seed_1() {
     check_regions(&b, &h, "board n450 seed 1, back-to-back jogs");
 }
 
+/// Boards whose zigzags would close a pocket of bare board inside a V between an end pad
+/// and a via (n50 seed 3: a 5.6 × 16 µm pocket of 3.7e-5 mm², which the healer rightly
+/// kept as a hole) leave that via out, so each trace is one region without holes.
+#[test]
+fn back_to_back_jog_boards_have_no_pockets() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (n, seed) in [(50, 3), (450, 2)] {
+        let b = Board::generate_with(n, seed, true);
+        let name = format!("board n{n} seed {seed}, back-to-back jogs");
+        let h = heal_svg(&b, dir.path(), &format!("n{n}s{seed}"));
+        check_regions(&b, &h, &name);
+    }
+}
+
 /// The SVG of the `traces`-trace board of seed 1, written into `dir`, and the options of
 /// the default command (automatic sizes).
 fn board_at_auto_sizes(

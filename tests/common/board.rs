@@ -152,9 +152,11 @@ impl Board {
             }
             let end = *pts.last().unwrap();
             let mut pads = vec![(pts[0], pad_r), (end, pad_r)];
-            for p in pts.iter().skip(1).take(pts.len() - 2) {
-                if rng.int(0, 3) == 0 {
-                    pads.push((*p, w / 2.0 + 0.1));
+            for k in 1..pts.len() - 1 {
+                // a via that would close a pocket of bare board with another disk of the
+                // trace is left out (the draw is kept, so the rest of the board is the same)
+                if rng.int(0, 3) == 0 && !closes_pocket(&pts, w, &pads, k, w / 2.0 + 0.1) {
+                    pads.push((pts[k], w / 2.0 + 0.1));
                 }
             }
             let right = end.0 + pad_r;
@@ -428,6 +430,59 @@ fn donut(s: &mut String, layer: &str, x: f64, y: f64, r: f64) {
         f(x + r / 2.0),
         f(y)
     );
+}
+
+/// Whether a disk of radius `r` on vertex `k` of a trace's centre line `pts` (width `w`)
+/// would enclose bare board with one of the disks `pads` on a vertex two or more steps
+/// away: where the two disks overlap, the path between them and the two disks form a
+/// closed ring, and the disks' crossing on the path's side is bare when no segment's stroke
+/// covers it (the inside of a zigzag's V between its end pad and a via on the V's other
+/// end), when it lies inside that ring. Within 1e-4 of covered (the SVG's rounding) counts
+/// as bare.
+fn closes_pocket(pts: &[(f64, f64)], w: f64, pads: &[((f64, f64), f64)], k: usize, r: f64) -> bool {
+    let c = pts[k];
+    pads.iter().any(|&(q, rq)| {
+        let Some(j) = pts.iter().position(|p| *p == q) else {
+            return false;
+        };
+        if j.abs_diff(k) < 2 {
+            return false;
+        }
+        let (dx, dy) = (q.0 - c.0, q.1 - c.1);
+        let d = dx.hypot(dy);
+        if d >= r + rq || d <= (r - rq).abs() {
+            return false;
+        }
+        let a = (d * d + r * r - rq * rq) / (2.0 * d);
+        let h = (r * r - a * a).max(0.0).sqrt();
+        let (ux, uy) = (dx / d, dy / d);
+        // the crossing on the side of the path between the two vertices
+        let m = pts[j.min(k) + 1];
+        let side = (ux * (m.1 - c.1) - uy * (m.0 - c.0)).signum();
+        let x = (c.0 + a * ux - side * h * uy, c.1 + a * uy + side * h * ux);
+        // bare board there is enclosed only inside the ring the path closes with the
+        // line between the two centres
+        let ring = &pts[j.min(k)..=j.max(k)];
+        let mut inside = false;
+        for (i, p) in ring.iter().enumerate() {
+            let o = ring[(i + 1) % ring.len()];
+            if (p.1 > x.1) != (o.1 > x.1) && x.0 < p.0 + (x.1 - p.1) * (o.0 - p.0) / (o.1 - p.1) {
+                inside = !inside;
+            }
+        }
+        if !inside {
+            return false;
+        }
+        let covered = pts.windows(2).any(|s| {
+            let (sx, sy) = (s[1].0 - s[0].0, s[1].1 - s[0].1);
+            let t =
+                (((x.0 - s[0].0) * sx + (x.1 - s[0].1) * sy) / (sx * sx + sy * sy)).clamp(0.0, 1.0);
+            (x.0 - s[0].0 - t * sx).hypot(x.1 - s[0].1 - t * sy) < w / 2.0 - 1e-4
+        }) || pads
+            .iter()
+            .any(|&(p, rp)| p != q && (x.0 - p.0).hypot(x.1 - p.1) < rp - 1e-4);
+        !covered
+    })
 }
 
 /// A coordinate as KiCad writes it: four decimals, trailing zeros dropped.
