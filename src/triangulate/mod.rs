@@ -335,18 +335,18 @@ pub(crate) fn triangulate_tree(
             })
             .collect();
         // without an area bound, the rounds stop once they stall (`refine::MIN_ROUNDS`)
-        let below: u64 = by_cell
-            .iter()
-            .enumerate()
-            .filter(|(c, _)| t.cells[*c].is_leaf())
-            .filter_map(|(_, r)| r.as_ref())
-            .map(|r| u64::from(r.1 .2.below))
-            .sum();
-        let stalled = !area_bounded
-            && round >= refine::MIN_ROUNDS
-            && ((below_before - below.min(below_before)) as f64)
-                < refine::STALL_FRACTION * below_before as f64;
-        below_before = below;
+        let stalled = !area_bounded && {
+            let below: u64 = by_cell
+                .iter()
+                .enumerate()
+                .filter(|(c, _)| t.cells[*c].is_leaf())
+                .filter_map(|(_, r)| r.as_ref())
+                .map(|r| u64::from(r.1 .2.below))
+                .sum();
+            let prev = std::mem::replace(&mut below_before, below);
+            round >= refine::MIN_ROUNDS
+                && (prev.saturating_sub(below) as f64) < refine::STALL_FRACTION * prev as f64
+        };
         if splits.is_empty() || round >= max_rounds || stalled {
             report.rounds = round;
             if round > 0 {

@@ -310,17 +310,18 @@ pub(crate) fn refine_leaf(
     }
     // the leaf's points are in the root's unit frame
     let amax = AreaBound::unit(opts, tree).for_leaf(tree, c);
+    let sin2_theta = theta.to_radians().sin().powi(2);
     // a triangle to refine: an angle below the bound, or an area above it
-    let worse = |ps: [P2; 3]| {
-        min_angle(ps[0], ps[1], ps[2]) < theta
-            || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax
-    };
     let mut bad = false;
     for (t, &l) in base.tris.iter().zip(&base.labels) {
+        if !kept(l) {
+            continue;
+        }
         let ps = t.map(|k| super::key_pos_in(tree, &base, k));
-        if kept(l) && worse(ps) {
+        let below = !surely_not_below(ps, sin2_theta) && min_angle(ps[0], ps[1], ps[2]) < theta;
+        if below || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax {
             bad = true;
-            stats.below += (min_angle(ps[0], ps[1], ps[2]) < theta) as u32;
+            stats.below += below as u32;
         }
     }
     if !bad {
@@ -403,7 +404,6 @@ pub(crate) fn refine_leaf(
     let mut steiner: Vec<P2> = Vec::new();
     let mut splits: Vec<Split> = Vec::new();
     let mut skip: HashSet<[usize; 3]> = HashSet::new();
-    let sin2_theta = theta.to_radians().sin().powi(2);
     'rounds: loop {
         // every bad triangle inside the leaf that is not set aside, worst first; each is
         // handled if it is still a triangle when its turn comes, then the leaf is scanned
