@@ -23,7 +23,49 @@ pub fn quality(a: P2, b: P2, c: P2) -> f64 {
 }
 
 /// Smallest interior angle of a triangle, degrees.
+///
+/// The smallest angle is opposite the shortest side, so only the angles whose opposite
+/// side is within a millionth (in squared length) of the shortest are evaluated: one
+/// `atan2` for most triangles instead of three. The angles left out are larger than the
+/// shortest side's by far more than rounding can reorder (below [`SURE_ORDER_DEG`] all
+/// three are evaluated), so the result is the minimum of all three as evaluated, bit for
+/// bit ([`min_angle_of_all`]; a unit test compares them).
 pub fn min_angle(a: P2, b: P2, c: P2) -> f64 {
+    let k = unit_scale(b - a, c - a);
+    let ang = |p: P2, q: P2, r: P2| {
+        let (u, v) = ((q - p) * k, (r - p) * k);
+        u.cross(v).abs().atan2(u.dot(v)).to_degrees()
+    };
+    let (ab, bc, ca) = ((b - a) * k, (c - b) * k, (a - c) * k);
+    // squared lengths of the sides opposite a, b and c
+    let (la, lb, lc) = (bc.dot(bc), ca.dot(ca), ab.dot(ab));
+    let near = la.min(lb).min(lc) * (1.0 + 1e-6);
+    let mut out = f64::INFINITY;
+    if la <= near {
+        out = out.min(ang(a, b, c));
+    }
+    if lb <= near {
+        out = out.min(ang(b, c, a));
+    }
+    if lc <= near {
+        out = out.min(ang(c, a, b));
+    }
+    if out >= SURE_ORDER_DEG && out.is_finite() {
+        out
+    } else {
+        // an angle of rounding's size (a flat triangle, whose small angles are noise),
+        // or lengths that are not numbers: every angle, as they come
+        min_angle_of_all(a, b, c)
+    }
+}
+
+/// Below this angle (degrees), [`min_angle`] evaluates all three angles: the angles of a
+/// nearly flat triangle are rounding noise, not ordered by their opposite sides. Above it,
+/// sides a millionth apart give angles some 1e-10 rad apart, far beyond rounding.
+const SURE_ORDER_DEG: f64 = 0.01;
+
+/// [`min_angle`] with all three angles evaluated.
+fn min_angle_of_all(a: P2, b: P2, c: P2) -> f64 {
     let k = unit_scale(b - a, c - a);
     let ang = |p: P2, q: P2, r: P2| {
         let (u, v) = ((q - p) * k, (r - p) * k);
@@ -201,6 +243,71 @@ mod tests {
         assert_eq!(r(quality(p(0., 0.), p(1., 0.), p(0.5, 1.))), 0.9897);
         assert!((quality(p(0., 0.), p(1., 0.), p(0.5, 3f64.sqrt() / 2.)) - 1.0).abs() < 1e-12);
         assert!((min_angle(p(0., 0.), p(1., 0.), p(0., 1.)) - 45.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_smallest_angle_from_the_shortest_side_is_that_of_all_three() {
+        // random triangles, and near-isosceles, near-equilateral, needle, cap and
+        // degenerate ones where the shortest side is a hair from another
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let p = P2::new;
+        let mut tris = vec![
+            (p(0., 0.), p(0., 0.), p(1., 1.)),
+            (p(0., 0.), p(0., 0.), p(0., 0.)),
+            (p(0., 0.), p(1., 0.), p(2., 0.)),
+            (p(0., 0.), p(1., 0.), p(0.5, 3f64.sqrt() / 2.)),
+            (p(0., 0.), p(1e300, 0.), p(0., 1e300)),
+            (p(0., 0.), p(f64::NAN, 0.), p(0., 1.)),
+        ];
+        for _ in 0..200_000 {
+            let a = p(next(), next());
+            let b = p(next(), next());
+            tris.push((a, b, p(next(), next())));
+            // c on the bisector of ab (isosceles) nudged by a few ulps to a millionth
+            let m = a.mid(b);
+            let n = p(a.y - b.y, b.x - a.x);
+            let h = next() * 3.0;
+            let nudge = (next() - 0.5) * 10f64.powi(-(4 + (next() * 12.0) as i32));
+            tris.push((a, b, p(m.x + h * n.x + nudge, m.y + h * n.y)));
+            // a needle and a cap
+            let t = next();
+            tris.push((
+                a,
+                b,
+                p(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y) + nudge),
+            ));
+            // smallest angles about the threshold, two shortest sides a hair apart
+            let w = SURE_ORDER_DEG.to_radians() * (0.5 + next()) * 0.5;
+            let l = 1.0 + nudge;
+            tris.push((p(0., 0.), p(1., 0.), p(l * (0.5 + nudge), l * w)));
+        }
+        // the same shapes far from the origin and at very different sizes
+        let more: Vec<_> = tris
+            .iter()
+            .take(60_000)
+            .map(|&(a, b, c)| {
+                let s = 10f64.powi((next() * 24.0) as i32 - 12);
+                let o = p(next() * 1e3, next() * 1e3);
+                let f = |q: P2| p(q.x * s + o.x, q.y * s + o.y);
+                (f(a), f(b), f(c))
+            })
+            .collect();
+        tris.extend(more);
+        for (a, b, c) in tris {
+            for (x, y, z) in [(a, b, c), (b, c, a), (c, a, b), (b, a, c)] {
+                let (fast, all) = (min_angle(x, y, z), min_angle_of_all(x, y, z));
+                assert!(
+                    fast.to_bits() == all.to_bits() || (fast.is_nan() && all.is_nan()),
+                    "{x:?} {y:?} {z:?}: {fast} against {all}"
+                );
+            }
+        }
     }
 
     #[test]

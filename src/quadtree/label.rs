@@ -9,6 +9,7 @@
 use super::{on_segment, Dir, Label, Piece, Tree, DIRS};
 use crate::quadtree::PartitionError;
 use qdconvert_geom::P2;
+use rayon::prelude::*;
 use std::collections::VecDeque;
 
 /// Chords shorter than this share of their cell's side are not aimed at when a neighbour's
@@ -24,8 +25,9 @@ impl Tree {
         // whether each leaf has chords, by cell (labelling changes no chord; the sweep asks
         // it of every neighbour it reaches)
         let mut chordy: Vec<Option<bool>> = vec![None; self.cells.len()];
-        for &c in &leaves {
-            chordy[c as usize] = Some(self.has_chords(c));
+        let chords_of: Vec<bool> = leaves.par_iter().map(|&c| self.has_chords(c)).collect();
+        for (&c, h) in leaves.iter().zip(chords_of) {
+            chordy[c as usize] = Some(h);
         }
         let has_chords = |t: &Tree, n: u32| chordy[n as usize].unwrap_or_else(|| t.has_chords(n));
         let mut queue = VecDeque::new();
@@ -43,25 +45,41 @@ impl Tree {
                 queue.push_back(c);
             }
         }
-        let mut across = Vec::new();
-        // seeds from leaves with chords: their unlabeled chord-free neighbours
-        for &c in &leaves {
-            if !has_chords(self, c) {
-                continue;
-            }
-            for dir in DIRS {
-                across.clear();
-                self.across_leaves(c, dir, &mut across);
-                for &n in &across {
-                    if self.cells[n as usize].label == Label::Unknown && !has_chords(self, n) {
-                        if let Some(l) = self.label_across(c, n, dir) {
-                            self.cells[n as usize].label = l;
-                            queue.push_back(n);
+        // seeds from leaves with chords: their unlabeled chord-free neighbours, located in
+        // parallel (a location reads the two leaves' geometry and no label the seeds set),
+        // then taken in leaf order, the first location of a leaf giving its label, as one
+        // by one
+        let seeds: Vec<Vec<(u32, Label)>> = {
+            let t: &Tree = self;
+            leaves
+                .par_iter()
+                .map_init(Vec::new, |across, &c| {
+                    let mut found = Vec::new();
+                    if !has_chords(t, c) {
+                        return found;
+                    }
+                    for dir in DIRS {
+                        across.clear();
+                        t.across_leaves(c, dir, across);
+                        for &n in across.iter() {
+                            if t.cells[n as usize].label == Label::Unknown && !has_chords(t, n) {
+                                if let Some(l) = t.label_across(c, n, dir) {
+                                    found.push((n, l));
+                                }
+                            }
                         }
                     }
-                }
+                    found
+                })
+                .collect()
+        };
+        for (n, l) in seeds.into_iter().flatten() {
+            if self.cells[n as usize].label == Label::Unknown {
+                self.cells[n as usize].label = l;
+                queue.push_back(n);
             }
         }
+        let mut across = Vec::new();
         while let Some(c) = queue.pop_front() {
             for dir in DIRS {
                 across.clear();

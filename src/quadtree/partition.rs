@@ -337,14 +337,27 @@ impl Tree {
     /// touching it is an ordinary leaf (which is then not empty); then sibling blocks with
     /// the same label and target merge into their parent, bottom-up.
     pub(super) fn finish_blocks(&mut self) {
-        let mut stack: Vec<u32> = self
+        use rayon::prelude::*;
+        let first: Vec<u32> = self
             .leaves()
             .into_iter()
             .filter(|&c| self.cells[c as usize].content.is_none())
             .collect();
-        while let Some(c) = stack.pop() {
-            if self.touches_special(c) {
-                self.open_leaf(c, &mut stack);
+        // whether each of these leaves touches a special node, found in parallel: the
+        // registry is complete and opening a leaf moves no other leaf's box
+        let touch: Vec<bool> = first.par_iter().map(|&c| self.touches_special(c)).collect();
+        // (leaf, whether it touches a special node when that is known)
+        let mut stack: Vec<(u32, Option<bool>)> = first
+            .into_iter()
+            .zip(touch)
+            .map(|(c, t)| (c, Some(t)))
+            .collect();
+        let mut opened = Vec::new();
+        while let Some((c, touch)) = stack.pop() {
+            if touch.unwrap_or_else(|| self.touches_special(c)) {
+                opened.clear();
+                self.open_leaf(c, &mut opened);
+                stack.extend(opened.iter().map(|&k| (k, None)));
             } else {
                 self.cells[c as usize].empty = true;
             }
