@@ -56,6 +56,12 @@ pub fn tri_area(a: P2, b: P2, c: P2) -> f64 {
 /// swept in `x`, so only pairs whose boxes meet are tested: a cell's perimeter split many
 /// times along its sides (area refinement) is tested in `O(n log n)` plus its close pairs,
 /// not `O(n²)`.
+///
+/// Sides are tested for meeting on the polygon without its straight vertices
+/// ([`without_straight_vertices`]): the runs of collinear sides along a cell side split
+/// many times are one side each there, and the sides meet there exactly when they meet
+/// here (a straight run is the same point set, and two sides of one run that are not
+/// consecutive never meet).
 pub fn is_simple_ccw(poly: &[P2]) -> bool {
     // (the sweep's sorting costs more than it saves below six sides: 168 against 73 ns at
     // four, 370 against 652 ns at eight, 4.2 against 54 µs at 64)
@@ -66,7 +72,31 @@ pub fn is_simple_ccw(poly: &[P2]) -> bool {
             sides_meet_swept(poly)
         }
     };
-    poly.len() >= 3 && !folds_or_repeats(poly) && !meet(poly) && polygon_area2(poly) > 0.0
+    if poly.len() < 3 || folds_or_repeats(poly) {
+        return false;
+    }
+    let meets = match without_straight_vertices(poly) {
+        Some(fewer) if fewer.len() >= 3 => meet(&fewer),
+        _ => meet(poly),
+    };
+    !meets && polygon_area2(poly) > 0.0
+}
+
+/// The closed polygon without its straight vertices, those lying strictly between their
+/// two neighbours on the segment joining them (exact orientation); `None` when it has
+/// none. The polygon is the same point set, traversed the same way, so a point is inside
+/// it by [`point_in_polygon`] exactly when it is inside the original.
+pub fn without_straight_vertices(poly: &[P2]) -> Option<Vec<P2>> {
+    let n = poly.len();
+    let straight = |i: usize| {
+        let (a, b, c) = (poly[(i + n - 1) % n], poly[i], poly[(i + 1) % n]);
+        // strictly between: the two differences point the same way (their signs are exact)
+        (b - a).dot(c - b) > 0.0 && crate::predicates::orient(a, b, c) == 0.0
+    };
+    if n < 4 || !(0..n).any(straight) {
+        return None;
+    }
+    Some((0..n).filter(|&i| !straight(i)).map(|i| poly[i]).collect())
 }
 
 /// True when a vertex of the closed polygon repeats the one before it, or a side runs
@@ -174,7 +204,7 @@ mod tests {
         // and cell perimeters split along their sides with a corner moved
         let mut u = crate::testutil::uniform(11);
         let mut simple = 0;
-        for round in 0..20_000 {
+        for round in 0..60_000 {
             let n = 3 + (u() * 9.0) as usize;
             let poly: Vec<P2> = if round % 2 == 0 {
                 (0..n)
@@ -194,10 +224,30 @@ mod tests {
                         });
                     }
                 }
-                let i = (u() * v.len() as f64) as usize;
-                v[i] = P2::new(u() * 1.2 - 0.1, u() * 1.2 - 0.1);
+                // one or two vertices moved anywhere, or onto another vertex or side
+                for _ in 0..1 + (round / 2) % 2 {
+                    let i = (u() * v.len() as f64) as usize;
+                    v[i] = match (u() * 3.0) as usize {
+                        0 => P2::new(u() * 1.2 - 0.1, u() * 1.2 - 0.1),
+                        1 => v[(u() * v.len() as f64) as usize],
+                        _ => P2::new((u() * 3.0).floor() * 0.5, u()),
+                    };
+                }
                 v
             };
+            if let Some(fewer) = without_straight_vertices(&poly) {
+                for _ in 0..8 {
+                    let p = P2::new(
+                        (u() * 8.0).floor() / 4.0 - 0.25,
+                        (u() * 8.0).floor() / 4.0 - 0.25,
+                    );
+                    assert_eq!(
+                        point_in_polygon(p, &fewer),
+                        point_in_polygon(p, &poly),
+                        "{p:?} in {poly:?}"
+                    );
+                }
+            }
             assert_eq!(
                 sides_meet_swept(&poly),
                 sides_meet_all_pairs(&poly),
@@ -209,7 +259,7 @@ mod tests {
             assert_eq!(is_simple_ccw(&poly), want, "{poly:?}");
             simple += usize::from(want);
         }
-        assert!(simple > 2000, "{simple} simple polygons");
+        assert!(simple > 6000, "{simple} simple polygons");
     }
 
     #[test]

@@ -349,6 +349,10 @@ pub(crate) fn refine_leaf(
     let interior = tree.interior_nodes(c);
     let label = tree.cells[c as usize].label;
     let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
+    // the same polygon without the nodes strictly inside its straight runs, for the point
+    // tests (the same answers in fewer steps: a refined cell's sides hold many nodes)
+    let outline = crate::geometry::without_straight_vertices(&poly);
+    let outline: &[P2] = outline.as_deref().unwrap_or(&poly);
     let m = perim.len();
     // the points: perimeter, interior nodes (then Steiner points)
     let mut pts: Vec<P2> = poly.clone();
@@ -433,7 +437,7 @@ pub(crate) fn refine_leaf(
                 (ps[0].x + ps[1].x + ps[2].x) / 3.0,
                 (ps[0].y + ps[1].y + ps[2].y) / 3.0,
             );
-            if point_in_polygon(centroid, &poly) && kept_at(centroid) {
+            if point_in_polygon(centroid, outline) && kept_at(centroid) {
                 // angles first (smallest first), then areas (largest first)
                 let order = if ang < theta {
                     ang
@@ -482,7 +486,7 @@ pub(crate) fn refine_leaf(
                 })
                 .map(|(i, _)| i)
                 .collect();
-            if wanted.is_empty() && !point_in_polygon(cc, &poly) {
+            if wanted.is_empty() && !point_in_polygon(cc, outline) {
                 // outside without encroaching: the perimeter edge between the triangle and cc
                 let from = P2::new(
                     (ps[0].x + ps[1].x + ps[2].x) / 3.0,
