@@ -445,7 +445,7 @@ pub(crate) fn refine_leaf(
                     theta
                         + 1.0 / (1.0 + crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() / amax)
                 };
-                bad.push((order, key, idx, ps));
+                bad.push((order, key, idx, ps, ang));
             }
         }
         if bad.is_empty() {
@@ -453,7 +453,7 @@ pub(crate) fn refine_leaf(
         }
         bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         let mut inserted = false;
-        'batch: for (_, key, idx, ps) in bad {
+        'batch: for (_, key, idx, ps, ang) in bad {
             if steiner.len() >= cap {
                 stats.capped = true;
                 break 'rounds;
@@ -466,7 +466,8 @@ pub(crate) fn refine_leaf(
             let (apex, others) = smallest_corner(ps);
             let (ia, ib, ic) = (idx[apex], idx[others.0], idx[others.1]);
             let is_c = |u: usize, v: usize| constraint.contains(&(u.min(v), u.max(v)));
-            let sharp = min_angle(ps[0], ps[1], ps[2]) < theta;
+            // (the angle the scan measured: the triangle is the same)
+            let sharp = ang < theta;
             let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
             if sharp && !big && is_c(ia, ib) && is_c(ia, ic) {
                 skip.insert(key);
@@ -645,7 +646,7 @@ pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Ve
 
 /// A triangle below the bound: its smallest angle, its point indices sorted and in face
 /// order, and its corners.
-type Bad = (f64, [usize; 3], [usize; 3], [P2; 3]);
+type Bad = (f64, [usize; 3], [usize; 3], [P2; 3], f64);
 
 /// True when the points with indices `idx` still form a triangle of `cdt`.
 pub(crate) fn is_face(
@@ -664,13 +665,49 @@ pub(crate) fn is_face(
     })
 }
 
-/// The corner of triangle `ps` with the smallest angle, and the other two.
+/// The corner of triangle `ps` with the smallest angle (the first of equal ones), and the
+/// other two.
+///
+/// As in [`crate::quality::min_angle`], only the corners whose opposite side is within a
+/// millionth (in squared length) of the shortest are measured, every corner when the
+/// smallest angle measured is below 0.01°: the others cannot be the smallest as measured,
+/// so the corner is the one measuring all three gives ([`smallest_corner_of_all`]; a unit
+/// test compares them).
 pub(crate) fn smallest_corner(ps: [P2; 3]) -> (usize, (usize, usize)) {
-    let ang = |k: usize| {
-        let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
-        let (u, v) = (q - p, r - p);
-        u.cross(v).abs().atan2(u.dot(v))
+    let ang = |k: usize| corner_angle(ps, k);
+    // squared length of the side opposite each corner
+    let opp = |k: usize| {
+        let d = ps[(k + 2) % 3] - ps[(k + 1) % 3];
+        d.dot(d)
     };
+    let l = [opp(0), opp(1), opp(2)];
+    let near = l[0].min(l[1]).min(l[2]) * (1.0 + 1e-6);
+    let mut best: Option<(usize, f64)> = None;
+    for (k, &lk) in l.iter().enumerate() {
+        if lk <= near {
+            let a = ang(k);
+            if best.is_none_or(|(_, b)| a.total_cmp(&b).is_lt()) {
+                best = Some((k, a));
+            }
+        }
+    }
+    let k = match best {
+        Some((k, a)) if a >= 0.01f64.to_radians() && a.is_finite() => k,
+        _ => return smallest_corner_of_all(ps),
+    };
+    (k, ((k + 1) % 3, (k + 2) % 3))
+}
+
+/// The angle of triangle `ps` at corner `k`, radians.
+fn corner_angle(ps: [P2; 3], k: usize) -> f64 {
+    let (p, q, r) = (ps[k], ps[(k + 1) % 3], ps[(k + 2) % 3]);
+    let (u, v) = (q - p, r - p);
+    u.cross(v).abs().atan2(u.dot(v))
+}
+
+/// [`smallest_corner`] with every corner measured.
+fn smallest_corner_of_all(ps: [P2; 3]) -> (usize, (usize, usize)) {
+    let ang = |k: usize| corner_angle(ps, k);
     let k = (0..3)
         .min_by(|&a, &b| ang(a).total_cmp(&ang(b)))
         .unwrap_or(0);
@@ -744,5 +781,44 @@ mod tests {
     fn smallest_corner_is_found() {
         let (k, _) = smallest_corner([P2::new(0.0, 0.0), P2::new(10.0, 0.0), P2::new(10.0, 1.0)]);
         assert_eq!(k, 0);
+    }
+
+    #[test]
+    fn the_smallest_corner_from_the_shortest_side_is_that_of_all_three() {
+        // random, isosceles within a hair, equilateral, needle and flat triangles
+        let mut u = crate::testutil::uniform(7);
+        let p = P2::new;
+        let mut tris = vec![
+            [p(0., 0.), p(1., 0.), p(0.5, 3f64.sqrt() / 2.)],
+            [p(0., 0.), p(1., 0.), p(2., 0.)],
+            [p(0., 0.), p(0., 0.), p(1., 1.)],
+            [p(0., 0.), p(1., 0.), p(0.5, 1e-9)],
+        ];
+        for _ in 0..200_000 {
+            let (a, b) = (p(u(), u()), p(u(), u()));
+            tris.push([a, b, p(u(), u())]);
+            let nudge = (u() - 0.5) * 10f64.powi(-(4 + (u() * 12.0) as i32));
+            let m = a.mid(b);
+            let h = u() * 3.0;
+            tris.push([
+                a,
+                b,
+                p(m.x + h * (a.y - b.y) + nudge, m.y + h * (b.x - a.x)),
+            ]);
+            let t = u();
+            tris.push([
+                a,
+                b,
+                p(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y) + nudge),
+            ]);
+            let w = 0.01f64.to_radians() * (0.5 + u()) * 0.5;
+            tris.push([p(0., 0.), p(1., 0.), p(0.5 + nudge, w)]);
+        }
+        for ps in tris {
+            for r in 0..3 {
+                let q = [ps[r], ps[(r + 1) % 3], ps[(r + 2) % 3]];
+                assert_eq!(smallest_corner(q), smallest_corner_of_all(q), "{q:?}");
+            }
+        }
     }
 }
