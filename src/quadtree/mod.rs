@@ -294,6 +294,8 @@ pub struct Tree {
     /// between two leaves is read on a different grid line by each, so a second request
     /// for it must find the first one's node.
     split_at: FastMap<(Key, Key), u32>,
+    /// Which leaves pass the check of a split, as far as known ([`splits::ValidityCache`]).
+    split_check: splits::ValidityCache,
     /// What merging did.
     pub(crate) merge_report: MergeReport,
     /// Wall time merging took, seconds.
@@ -421,6 +423,7 @@ impl Tree {
             collapsed: FastMap::default(),
             slot_nodes: FastMap::default(),
             split_at: FastMap::default(),
+            split_check: splits::ValidityCache::default(),
             merge_report: MergeReport::default(),
             merge_seconds: 0.0,
         };

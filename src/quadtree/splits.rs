@@ -83,10 +83,26 @@ impl Tree {
             P2::new(am, line)
         };
         let h = 0.5 * cell_side(self.opts.max_depth);
+        let cells_before = self.cells.len();
         for (dx, dy) in [(-h, 0.0), (h, 0.0), (0.0, -h), (0.0, h)] {
             let q = P2::new(on_line.x + dx, on_line.y + dy);
             if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
                 self.materialise_at(q);
+            }
+        }
+        // a block expanded: the leaves beside it may have new hanging midpoints
+        let mut expanded: Vec<u32> = (cells_before..self.cells.len())
+            .map(|k| self.cells[k].parent)
+            .collect();
+        expanded.dedup();
+        let mut beside = Vec::new();
+        for b in expanded {
+            for dir in DIRS {
+                beside.clear();
+                self.across_leaves(b, dir, &mut beside);
+                for &l in &beside {
+                    self.split_check.forget(l);
+                }
             }
         }
         let leaves = self.leaves_touching(on_line);
@@ -114,6 +130,7 @@ impl Tree {
             }
         }
         let pair = (ends[0].min(ends[1]), ends[0].max(ends[1]));
+        let nodes_before = self.nodes.len();
         let n = match (piece, self.split_at.get(&pair).copied()) {
             // split already, for the leaf that reads this edge on another grid line: its
             // node (a second one, at the midpoint, would lie on the edge only to rounding)
@@ -138,10 +155,47 @@ impl Tree {
             }
             (None, None) => self.node(pos[0].mid(pos[1]), NodeKind::Side),
         };
+        // a fresh node exactly on the perimeter edge between its ends, in the two leaves
+        // that share it, their contents unchanged: each leaf's polygon is the same point
+        // set with one more vertex on a straight side, so the leaves are valid after the
+        // split exactly when they were before ([`ValidityCache`]). The ends are next to
+        // each other on both perimeters: no registered node lies between them (above),
+        // and no corner or side midpoint of either leaf (the split may have been asked
+        // for before a block beside the leaf was expanded)
+        let ends_adjacent = |l: u32| {
+            let bb = self.cell_box(l);
+            let (on, s0, s1) = if axis == 0 {
+                (bb.min.x == line || bb.max.x == line, bb.min.y, bb.max.y)
+            } else {
+                (bb.min.y == line || bb.max.y == line, bb.min.x, bb.max.x)
+            };
+            let mid = 0.5 * (s0 + s1);
+            on && s0 <= lo && hi <= s1 && !(mid > lo && mid < hi)
+        };
+        let straight = piece.is_none()
+            && n as usize >= nodes_before
+            && leaves.len() == 2
+            && leaves.iter().all(|&l| ends_adjacent(l))
+            && {
+                let p = self.nodes[n as usize];
+                crate::predicates::orient(pos[0], pos[1], p) == 0.0
+                    && (p - pos[0]).dot(pos[1] - p) > 0.0
+            };
+        let known_valid = straight && leaves.iter().all(|&l| self.valid_before_split(l));
         let reg = self.lines.entry((axis, line.to_bits())).or_default();
         let k = reg.partition_point(|e| e.0 < am);
         reg.insert(k, (am, n));
-        if !leaves.iter().all(|&l| self.split_valid(l)) {
+        let valid = if straight {
+            debug_assert_eq!(
+                known_valid,
+                leaves.iter().all(|&l| self.split_valid(l)),
+                "a straight split changed the leaves' validity"
+            );
+            known_valid
+        } else {
+            leaves.iter().all(|&l| self.split_valid(l))
+        };
+        if !valid {
             if let Some(reg) = self.lines.get_mut(&(axis, line.to_bits())) {
                 reg.retain(|e| e.1 != n);
             }
@@ -152,10 +206,22 @@ impl Tree {
         }
         for l in leaves {
             self.cells[l as usize].empty = false;
+            self.split_check.set(l, true);
             dirty.push(l);
         }
         self.split_at.insert(pair, n);
         true
+    }
+
+    /// Whether leaf `c` passes the check of a split ([`Tree::split_valid`]) as it is now,
+    /// from the cache when it holds the answer.
+    fn valid_before_split(&mut self, c: u32) -> bool {
+        if let Some(v) = self.split_check.get(c) {
+            return v;
+        }
+        let v = self.split_valid(c);
+        self.split_check.set(c, v);
+        v
     }
 
     fn split_chord(&mut self, leaf: u32, edge: u32, a: u32, b: u32) -> bool {
@@ -189,6 +255,7 @@ impl Tree {
             self.cells[leaf as usize].content = saved;
             return false;
         }
+        self.split_check.set(leaf, true);
         let (ka, kb) = (special_key(a), special_key(b));
         self.split_at.insert((ka.min(kb), ka.max(kb)), n);
         true
@@ -204,5 +271,41 @@ impl Tree {
                 ct.pieces.insert(k + 1, second);
             }
         }
+    }
+}
+
+/// The answers of [`Tree::split_valid`] for the leaves as they are, kept while the
+/// refinement splits: most splits put a fresh node on a straight perimeter edge, which
+/// leaves the two leaves beside it as valid as they were, so their check is not run
+/// again. An accepted split records its leaves as valid; a refused one restores them, so
+/// their entries stand; an expanded block makes the leaves beside it unknown (their
+/// perimeters may have gained a hanging midpoint). In builds with debug assertions, every
+/// answer taken from here is checked against the full check.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ValidityCache {
+    /// Per cell: unknown, valid or not.
+    valid: Vec<Option<bool>>,
+}
+
+impl ValidityCache {
+    /// The answer for cell `c`, if known.
+    fn get(&self, c: u32) -> Option<bool> {
+        self.valid.get(c as usize).copied().flatten()
+    }
+
+    /// Makes the answer for cell `c` unknown.
+    fn forget(&mut self, c: u32) {
+        if let Some(v) = self.valid.get_mut(c as usize) {
+            *v = None;
+        }
+    }
+
+    /// Records the answer for cell `c`.
+    fn set(&mut self, c: u32, v: bool) {
+        let c = c as usize;
+        if self.valid.len() <= c {
+            self.valid.resize(c + 1, None);
+        }
+        self.valid[c] = Some(v);
     }
 }
