@@ -32,24 +32,14 @@ pub fn quality(a: P2, b: P2, c: P2) -> f64 {
 /// bit ([`min_angle_of_all`]; a unit test compares them).
 pub fn min_angle(a: P2, b: P2, c: P2) -> f64 {
     let k = unit_scale(b - a, c - a);
-    let ang = |p: P2, q: P2, r: P2| {
-        let (u, v) = ((q - p) * k, (r - p) * k);
-        u.cross(v).abs().atan2(u.dot(v)).to_degrees()
-    };
     let (ab, bc, ca) = ((b - a) * k, (c - b) * k, (a - c) * k);
     // squared lengths of the sides opposite a, b and c
-    let (la, lb, lc) = (bc.dot(bc), ca.dot(ca), ab.dot(ab));
-    let near = la.min(lb).min(lc) * (1.0 + 1e-6);
-    let mut out = f64::INFINITY;
-    if la <= near {
-        out = out.min(ang(a, b, c));
-    }
-    if lb <= near {
-        out = out.min(ang(b, c, a));
-    }
-    if lc <= near {
-        out = out.min(ang(c, a, b));
-    }
+    let near = near_shortest([bc.dot(bc), ca.dot(ca), ab.dot(ab)]);
+    let corners = [(a, b, c), (b, c, a), (c, a, b)];
+    let out = (0..3)
+        .filter(|&i| near[i])
+        .map(|i| angle_at(k, corners[i].0, corners[i].1, corners[i].2))
+        .fold(f64::INFINITY, f64::min);
     if out >= SURE_ORDER_DEG && out.is_finite() {
         out
     } else {
@@ -59,20 +49,34 @@ pub fn min_angle(a: P2, b: P2, c: P2) -> f64 {
     }
 }
 
-/// Below this angle (degrees), [`min_angle`] evaluates all three angles: the angles of a
-/// nearly flat triangle are rounding noise, not ordered by their opposite sides. Above it,
-/// sides a millionth apart give angles some 1e-10 rad apart, far beyond rounding.
-const SURE_ORDER_DEG: f64 = 0.01;
+/// The angle at `p` of triangle `p, q, r`, degrees, with the sides scaled by `k` (a power
+/// of two, [`unit_scale`]).
+fn angle_at(k: f64, p: P2, q: P2, r: P2) -> f64 {
+    let (u, v) = ((q - p) * k, (r - p) * k);
+    u.cross(v).abs().atan2(u.dot(v)).to_degrees()
+}
 
 /// [`min_angle`] with all three angles evaluated.
 fn min_angle_of_all(a: P2, b: P2, c: P2) -> f64 {
     let k = unit_scale(b - a, c - a);
-    let ang = |p: P2, q: P2, r: P2| {
-        let (u, v) = ((q - p) * k, (r - p) * k);
-        u.cross(v).abs().atan2(u.dot(v)).to_degrees()
-    };
-    ang(a, b, c).min(ang(b, c, a)).min(ang(c, a, b))
+    angle_at(k, a, b, c)
+        .min(angle_at(k, b, c, a))
+        .min(angle_at(k, c, a, b))
 }
+
+/// Which corners of a triangle may have its smallest angle as measured, from the squared
+/// lengths of the sides opposite them: those within a millionth of the shortest (the
+/// smallest angle is opposite the shortest side, and rounding cannot reorder angles whose
+/// sides differ by more, above [`SURE_ORDER_DEG`]).
+pub(crate) fn near_shortest(opposite: [f64; 3]) -> [bool; 3] {
+    let near = opposite[0].min(opposite[1]).min(opposite[2]) * (1.0 + 1e-6);
+    opposite.map(|l| l <= near)
+}
+
+/// Below this angle (degrees), [`min_angle`] evaluates all three angles: the angles of a
+/// nearly flat triangle are rounding noise, not ordered by their opposite sides. Above it,
+/// sides a millionth apart give angles some 1e-10 rad apart, far beyond rounding.
+pub(crate) const SURE_ORDER_DEG: f64 = 0.01;
 
 /// Summary of the quality of a set of triangles.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -669,8 +669,9 @@ pub(crate) fn is_face(
 /// other two.
 ///
 /// As in [`crate::quality::min_angle`], only the corners whose opposite side is within a
-/// millionth (in squared length) of the shortest are measured, every corner when the
-/// smallest angle measured is below 0.01°: the others cannot be the smallest as measured,
+/// millionth (in squared length) of the shortest are measured
+/// ([`crate::quality::near_shortest`]), every corner when the smallest angle measured is
+/// below [`crate::quality::SURE_ORDER_DEG`]: the others cannot be the smallest as measured,
 /// so the corner is the one measuring all three gives ([`smallest_corner_of_all`]; a unit
 /// test compares them).
 pub(crate) fn smallest_corner(ps: [P2; 3]) -> (usize, (usize, usize)) {
@@ -680,19 +681,16 @@ pub(crate) fn smallest_corner(ps: [P2; 3]) -> (usize, (usize, usize)) {
         let d = ps[(k + 2) % 3] - ps[(k + 1) % 3];
         d.dot(d)
     };
-    let l = [opp(0), opp(1), opp(2)];
-    let near = l[0].min(l[1]).min(l[2]) * (1.0 + 1e-6);
+    let near = crate::quality::near_shortest([opp(0), opp(1), opp(2)]);
     let mut best: Option<(usize, f64)> = None;
-    for (k, &lk) in l.iter().enumerate() {
-        if lk <= near {
-            let a = ang(k);
-            if best.is_none_or(|(_, b)| a.total_cmp(&b).is_lt()) {
-                best = Some((k, a));
-            }
+    for k in (0..3).filter(|&k| near[k]) {
+        let a = ang(k);
+        if best.is_none_or(|(_, b)| a.total_cmp(&b).is_lt()) {
+            best = Some((k, a));
         }
     }
     let k = match best {
-        Some((k, a)) if a >= 0.01f64.to_radians() && a.is_finite() => k,
+        Some((k, a)) if a >= crate::quality::SURE_ORDER_DEG.to_radians() && a.is_finite() => k,
         _ => return smallest_corner_of_all(ps),
     };
     (k, ((k + 1) % 3, (k + 2) % 3))
@@ -811,7 +809,7 @@ mod tests {
                 b,
                 p(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y) + nudge),
             ]);
-            let w = 0.01f64.to_radians() * (0.5 + u()) * 0.5;
+            let w = crate::quality::SURE_ORDER_DEG.to_radians() * (0.5 + u()) * 0.5;
             tris.push([p(0., 0.), p(1., 0.), p(0.5 + nudge, w)]);
         }
         for ps in tris {
