@@ -93,10 +93,19 @@ pub fn without_straight_vertices(poly: &[P2]) -> Option<Vec<P2>> {
         // strictly between: the two differences point the same way (their signs are exact)
         (b - a).dot(c - b) > 0.0 && crate::predicates::orient(a, b, c) == 0.0
     };
-    if n < 4 || !(0..n).any(straight) {
+    if n < 4 {
         return None;
     }
-    Some((0..n).filter(|&i| !straight(i)).map(|i| poly[i]).collect())
+    // gathered once the first straight vertex is met, each vertex tested once
+    let mut fewer: Option<Vec<P2>> = None;
+    for i in 0..n {
+        match (&mut fewer, straight(i)) {
+            (None, true) => fewer = Some(poly[..i].to_vec()),
+            (Some(f), false) => f.push(poly[i]),
+            _ => {}
+        }
+    }
+    fewer
 }
 
 /// True when a vertex of the closed polygon repeats the one before it, or a side runs
