@@ -41,7 +41,12 @@
 //!    sides are its outer constraints) and are better: a smallest angle larger than the
 //!    patch's and no more triangles below the bound, or else a patch whose smallest angle
 //!    was below [`NEAR_BOUND`] of the bound and no longer is (a 9.3° triangle in a trace's
-//!    strip became two of 19.8° there, which the count alone refused). Each takes the cell
+//!    strip became two of 19.8° there, which the count alone refused). Such a patch is
+//!    taken only in a round with the most tries; before, the seed waits, and a later
+//!    seed's patch or its own larger one may lift it without more below the bound (on the
+//!    disk at 28° and 1e-4, a 19.4° → 26.2° patch taken in the second round left a 26.4°
+//!    and a 27.9° triangle that no later patch could mend; waiting, a 25.1° seed's patch
+//!    of the same round took the 19.4° triangle in and reached 28.2°). Each takes the cell
 //!    depth of the old triangle its centroid lies in.
 //!
 //! Rounds repeat this on what is left (at most [`MAX_ROUNDS`]); a round lets a seed's
@@ -391,6 +396,9 @@ struct Replacement {
     dropped: usize,
     /// Mesh nodes the patch no longer uses.
     dropped_nodes: Vec<u32>,
+    /// No more triangles below the bound than the patch had (false: taken only because
+    /// its smallest angle left the band below [`NEAR_BOUND`] of the bound).
+    counted: bool,
 }
 
 /// Shared per-round context.
@@ -564,6 +572,9 @@ fn repair_in_batches(
                     continue;
                 }
                 match outcome.best {
+                    // a patch that leaves more triangles below the bound waits for a round
+                    // with the most tries (module doc, step 5)
+                    Some((_, rep)) if !rep.counted && tries < MAX_TRIES => deferred = true,
                     Some((_, rep)) => {
                         for &t in &rep.removed {
                             taken[t as usize] = true;
@@ -1296,6 +1307,7 @@ fn remesh(
                 .copied()
                 .filter(|v| !local.contains_key(v))
                 .collect(),
+            counted: new_below <= old_below,
         },
     ))
 }

@@ -215,3 +215,47 @@ fn a_line_a_hair_from_a_cell_corner_leaves_no_sliver_with_an_area_bound() {
         );
     }
 }
+
+/// The unit square with a hole of radius 0.3 (the drawing `benches/refine.py` meshes beside
+/// Triangle), read from DXF at its automatic sizes: with `--min-angle 28` and an area bound
+/// every angle is at least 28° (the drawing has no input angle below it) and every triangle
+/// within the bound. At 1e-4 the local repair once took a patch that lifted its smallest
+/// angle from below 21° (0.75 of the bound) to 26.4° but left more triangles below 28°, and
+/// stopped there; the next round's larger patch reaches 28°.
+#[test]
+fn the_disk_drawing_keeps_the_angle_bound_under_area_bounds() {
+    use qdconvert::pipeline::{self, ConvertOptions, Sizing};
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("disk.dxf");
+    let mut dxf = String::from("0\nSECTION\n2\nENTITIES\n");
+    let c = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+    for i in 0..4 {
+        let (a, b) = (c[i], c[(i + 1) % 4]);
+        dxf += &format!(
+            "0\nLINE\n8\n0\n10\n{:?}\n20\n{:?}\n11\n{:?}\n21\n{:?}\n",
+            a.0, a.1, b.0, b.1
+        );
+    }
+    dxf += "0\nCIRCLE\n8\n0\n10\n0.5\n20\n0.5\n40\n0.3\n0\nENDSEC\n0\nEOF\n";
+    std::fs::write(&path, dxf).unwrap();
+    for a in [1e-3, 1e-4, 1e-5] {
+        let mut o = ConvertOptions {
+            sizing: Sizing::Auto,
+            ..Default::default()
+        };
+        o.mesh.refine.max_area = Some(a);
+        o.mesh.refine.min_angle = 28.0;
+        let (d, t) = pipeline::import(&path, &o).unwrap();
+        let p = pipeline::prepare(d, &o, t).unwrap();
+        let r = pipeline::mesh_and_write(&p, None, &o).unwrap();
+        sanity_check(&p.model, &r.mesh).unwrap_or_else(|e| panic!("{a}: {e}"));
+        let q = &r.stats.quality;
+        assert!(
+            q.min_angle_deg >= 28.0,
+            "bound {a}: smallest angle {}",
+            q.min_angle_deg
+        );
+        let big = common::largest_triangle(&r.mesh);
+        assert!(big <= a * (1.0 + 1e-9), "bound {a}: a triangle of {big}");
+    }
+}
