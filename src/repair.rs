@@ -28,13 +28,17 @@
 //!    ([`DROP_STRAIGHT`]: a narrow rectangle of a trace's strip opens);
 //! 4. the kept points and constraints are triangulated (constrained Delaunay, in a frame
 //!    of about unit size, so the result does not depend on the model's scale) and
-//!    refined: the worst triangle below the bound gets its circumcentre, unless that
+//!    refined: the worst triangle below the bound gets its circumcentre (after those, the
+//!    largest above the area bound of the old triangle its centroid lies in: the patch's
+//!    free nodes are gone, and without this a patch on the disk at `--max-area 2e-6` made
+//!    triangles above the bound and was refused, leaving a 20.3° triangle), unless that
 //!    encroaches a constraint (lies in its diametral circle, or behind it as seen from the
 //!    triangle, as Triangle treats it): a line element is then split at the point of its
 //!    curve as far from both its ends (so every new node on a curve lies on the exact
 //!    curve and halves the element whatever the parametrisation), while a triangle whose
 //!    circumcentre encroaches a fixed outer side is left (and the next try grows the patch
-//!    beyond that side); angles between two constraints are input angles and are left.
+//!    beyond that side); angles between two constraints are input angles and are left
+//!    (unless the triangle is above the area bound).
 //!    The surface of every new triangle comes from the constraints' sides, spread across
 //!    the other edges; a contradiction refuses the patch;
 //! 5. the new triangles replace the patch only when they tile it exactly (their outer
@@ -1004,6 +1008,17 @@ fn remesh(
     let mut skip: FastSet<[usize; 3]> = FastSet::default();
     let mut cdt = build(&pts, &segs)?;
     let mut lab = label(&cdt, &segs)?;
+    // a triangle larger than the bound of the old triangle its centroid lies in (the one
+    // whose cell depth it will take; infinite without area bounds) is refined like those
+    // below the angle bound, after them
+    let limits: Vec<f64> = patch.iter().map(|&t| area_limit(ctx, t)).collect();
+    let least = limits.iter().copied().fold(f64::INFINITY, f64::min);
+    let model_area =
+        |ps: [P2; 3]| crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() / (frame.k * frame.k);
+    let too_big = |ps: [P2; 3]| {
+        let a = model_area(ps);
+        a > least && a > limits[host(&old, frame.from((ps[0] + ps[1] + ps[2]) * (1.0 / 3.0)))]
+    };
     'scan: while steiner + splits < cap {
         // the triangles of the patch below the bound not set aside, worst first; each is
         // handled if it is still a triangle when its turn comes, then the patch is
@@ -1019,13 +1034,21 @@ fn remesh(
             }
             let idx = f.vertices().map(|v| v.fix().index());
             let ps = idx.map(|i| pts[i].q);
-            if !below_at(ps, cos_theta) {
+            let big = too_big(ps);
+            if !big && !below_at(ps, cos_theta) {
                 continue;
             }
             let ang = min_angle(ps[0], ps[1], ps[2]);
             let key = sorted_usize(idx);
-            if ang < theta && !skip.contains(&key) {
-                bad.push((ang, key, idx, ps));
+            if (ang < theta || big) && !skip.contains(&key) {
+                // below the angle bound by the angle; above the area bound only after
+                // those, the largest first
+                let order = if ang < theta {
+                    ang
+                } else {
+                    theta + least / model_area(ps)
+                };
+                bad.push((order, key, idx, ps));
             }
         }
         if bad.is_empty() {
@@ -1046,7 +1069,7 @@ fn remesh(
                 segs.iter()
                     .any(|s| (s.a == u && s.b == v) || (s.a == v && s.b == u))
             };
-            if is_seg(ia, ib) && is_seg(ia, ic) {
+            if is_seg(ia, ib) && is_seg(ia, ic) && !too_big(ps) {
                 skip.insert(tk);
                 continue;
             }
@@ -1239,30 +1262,9 @@ fn remesh(
     // of the nearest)
     for t in &mut tris {
         let [a, b, c] = t.0.map(|i| pts[i].p);
-        let g = (a + b + c) * (1.0 / 3.0);
-        let d = |t: &[P2; 3]| {
-            let inside = (0..3).all(|k| crate::predicates::orient(t[k], t[(k + 1) % 3], g) >= 0.0);
-            if inside {
-                0.0
-            } else {
-                ((t[0] + t[1] + t[2]) * (1.0 / 3.0)).dist(g)
-            }
-        };
-        let o = (0..old.len())
-            .min_by(|&x, &y| d(&old[x]).total_cmp(&d(&old[y])).then(x.cmp(&y)))
-            .unwrap_or(0);
+        let o = host(&old, (a + b + c) * (1.0 / 3.0));
         t.2 = mesh.triangle_depth[patch[o] as usize];
-        let own = ctx
-            .surface_area
-            .get(&mesh.triangle_surface[patch[o] as usize])
-            .copied()
-            .unwrap_or(f64::INFINITY);
-        let limit = if ctx.area.active() {
-            ctx.area.at_depth(t.2).min(own)
-        } else {
-            own
-        };
-        if crate::geometry::tri_area(a, b, c).abs() > limit {
+        if crate::geometry::tri_area(a, b, c).abs() > area_limit(ctx, patch[o]) {
             return None;
         }
     }
@@ -1310,6 +1312,40 @@ fn remesh(
             counted: new_below <= old_below,
         },
     ))
+}
+
+/// The triangle of `old` that `g` lies in (on its sides counts), else the one whose
+/// centroid is nearest; the first of equals.
+fn host(old: &[[P2; 3]], g: P2) -> usize {
+    let d = |t: &[P2; 3]| {
+        let inside = (0..3).all(|k| crate::predicates::orient(t[k], t[(k + 1) % 3], g) >= 0.0);
+        if inside {
+            0.0
+        } else {
+            ((t[0] + t[1] + t[2]) * (1.0 / 3.0)).dist(g)
+        }
+    };
+    (0..old.len())
+        .min_by(|&x, &y| d(&old[x]).total_cmp(&d(&old[y])).then(x.cmp(&y)))
+        .unwrap_or(0)
+}
+
+/// The largest area a triangle replacing mesh triangle `t` may have, model units: the
+/// refinement's bound at its cell depth and its face's own bound, the smaller (infinite
+/// without either).
+fn area_limit(ctx: &Ctx, t: u32) -> f64 {
+    let own = ctx
+        .surface_area
+        .get(&ctx.mesh.triangle_surface[t as usize])
+        .copied()
+        .unwrap_or(f64::INFINITY);
+    if ctx.area.active() {
+        ctx.area
+            .at_depth(ctx.mesh.triangle_depth[t as usize])
+            .min(own)
+    } else {
+        own
+    }
 }
 
 /// True when a patch's new triangles, with smallest angle and count below the bound

@@ -221,7 +221,10 @@ fn a_line_a_hair_from_a_cell_corner_leaves_no_sliver_with_an_area_bound() {
 /// every angle is at least 28° (the drawing has no input angle below it) and every triangle
 /// within the bound. At 1e-4 the local repair once took a patch that lifted its smallest
 /// angle from below 21° (0.75 of the bound) to 26.4° but left more triangles below 28°, and
-/// stopped there; the next round's larger patch reaches 28°.
+/// stopped there; waiting for a round with the most tries, it is mended. At 2e-6 a
+/// patch's remeshing, which drops the patch's free nodes, made triangles above the area
+/// bound, and every patch around a 20.3° triangle was refused for it; patches now refine
+/// triangles above the bound too.
 #[test]
 fn the_disk_drawing_keeps_the_angle_bound_under_area_bounds() {
     use qdconvert::pipeline::{self, ConvertOptions, Sizing};
@@ -238,7 +241,7 @@ fn the_disk_drawing_keeps_the_angle_bound_under_area_bounds() {
     }
     dxf += "0\nCIRCLE\n8\n0\n10\n0.5\n20\n0.5\n40\n0.3\n0\nENDSEC\n0\nEOF\n";
     std::fs::write(&path, dxf).unwrap();
-    for a in [1e-3, 1e-4, 1e-5] {
+    for a in [1e-3, 1e-4, 1e-5, 2e-6] {
         let mut o = ConvertOptions {
             sizing: Sizing::Auto,
             ..Default::default()
