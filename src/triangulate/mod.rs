@@ -37,6 +37,7 @@ use crate::quadtree::{key_kind, local_key, special_key, Key, KeyKind, Label, Pie
 use qdconvert_geom::P2;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
+mod plain;
 mod polygon;
 pub mod refine;
 use polygon::{convex_delaunay, is_convex, polygon_cdt};

@@ -29,6 +29,12 @@
 //! refinement cannot run away near small angles between constraints (Ruppert's algorithm
 //! is only guaranteed to end where those are at least 60°); what is left is counted.
 //!
+//! # Plain leaves
+//!
+//! A leaf with no chord and no interior node is refined in its own frame (its lower-left
+//! corner the origin), and its outcome is remembered for the next leaf with the same
+//! perimeter ([`super::plain`]); every other leaf in the unit frame.
+//!
 //! # Rounds
 //!
 //! [`crate::triangulate::triangulate_tree`] triangulates every leaf (in parallel), applies
@@ -310,266 +316,424 @@ pub(crate) fn refine_leaf(
     }
     // the leaf's points are in the root's unit frame
     let amax = AreaBound::unit(opts, tree).for_leaf(tree, c);
+    let origin = P2::new(0.0, 0.0);
+    let (bad, below) = to_refine(tree, &base, origin, theta, amax, kept);
+    stats.below = below;
+    if !bad {
+        return Ok((base, Vec::new(), stats));
+    }
+    let mut slots: Vec<Slot> = Vec::with_capacity(16);
+    tree.perimeter_slots(c, &mut slots);
+    let chords = tree.chords(c);
+    let interior = tree.interior_nodes(c);
+    let label = tree.cells[c as usize].label;
+    if chords.is_empty() && interior.is_empty() && kept(label) {
+        return super::plain::refine(tree, pos, c, base, theta, amax, &slots, label, kept);
+    }
+    let leaf = Leaf {
+        tree,
+        c,
+        origin,
+        slots: &slots,
+        chords: &chords,
+        interior: &interior,
+        label,
+        theta,
+        amax,
+    };
+    let (mesh, splits, mut st) = leaf.refine(&base, kept)?;
+    st.below = stats.below;
+    let Some(mesh) = mesh.map(|m| m.named(pos)).transpose()? else {
+        return Ok((base, splits, st));
+    };
+    st.below = super::angle_score(tree, std::iter::once(&mesh), theta, kept).0 as u32;
+    Ok((mesh, splits, st))
+}
+
+/// Triangle `ps` is to be refined: an angle below `theta` (it is below, the second),
+/// or an area above `amax`.
+fn bad_triangle(ps: [P2; 3], theta: f64, sin2_theta: f64, amax: f64) -> (bool, bool) {
+    let below = !surely_not_below(ps, sin2_theta) && min_angle(ps[0], ps[1], ps[2]) < theta;
+    (
+        below || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax,
+        below,
+    )
+}
+
+/// Whether the leaf mesh `base` has a kept triangle to refine, and how many are below the
+/// angle bound, its points taken relative to `origin`.
+pub(crate) fn to_refine(
+    tree: &Tree,
+    base: &CellMesh,
+    origin: P2,
+    theta: f64,
+    amax: f64,
+    kept: &(dyn Fn(crate::quadtree::Label) -> bool + Sync),
+) -> (bool, u32) {
     let sin2_theta = theta.to_radians().sin().powi(2);
-    // a triangle to refine: an angle below the bound, or an area above it
-    let mut bad = false;
+    let (mut bad, mut below) = (false, 0);
     for (t, &l) in base.tris.iter().zip(&base.labels) {
         if !kept(l) {
             continue;
         }
-        let ps = t.map(|k| super::key_pos_in(tree, &base, k));
-        let below = !surely_not_below(ps, sin2_theta) && min_angle(ps[0], ps[1], ps[2]) < theta;
-        if below || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax {
-            bad = true;
-            stats.below += below as u32;
-        }
+        let ps = t.map(|k| super::key_pos_in(tree, base, k) - origin);
+        let (b, low) = bad_triangle(ps, theta, sin2_theta, amax);
+        bad |= b;
+        below += low as u32;
     }
-    if !bad {
-        return Ok((base, Vec::new(), stats));
+    (bad, below)
+}
+
+/// A leaf to refine and what it holds, its points taken relative to `origin` (the
+/// origin of the unit frame, or the leaf's lower-left corner for a plain leaf: see
+/// [`plain`]).
+pub(crate) struct Leaf<'a> {
+    /// The tree.
+    pub tree: &'a Tree,
+    /// The leaf's cell.
+    pub c: u32,
+    /// The origin its points are taken relative to.
+    pub origin: P2,
+    /// Its perimeter.
+    pub slots: &'a [Slot],
+    /// Its chords.
+    pub chords: &'a [crate::quadtree::Piece],
+    /// Its interior nodes.
+    pub interior: &'a [u32],
+    /// Its label.
+    pub label: crate::quadtree::Label,
+    /// The angle bound, degrees.
+    pub theta: f64,
+    /// Its area bound, unit frame.
+    pub amax: f64,
+}
+
+/// A refined leaf mesh before its Steiner points are named: triangles by point (the
+/// perimeter's `m`, the interior nodes, then the Steiner points), Steiner points relative
+/// to the leaf's origin.
+pub(crate) struct Refined {
+    /// Keys of the perimeter and interior nodes, in point order.
+    keys: Vec<Key>,
+    /// Steiner points, relative to the origin.
+    steiner: Vec<P2>,
+    /// The triangles, counter-clockwise, by point index.
+    tris: Vec<[u32; 3]>,
+    /// Label of every triangle.
+    labels: Vec<crate::quadtree::Label>,
+}
+
+impl Refined {
+    /// The Steiner points, the triangles by point and their labels.
+    pub(crate) fn parts(self) -> (Vec<P2>, Vec<[u32; 3]>, Vec<crate::quadtree::Label>) {
+        (self.steiner, self.tris, self.labels)
     }
-    // the region (label) of a point of the leaf, from the unrefined triangulation
-    let base_tris: Vec<([P2; 3], crate::quadtree::Label)> = base
-        .tris
-        .iter()
-        .zip(&base.labels)
-        .map(|(t, &l)| (t.map(|k| super::key_pos_in(tree, &base, k)), l))
-        .collect();
-    let kept_at = |p: P2| {
-        base_tris.iter().any(|(t, l)| {
-            kept(*l)
-                && crate::predicates::orient(t[0], t[1], p) >= 0.0
-                && crate::predicates::orient(t[1], t[2], p) >= 0.0
-                && crate::predicates::orient(t[2], t[0], p) >= 0.0
-        })
-    };
-    let mut slots: Vec<Slot> = Vec::with_capacity(16);
-    tree.perimeter_slots(c, &mut slots);
-    let perim: Vec<(Key, P2)> = slots.iter().map(|s| (s.key, s.pos)).collect();
-    let chords = tree.chords(c);
-    let interior = tree.interior_nodes(c);
-    let label = tree.cells[c as usize].label;
-    let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
-    // the same polygon without the nodes strictly inside its straight runs, for the point
-    // tests (the same answers in fewer steps: a refined cell's sides hold many nodes)
-    let outline = crate::geometry::without_straight_vertices(&poly);
-    let outline: &[P2] = outline.as_deref().unwrap_or(&poly);
-    let m = perim.len();
-    // the points: perimeter, interior nodes (then Steiner points)
-    let mut pts: Vec<P2> = poly.clone();
-    pts.extend(interior.iter().map(|&n| tree.nodes[n as usize]));
-    let index = |n: u32| {
-        let k = special_key(n);
-        perim
-            .iter()
-            .position(|e| e.0 == k)
-            .or_else(|| interior.iter().position(|&x| x == n).map(|i| m + i))
-    };
-    // constraint segments: perimeter edges, then the chords that are not one of them (a
-    // chord that became the side between two leaves is split as that side, for both)
-    let mut segs: Vec<[usize; 2]> = (0..m).map(|i| [i, (i + 1) % m]).collect();
-    let mut seg_chord: Vec<usize> = Vec::new();
-    for (ci, ch) in chords.iter().enumerate() {
-        let (Some(a), Some(b)) = (index(ch.a), index(ch.b)) else {
-            return Ok((base, Vec::new(), stats));
+
+    /// The leaf mesh with the Steiner points named after the leaf at position `pos`,
+    /// still relative to the origin.
+    fn named(self, pos: u32) -> Result<CellMesh, TriangulateError> {
+        let n = self.keys.len() as u32;
+        let key = |i: u32| {
+            if i < n {
+                self.keys[i as usize]
+            } else {
+                crate::quadtree::local_key(pos, i - n)
+            }
         };
-        let on_side = a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
-        if !on_side {
-            segs.push([a, b]);
-            seg_chord.push(ci);
-        }
-    }
-    let mut constraint: HashSet<(usize, usize)> = HashSet::new();
-    for s in &segs {
-        constraint.insert((s[0].min(s[1]), s[0].max(s[1])));
-    }
-    let vertices: Vec<Point2<f64>> = pts.iter().map(|p| Point2::new(p.x, p.y)).collect();
-    let edges: Vec<[usize; 2]> = segs
-        .iter()
-        .filter(|s| s[0] != s[1])
-        .copied()
-        .collect::<HashSet<_>>()
-        .into_iter()
-        .collect::<Vec<_>>();
-    let mut edges = edges;
-    edges.sort_unstable();
-    let mut conflict = false;
-    let Ok(mut cdt) =
-        ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(vertices, edges, |_| {
-            conflict = true
+        Ok(CellMesh {
+            tris: self.tris.iter().map(|t| t.map(key)).collect(),
+            labels: self.labels,
+            extra: self.steiner,
         })
-    else {
-        return Ok((base, Vec::new(), stats));
-    };
-    if conflict || cdt.num_vertices() != pts.len() {
-        return Ok((base, Vec::new(), stats));
     }
-    let cap = 64 + 8 * pts.len();
-    let floor = tree.cell_box(c).size().x * SIZE_FLOOR;
-    let mut steiner: Vec<P2> = Vec::new();
-    let mut splits: Vec<Split> = Vec::new();
-    let mut skip: HashSet<[usize; 3]> = HashSet::new();
-    'rounds: loop {
-        // every bad triangle inside the leaf that is not set aside, worst first; each is
-        // handled if it is still a triangle when its turn comes, then the leaf is scanned
-        // again
-        let mut bad: Vec<Bad> = Vec::new();
-        for f in cdt.inner_faces() {
-            let vs = f.vertices();
-            let idx = vs.map(|v| v.fix().index());
-            let ps = vs.map(|v| {
-                let p = v.position();
-                P2::new(p.x, p.y)
-            });
-            let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
-            if !big && surely_not_below(ps, sin2_theta) {
-                continue;
-            }
-            let ang = min_angle(ps[0], ps[1], ps[2]);
-            if !(ang < theta || big) {
-                continue;
-            }
-            let mut key = idx;
-            key.sort_unstable();
-            if skip.contains(&key) {
-                continue;
-            }
-            let centroid = P2::new(
-                (ps[0].x + ps[1].x + ps[2].x) / 3.0,
-                (ps[0].y + ps[1].y + ps[2].y) / 3.0,
-            );
-            if point_in_polygon(centroid, outline) && kept_at(centroid) {
-                // angles first (smallest first), then areas (largest first)
-                let order = if ang < theta {
-                    ang
-                } else {
-                    theta
-                        + 1.0 / (1.0 + crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() / amax)
-                };
-                bad.push((order, key, idx, ps, ang));
-            }
-        }
-        if bad.is_empty() {
-            break;
-        }
-        bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        let mut inserted = false;
-        'batch: for (_, key, idx, ps, ang) in bad {
-            if steiner.len() >= cap {
-                stats.capped = true;
-                break 'rounds;
-            }
-            if !is_face(&cdt, idx) {
-                continue 'batch;
-            }
-            // the corner with the smallest angle, and whether both its sides are constraints
-            // (spade numbers the bulk-loaded points in input order, inserted ones after them)
-            let (apex, others) = smallest_corner(ps);
-            let (ia, ib, ic) = (idx[apex], idx[others.0], idx[others.1]);
-            let is_c = |u: usize, v: usize| constraint.contains(&(u.min(v), u.max(v)));
-            // (the angle the scan measured: the triangle is the same)
-            let sharp = ang < theta;
-            let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
-            if sharp && !big && is_c(ia, ib) && is_c(ia, ic) {
-                skip.insert(key);
-                stats.input_angle += 1;
-                continue 'batch;
-            }
-            let Some(cc) = circumcentre(ps) else {
-                skip.insert(key);
-                continue 'batch;
-            };
-            let mut wanted: Vec<usize> = segs
+}
+
+impl Leaf<'_> {
+    /// The refinement of the leaf's mesh `base` (module doc): the refined mesh, or `None`
+    /// when `base` stands, and the splits asked for.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn refine(
+        &self,
+        base: &CellMesh,
+        kept: &(dyn Fn(crate::quadtree::Label) -> bool + Sync),
+    ) -> Result<(Option<Refined>, Vec<Split>, LeafRefinement), TriangulateError> {
+        let Leaf {
+            tree,
+            c,
+            origin,
+            slots,
+            chords,
+            interior,
+            label,
+            theta,
+            amax,
+        } = *self;
+        let mut stats = LeafRefinement::default();
+        let sin2_theta = theta.to_radians().sin().powi(2);
+        // the region (label) of a point of the leaf, from the unrefined triangulation
+        let base_tris: Vec<([P2; 3], crate::quadtree::Label)> = base
+            .tris
+            .iter()
+            .zip(&base.labels)
+            .map(|(t, &l)| (t.map(|k| super::key_pos_in(tree, base, k) - origin), l))
+            .collect();
+        let kept_at = |p: P2| {
+            base_tris.iter().any(|(t, l)| {
+                kept(*l)
+                    && crate::predicates::orient(t[0], t[1], p) >= 0.0
+                    && crate::predicates::orient(t[1], t[2], p) >= 0.0
+                    && crate::predicates::orient(t[2], t[0], p) >= 0.0
+            })
+        };
+        let perim: Vec<(Key, P2)> = slots.iter().map(|s| (s.key, s.pos - origin)).collect();
+        let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
+        // the same polygon without the nodes strictly inside its straight runs, for the point
+        // tests (the same answers in fewer steps: a refined cell's sides hold many nodes)
+        let outline = crate::geometry::without_straight_vertices(&poly);
+        let outline: &[P2] = outline.as_deref().unwrap_or(&poly);
+        let m = perim.len();
+        // the points: perimeter, interior nodes (then Steiner points)
+        let mut pts: Vec<P2> = poly.clone();
+        pts.extend(interior.iter().map(|&n| tree.nodes[n as usize] - origin));
+        let index = |n: u32| {
+            let k = special_key(n);
+            perim
                 .iter()
-                .enumerate()
-                .filter(|(_, s)| {
-                    let (u, w) = (pts[s[0]], pts[s[1]]);
-                    s[0] != s[1] && (cc - u).dot(cc - w) < 0.0
-                })
-                .map(|(i, _)| i)
-                .collect();
-            if wanted.is_empty() && !point_in_polygon(cc, outline) {
-                // outside without encroaching: the perimeter edge between the triangle and cc
-                let from = P2::new(
+                .position(|e| e.0 == k)
+                .or_else(|| interior.iter().position(|&x| x == n).map(|i| m + i))
+        };
+        // constraint segments: perimeter edges, then the chords that are not one of them (a
+        // chord that became the side between two leaves is split as that side, for both)
+        let mut segs: Vec<[usize; 2]> = (0..m).map(|i| [i, (i + 1) % m]).collect();
+        let mut seg_chord: Vec<usize> = Vec::new();
+        for (ci, ch) in chords.iter().enumerate() {
+            let (Some(a), Some(b)) = (index(ch.a), index(ch.b)) else {
+                return Ok((None, Vec::new(), stats));
+            };
+            let on_side = a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
+            if !on_side {
+                segs.push([a, b]);
+                seg_chord.push(ci);
+            }
+        }
+        let mut constraint: HashSet<(usize, usize)> = HashSet::new();
+        for s in &segs {
+            constraint.insert((s[0].min(s[1]), s[0].max(s[1])));
+        }
+        let vertices: Vec<Point2<f64>> = pts.iter().map(|p| Point2::new(p.x, p.y)).collect();
+        let edges: Vec<[usize; 2]> = segs
+            .iter()
+            .filter(|s| s[0] != s[1])
+            .copied()
+            .collect::<HashSet<_>>()
+            .into_iter()
+            .collect::<Vec<_>>();
+        let mut edges = edges;
+        edges.sort_unstable();
+        let mut conflict = false;
+        let Ok(mut cdt) = ConstrainedDelaunayTriangulation::<Point2<f64>>::try_bulk_load_cdt(
+            vertices,
+            edges,
+            |_| conflict = true,
+        ) else {
+            return Ok((None, Vec::new(), stats));
+        };
+        if conflict || cdt.num_vertices() != pts.len() {
+            return Ok((None, Vec::new(), stats));
+        }
+        let cap = 64 + 8 * pts.len();
+        let floor = tree.cell_box(c).size().x * SIZE_FLOOR;
+        let mut steiner: Vec<P2> = Vec::new();
+        let mut splits: Vec<Split> = Vec::new();
+        let mut skip: HashSet<[usize; 3]> = HashSet::new();
+        'rounds: loop {
+            // every bad triangle inside the leaf that is not set aside, worst first; each is
+            // handled if it is still a triangle when its turn comes, then the leaf is scanned
+            // again
+            let mut bad: Vec<Bad> = Vec::new();
+            for f in cdt.inner_faces() {
+                let vs = f.vertices();
+                let idx = vs.map(|v| v.fix().index());
+                let ps = vs.map(|v| {
+                    let p = v.position();
+                    P2::new(p.x, p.y)
+                });
+                let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
+                if !big && surely_not_below(ps, sin2_theta) {
+                    continue;
+                }
+                let ang = min_angle(ps[0], ps[1], ps[2]);
+                if !(ang < theta || big) {
+                    continue;
+                }
+                let mut key = idx;
+                key.sort_unstable();
+                if skip.contains(&key) {
+                    continue;
+                }
+                let centroid = P2::new(
                     (ps[0].x + ps[1].x + ps[2].x) / 3.0,
                     (ps[0].y + ps[1].y + ps[2].y) / 3.0,
                 );
-                if let Some(i) = (0..m).find(|&i| {
-                    let (u, w) = (poly[i], poly[(i + 1) % m]);
-                    crate::predicates::segments_conflict(from, cc, u, w)
-                }) {
-                    wanted.push(i);
+                if point_in_polygon(centroid, outline) && kept_at(centroid) {
+                    // angles first (smallest first), then areas (largest first)
+                    let order = if ang < theta {
+                        ang
+                    } else {
+                        theta
+                            + 1.0
+                                / (1.0
+                                    + crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() / amax)
+                    };
+                    bad.push((order, key, idx, ps, ang));
                 }
             }
-            // a triangle above the area bound whose circumcentre cannot go in (it encroaches
-            // a segment or lies outside the leaf) gets its centroid: always inside it and the
-            // leaf, so the bound is met within the round, without waiting for splits (the
-            // sides and chords were split to l_t before, so this is rare)
-            let cc = if big && !wanted.is_empty() {
-                wanted.clear();
-                P2::new(
-                    (ps[0].x + ps[1].x + ps[2].x) / 3.0,
-                    (ps[0].y + ps[1].y + ps[2].y) / 3.0,
-                )
-            } else {
-                cc
-            };
-            if wanted
-                .iter()
-                .any(|&i| pts[segs[i][0]].dist(pts[segs[i][1]]) < 2.0 * floor)
-            {
-                // a split would go below the floor
-                skip.insert(key);
-                stats.small += 1;
-                continue 'batch;
+            if bad.is_empty() {
+                break;
             }
-            if !wanted.is_empty() {
-                for i in wanted {
-                    let split = if i < m {
-                        let j = (i + 1) % m;
-                        let s = &slots[i];
-                        Split::Side {
-                            axis: s.axis,
-                            line: s.line,
-                            along: [s.along, s.next_along],
-                            ends: [perim[i].0, perim[j].0],
-                            pos: [poly[i], poly[j]],
-                        }
-                    } else {
-                        let ch = &chords[seg_chord[i - m]];
-                        Split::Chord {
-                            leaf: c,
-                            edge: ch.edge,
-                            a: ch.a,
-                            b: ch.b,
-                        }
-                    };
-                    if !splits.contains(&split) {
-                        splits.push(split);
+            bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            let mut inserted = false;
+            'batch: for (_, key, idx, ps, ang) in bad {
+                if steiner.len() >= cap {
+                    stats.capped = true;
+                    break 'rounds;
+                }
+                if !is_face(&cdt, idx) {
+                    continue 'batch;
+                }
+                // the corner with the smallest angle, and whether both its sides are constraints
+                // (spade numbers the bulk-loaded points in input order, inserted ones after them)
+                let (apex, others) = smallest_corner(ps);
+                let (ia, ib, ic) = (idx[apex], idx[others.0], idx[others.1]);
+                let is_c = |u: usize, v: usize| constraint.contains(&(u.min(v), u.max(v)));
+                // (the angle the scan measured: the triangle is the same)
+                let sharp = ang < theta;
+                let big = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
+                if sharp && !big && is_c(ia, ib) && is_c(ia, ic) {
+                    skip.insert(key);
+                    stats.input_angle += 1;
+                    continue 'batch;
+                }
+                let Some(cc) = circumcentre(ps) else {
+                    skip.insert(key);
+                    continue 'batch;
+                };
+                let mut wanted: Vec<usize> = segs
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| {
+                        let (u, w) = (pts[s[0]], pts[s[1]]);
+                        s[0] != s[1] && (cc - u).dot(cc - w) < 0.0
+                    })
+                    .map(|(i, _)| i)
+                    .collect();
+                if wanted.is_empty() && !point_in_polygon(cc, outline) {
+                    // outside without encroaching: the perimeter edge between the triangle and cc
+                    let from = P2::new(
+                        (ps[0].x + ps[1].x + ps[2].x) / 3.0,
+                        (ps[0].y + ps[1].y + ps[2].y) / 3.0,
+                    );
+                    if let Some(i) = (0..m).find(|&i| {
+                        let (u, w) = (poly[i], poly[(i + 1) % m]);
+                        crate::predicates::segments_conflict(from, cc, u, w)
+                    }) {
+                        wanted.push(i);
                     }
                 }
-                skip.insert(key);
-                stats.waiting += 1;
-                continue 'batch;
+                // a triangle above the area bound whose circumcentre cannot go in (it encroaches
+                // a segment or lies outside the leaf) gets its centroid: always inside it and the
+                // leaf, so the bound is met within the round, without waiting for splits (the
+                // sides and chords were split to l_t before, so this is rare)
+                let cc = if big && !wanted.is_empty() {
+                    wanted.clear();
+                    P2::new(
+                        (ps[0].x + ps[1].x + ps[2].x) / 3.0,
+                        (ps[0].y + ps[1].y + ps[2].y) / 3.0,
+                    )
+                } else {
+                    cc
+                };
+                if wanted
+                    .iter()
+                    .any(|&i| pts[segs[i][0]].dist(pts[segs[i][1]]) < 2.0 * floor)
+                {
+                    // a split would go below the floor
+                    skip.insert(key);
+                    stats.small += 1;
+                    continue 'batch;
+                }
+                if !wanted.is_empty() {
+                    for i in wanted {
+                        let split = if i < m {
+                            let j = (i + 1) % m;
+                            let s = &slots[i];
+                            Split::Side {
+                                axis: s.axis,
+                                line: s.line,
+                                along: [s.along, s.next_along],
+                                ends: [perim[i].0, perim[j].0],
+                                pos: [poly[i], poly[j]],
+                            }
+                        } else {
+                            let ch = &chords[seg_chord[i - m]];
+                            Split::Chord {
+                                leaf: c,
+                                edge: ch.edge,
+                                a: ch.a,
+                                b: ch.b,
+                            }
+                        };
+                        if !splits.contains(&split) {
+                            splits.push(split);
+                        }
+                    }
+                    skip.insert(key);
+                    stats.waiting += 1;
+                    continue 'batch;
+                }
+                let before = cdt.num_vertices();
+                if cdt.insert(Point2::new(cc.x, cc.y)).is_err() || cdt.num_vertices() == before {
+                    skip.insert(key);
+                    continue 'batch;
+                }
+                steiner.push(cc);
+                inserted = true;
             }
-            let before = cdt.num_vertices();
-            if cdt.insert(Point2::new(cc.x, cc.y)).is_err() || cdt.num_vertices() == before {
-                skip.insert(key);
-                continue 'batch;
+            if !inserted {
+                break;
             }
-            steiner.push(cc);
-            inserted = true;
         }
-        if !inserted {
-            break;
+        stats.steiner = steiner.len() as u32;
+        if steiner.is_empty() {
+            return Ok((None, splits, stats));
         }
+        // the final triangulation, its Steiner points named after leaf 0 for now
+        let mesh = cdt_leaf(tree, 0, c, &perim, interior, chords, label, &steiner)?;
+        let mut keys: Vec<Key> = perim.iter().map(|e| e.0).collect();
+        keys.extend(interior.iter().map(|&n| special_key(n)));
+        let n = keys.len() as u32;
+        let index = |k: Key| match crate::quadtree::key_kind(k) {
+            crate::quadtree::KeyKind::Local(_, i) => Some(n + i),
+            _ => keys.iter().position(|&x| x == k).map(|i| i as u32),
+        };
+        let tris = mesh
+            .tris
+            .iter()
+            .map(|t| Some([index(t[0])?, index(t[1])?, index(t[2])?]))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| {
+                super::cell_error(tree, c, "a triangle corner is not a point of the cell")
+            })?;
+        Ok((
+            Some(Refined {
+                keys,
+                steiner: mesh.extra,
+                tris,
+                labels: mesh.labels,
+            }),
+            splits,
+            stats,
+        ))
     }
-    stats.steiner = steiner.len() as u32;
-    if steiner.is_empty() {
-        return Ok((base, splits, stats));
-    }
-    let mesh = cdt_leaf(tree, pos, c, &perim, &interior, &chords, label, &steiner)?;
-    stats.below = super::angle_score(tree, std::iter::once(&mesh), theta, kept).0 as u32;
-    Ok((mesh, splits, stats))
 }
 
 /// True when the smallest angle of triangle `ps` is surely not below the bound whose sine
