@@ -235,14 +235,7 @@ mod tests {
     #[test]
     fn remembered_outcomes_are_those_computed_afresh() {
         let mut b = ModelBuilder::new();
-        let outer = b
-            .polygon(&[
-                P2::new(0.0, 0.0),
-                P2::new(1.0, 0.0),
-                P2::new(1.0, 1.0),
-                P2::new(0.0, 1.0),
-            ])
-            .0;
+        let outer = crate::testutil::square(&mut b, 0.0, 1.0).0;
         let disk = b.circle(P2::new(0.45, 0.55), 0.27);
         b.face(outer, vec![disk.clone()]);
         b.face(disk, vec![]);
