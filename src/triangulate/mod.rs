@@ -238,12 +238,20 @@ pub(crate) fn triangulate_tree(
         // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
         let bound = refine::AreaBound::unit(opts, tree);
         for _ in 0..PRESPLIT_PASSES {
-            let mut splits = Vec::new();
-            for &c in &tree.leaf_order {
-                if !tree.cells[c as usize].empty {
-                    refine::long_segments(tree, c, &bound, &mut splits);
-                }
-            }
+            // found in parallel, listed in leaf order
+            let t: &Tree = tree;
+            let splits: Vec<refine::Split> = t
+                .leaf_order
+                .par_iter()
+                .map(|&c| {
+                    let mut out = Vec::new();
+                    if !t.cells[c as usize].empty {
+                        refine::long_segments(t, c, &bound, &mut out);
+                    }
+                    out
+                })
+                .collect::<Vec<_>>()
+                .concat();
             if splits.is_empty() {
                 break;
             }
@@ -277,7 +285,8 @@ pub(crate) fn triangulate_tree(
     let mut plain: Vec<Option<CellMesh>> = Vec::new();
     loop {
         let t: &Tree = tree;
-        let keep_base = round == 0;
+        // (with an area bound the unrefined mesh is never fallen back to: it breaks the bound)
+        let keep_base = round == 0 && !area_bounded;
         type Fresh = Option<(Option<CellMesh>, Outcome)>;
         let fresh: Vec<Fresh> = todo
             .par_iter()
@@ -419,7 +428,7 @@ pub(crate) fn triangulate_tree(
                 report,
             ));
         }
-        if first.is_none() {
+        if first.is_none() && !area_bounded {
             // the round-0 triangulation without refinement, for the comparison at the end
             let plain = std::mem::take(&mut plain);
             let score = angle_score_par(t, plain.par_iter().flatten(), opts.min_angle, kept);
