@@ -294,6 +294,9 @@ pub(crate) fn triangulate_tree(
                 if t.cells[c as usize].empty {
                     return Ok(None);
                 }
+                if let Some(r) = plain::triangulate_and_refine(t, p, c, opts, kept, keep_base) {
+                    return r.map(Some);
+                }
                 let base = triangulate_leaf(t, p, c)?;
                 let copy = keep_base.then(|| base.clone());
                 refine::refine_leaf(t, p, c, base, opts, kept).map(|r| Some((copy, r)))

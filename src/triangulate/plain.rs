@@ -1,23 +1,27 @@
-//! Refinement of plain leaves, remembered: a leaf with no chord and no interior node (a
-//! cell inside one region) is refined in its own frame, its lower-left corner the origin,
-//! and the outcome is kept for the next leaf whose perimeter is the same (thesis §2.1.2.2:
-//! the Delaunay refinement of the cells, [`super::refine`]).
+//! Triangulation and refinement of plain leaves, remembered: a leaf with no chord and no
+//! interior node (a cell inside one region) is triangulated ([`super::triangulate_leaf`])
+//! and refined ([`super::refine`]) in its own frame, its lower-left corner the origin, and
+//! the outcome is kept for the next leaf whose perimeter is the same (thesis §2.1.2.2: the
+//! Delaunay refinement of the cells).
 //!
 //! Under an area bound most leaves are such cells, and most of them are alike: equal
 //! sides, split at the same places (the sides are halved to the bound's length, and a
-//! split asked for by a leaf is made for both leaves sharing the side). What the
-//! refinement of a plain leaf does depends only on the positions of its perimeter nodes
-//! relative to its corner, its side, the angle bound and its area bound: those, as exact
-//! bits, are the key. The positions are dyadic (grid lines and halvings), so the relative
-//! ones are exact, and two leaves with the same key have the same unrefined triangulation.
+//! split asked for by a leaf is made for both leaves sharing the side). What happens to a
+//! plain leaf depends only on the positions of its perimeter nodes relative to its corner,
+//! its side, the angle bound and its area bound: those, as exact bits, are the key (its
+//! label is not: every triangle takes the leaf's own). The positions are dyadic (grid
+//! lines and halvings), so the relative ones are exact, and two leaves with the same key
+//! have the same unrefined triangulation.
 //!
-//! Guarantee: the outcome of a plain leaf is a function of its key alone, computed in the
-//! leaf's frame, whether it was remembered or not, so the mesh is the same for any number
-//! of threads and any order of the leaves (each thread keeps its own memory, of at most
-//! [`REMEMBERED`] words). The Steiner points are moved back to the unit frame by adding
-//! the corner; the triangles' topology is that of the leaf's frame.
+//! Guarantee: the outcome of a plain leaf (its unrefined mesh, its refined one, the sides
+//! it asks to be split) is a function of its key alone, computed in the leaf's frame,
+//! whether it was remembered or not, so the mesh is the same for any number of threads
+//! and any order of the leaves (each thread keeps its own memory, of at most
+//! [`REMEMBERED`] words). Points are moved back to the unit frame by adding the corner;
+//! the triangles' topology is that of the leaf's frame. Debug builds check every
+//! remembered outcome against a fresh one.
 
-use super::refine::{to_refine, Leaf, LeafRefinement, Split};
+use super::refine::{to_refine, AreaBound, Leaf, LeafRefinement, RefineOptions, Split};
 use super::{CellMesh, TriangulateError};
 use crate::quadtree::{local_key, FastMap, Label, Slot, Tree};
 use crate::quality::min_angle;
@@ -31,7 +35,11 @@ use std::rc::Rc;
 pub const REMEMBERED: usize = 1 << 20;
 
 /// The outcome of refining a plain leaf, in its own frame.
+#[derive(PartialEq)]
 struct Outcome {
+    /// The unrefined mesh: its own points (a template's centre) relative to the corner, and
+    /// triangles by point (perimeter nodes, then its own points).
+    base: (Vec<P2>, Vec<[u32; 3]>),
     /// The refined mesh (`None`: the unrefined one stands): Steiner points relative to the
     /// corner, and triangles by point (perimeter nodes, then Steiner points), every one of
     /// them in the leaf's region (its label is not part of the key).
@@ -53,20 +61,31 @@ thread_local! {
     static MEMORY: RefCell<Memory> = RefCell::new((FastMap::default(), 0));
 }
 
-/// Refines plain leaf `c` at position `pos` (no chords, no interior nodes, its label
-/// `label` kept), whose unrefined mesh is `base` and perimeter `slots` (module doc).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn refine(
+/// Triangulates and refines leaf `c` at position `pos` when it is plain (no chords, no
+/// interior nodes, its label kept, refinement on): its unrefined mesh (when `keep_base`),
+/// and its mesh, splits and what the refinement did, as
+/// [`super::refine::refine_leaf`] gives them from [`super::triangulate_leaf`]'s mesh;
+/// `None` for any other leaf (module doc).
+#[allow(clippy::type_complexity)]
+pub(crate) fn triangulate_and_refine(
     tree: &Tree,
     pos: u32,
     c: u32,
-    base: CellMesh,
-    theta: f64,
-    amax: f64,
-    slots: &[Slot],
-    label: Label,
+    opts: &RefineOptions,
     kept: &(dyn Fn(Label) -> bool + Sync),
-) -> Result<(CellMesh, Vec<Split>, LeafRefinement), TriangulateError> {
+    keep_base: bool,
+) -> Option<Result<(Option<CellMesh>, (CellMesh, Vec<Split>, LeafRefinement)), TriangulateError>> {
+    if !opts.active() && !tree.has_face_area() {
+        return None;
+    }
+    let label = tree.cells[c as usize].label;
+    if !kept(label) || !tree.chords(c).is_empty() || !tree.interior_nodes(c).is_empty() {
+        return None;
+    }
+    let theta = opts.min_angle;
+    let amax = AreaBound::unit(opts, tree).for_leaf(tree, c);
+    let mut slots: Vec<Slot> = Vec::with_capacity(16);
+    tree.perimeter_slots(c, &mut slots);
     let bb = tree.cell_box(c);
     let origin = bb.min;
     let mut key: Vec<u64> = Vec::with_capacity(4 + 2 * slots.len());
@@ -76,7 +95,7 @@ pub(crate) fn refine(
         bb.size().x.to_bits(),
         slots.len() as u64,
     ]);
-    for s in slots {
+    for s in &slots {
         let q = s.pos - origin;
         key.extend([q.x.to_bits(), q.y.to_bits()]);
     }
@@ -89,27 +108,39 @@ pub(crate) fn refine(
         tree,
         c,
         origin,
-        slots,
+        slots: &slots,
         chords: &[],
         interior: &[],
         label,
         theta,
         amax,
     };
+    let fresh = || -> Result<Outcome, TriangulateError> {
+        let base = super::triangulate_leaf(tree, pos, c)?;
+        outcome_of(&leaf, &base, pos, kept)
+    };
     // with debug assertions, every remembered outcome is checked against a fresh one
     #[cfg(debug_assertions)]
     if let Some(o) = &known {
-        let fresh = outcome_of(&leaf, &base, kept)?;
-        debug_assert!(
-            fresh.mesh == o.mesh && fresh.splits == o.splits && fresh.stats == o.stats,
-            "plain leaf {c}: the remembered outcome is not the leaf's"
-        );
+        match fresh() {
+            Ok(f) => debug_assert!(
+                f.base == o.base && f.mesh == o.mesh && f.splits == o.splits && f.stats == o.stats,
+                "plain leaf {c}: the remembered outcome is not the leaf's"
+            ),
+            Err(e) => return Some(Err(e)),
+        }
     }
     let outcome = match known {
         Some(o) => o,
         None => {
-            let o = Rc::new(outcome_of(&leaf, &base, kept)?);
-            let words = key.len() + o.mesh.as_ref().map_or(0, |m| m.0.len() + m.1.len());
+            let o = match fresh() {
+                Ok(o) => Rc::new(o),
+                Err(e) => return Some(Err(e)),
+            };
+            let words = key.len()
+                + o.base.0.len()
+                + o.base.1.len()
+                + o.mesh.as_ref().map_or(0, |m| m.0.len() + m.1.len());
             MEMORY.with(|m| {
                 let mut m = m.borrow_mut();
                 if m.1 + words > REMEMBERED {
@@ -137,22 +168,26 @@ pub(crate) fn refine(
             }
         })
         .collect();
-    let Some((steiner, tris)) = &outcome.mesh else {
-        return Ok((base, splits, outcome.stats));
-    };
-    let name = |i: u32| {
-        if (i as usize) < n {
-            slots[i as usize].key
-        } else {
-            local_key(pos, i - n as u32)
-        }
-    };
-    let mesh = CellMesh {
-        extra: steiner.iter().map(|&q| q + origin).collect(),
-        tris: tris.iter().map(|t| t.map(name)).collect(),
+    // a mesh by point index, its extra points relative to the corner, named for this leaf
+    let named = |(extra, tris): &(Vec<P2>, Vec<[u32; 3]>)| CellMesh {
+        extra: extra.iter().map(|&q| q + origin).collect(),
+        tris: tris
+            .iter()
+            .map(|t| {
+                t.map(|i| {
+                    if (i as usize) < n {
+                        slots[i as usize].key
+                    } else {
+                        local_key(pos, i - n as u32)
+                    }
+                })
+            })
+            .collect(),
         labels: vec![label; tris.len()],
     };
-    Ok((mesh, splits, outcome.stats))
+    let base = keep_base.then(|| named(&outcome.base));
+    let mesh = named(outcome.mesh.as_ref().unwrap_or(&outcome.base));
+    Some(Ok((base, (mesh, splits, outcome.stats))))
 }
 
 /// The outcome of plain leaf `leaf` (its origin its corner) from its unrefined mesh
@@ -160,11 +195,41 @@ pub(crate) fn refine(
 fn outcome_of(
     leaf: &Leaf<'_>,
     base: &CellMesh,
+    pos: u32,
     kept: &(dyn Fn(Label) -> bool + Sync),
 ) -> Result<Outcome, TriangulateError> {
+    let n = leaf.slots.len();
+    // the unrefined mesh by point index (perimeter nodes, then its own nodes), in the
+    // leaf's frame
+    let index = |k: crate::quadtree::Key| match crate::quadtree::key_kind(k) {
+        crate::quadtree::KeyKind::Local(p, i) if p == pos => Some(n as u32 + i),
+        crate::quadtree::KeyKind::Local(..) => None,
+        _ => (0..n).find(|&i| leaf.slots[i].key == k).map(|i| i as u32),
+    };
+    let base_tris = base
+        .tris
+        .iter()
+        .map(|t| Some([index(t[0])?, index(t[1])?, index(t[2])?]))
+        .collect::<Option<Vec<_>>>()
+        .filter(|_| base.labels.iter().all(|&l| l == leaf.label))
+        .ok_or_else(|| {
+            super::cell_error(
+                leaf.tree,
+                leaf.c,
+                "the triangulation of a plain cell is not of its nodes",
+            )
+        })?;
+    let base_mesh = (
+        base.extra
+            .iter()
+            .map(|&p| p - leaf.origin)
+            .collect::<Vec<P2>>(),
+        base_tris,
+    );
     let (bad, below) = to_refine(leaf.tree, base, leaf.origin, leaf.theta, leaf.amax, kept);
     if !bad {
         return Ok(Outcome {
+            base: base_mesh,
             mesh: None,
             splits: Vec::new(),
             stats: LeafRefinement {
@@ -175,7 +240,6 @@ fn outcome_of(
     }
     let (refined, splits, mut stats) = leaf.refine(base, kept)?;
     stats.below = below;
-    let n = leaf.slots.len();
     let splits = splits
         .iter()
         .map(|s| match s {
@@ -214,6 +278,7 @@ fn outcome_of(
         (steiner, tris)
     });
     Ok(Outcome {
+        base: base_mesh,
         mesh,
         splits,
         stats,

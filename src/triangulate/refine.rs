@@ -31,9 +31,10 @@
 //!
 //! # Plain leaves
 //!
-//! A leaf with no chord and no interior node is refined in its own frame (its lower-left
-//! corner the origin), and its outcome is remembered for the next leaf with the same
-//! perimeter ([`super::plain`]); every other leaf in the unit frame.
+//! A leaf with no chord and no interior node is triangulated and refined in its own frame
+//! (its lower-left corner the origin), and its outcome is remembered for the next leaf with
+//! the same perimeter ([`super::plain`]); every other leaf is refined here, in the unit
+//! frame.
 //!
 //! # Rounds
 //!
@@ -327,9 +328,6 @@ pub(crate) fn refine_leaf(
     let chords = tree.chords(c);
     let interior = tree.interior_nodes(c);
     let label = tree.cells[c as usize].label;
-    if chords.is_empty() && interior.is_empty() && kept(label) {
-        return super::plain::refine(tree, pos, c, base, theta, amax, &slots, label, kept);
-    }
     let leaf = Leaf {
         tree,
         c,
