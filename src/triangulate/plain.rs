@@ -9,9 +9,11 @@
 //! split asked for by a leaf is made for both leaves sharing the side). What happens to a
 //! plain leaf depends only on the positions of its perimeter nodes relative to its corner,
 //! its side, the angle bound and its area bound: those, as exact bits, are the key (its
-//! label is not: every triangle takes the leaf's own). The positions are dyadic (grid
-//! lines and halvings), so the relative ones are exact, and two leaves with the same key
-//! have the same unrefined triangulation.
+//! label is not: every triangle takes the leaf's own). Only leaves whose perimeter nodes
+//! lie on a fine dyadic grid ([`DYADIC_BITS`]: grid lines and halvings, not nodes moved
+//! onto a curve by merging) take this path: their relative positions and every difference
+//! of them are exact, so two leaves with the same key compute on the same numbers, the
+//! unrefined triangulation as the refinement.
 //!
 //! Guarantee: the outcome of a plain leaf (its unrefined mesh, its refined one, the sides
 //! it asks to be split) is a function of its key alone, computed in the leaf's frame,
@@ -86,6 +88,9 @@ pub(crate) fn triangulate_and_refine(
     let amax = AreaBound::unit(opts, tree).for_leaf(tree, c);
     let mut slots: Vec<Slot> = Vec::with_capacity(16);
     tree.perimeter_slots(c, &mut slots);
+    if !slots.iter().all(|s| dyadic(s.pos)) {
+        return None;
+    }
     let bb = tree.cell_box(c);
     let origin = bb.min;
     let mut key: Vec<u64> = Vec::with_capacity(4 + 2 * slots.len());
@@ -190,6 +195,23 @@ pub(crate) fn triangulate_and_refine(
     Some(Ok((base, (mesh, splits, outcome.stats))))
 }
 
+/// Finest grid the positions of a plain leaf's perimeter must lie on: multiples of
+/// `2^-DYADIC_BITS` in the unit square (the tree is at most 24 levels deep, and sides are
+/// split down to 1/32 of a leaf).
+const DYADIC_BITS: i32 = 48;
+
+/// True when both coordinates of `p` are multiples of `2^-DYADIC_BITS` within `[-1, 1]`:
+/// then every difference of two such points, and every point less another, is exact, so
+/// the leaf's triangulation and refinement see the same numbers in its frame as any other
+/// leaf with the same key (a node moved onto a curve by merging is not on that grid; its
+/// leaf is refined as every other leaf, in the unit frame).
+fn dyadic(p: P2) -> bool {
+    let scale = 2f64.powi(DYADIC_BITS);
+    [p.x, p.y]
+        .iter()
+        .all(|v| v.abs() <= 1.0 && (v * scale).fract() == 0.0)
+}
+
 /// The outcome of plain leaf `leaf` (its origin its corner) from its unrefined mesh
 /// `base`, all in the leaf's frame.
 fn outcome_of(
@@ -291,6 +313,18 @@ mod tests {
     use crate::model::{Mcp, ModelBuilder};
     use crate::{mesh_model, MeshOptions};
     use std::sync::atomic::Ordering;
+
+    /// Grid lines and their halvings are on the grid; a node moved onto a curve is not.
+    #[test]
+    fn only_grid_positions_are_dyadic() {
+        assert!(dyadic(P2::new(0.0, 1.0)));
+        assert!(dyadic(P2::new(0.263671875, 0.353515625)));
+        assert!(dyadic(P2::new(2f64.powi(-48), 0.5)));
+        assert!(!dyadic(P2::new(2f64.powi(-49), 0.5)));
+        assert!(!dyadic(P2::new(0.35302734375, 0.3535972802865077)));
+        assert!(!dyadic(P2::new(1.5, 0.5)));
+        assert!(!dyadic(P2::new(f64::NAN, 0.5)));
+    }
 
     /// The mesh is the same whether plain leaves are refined from what was remembered or
     /// each on its own: a square with a disk in it, both faces, refined to an area bound
