@@ -1013,11 +1013,11 @@ fn remesh(
     // below the angle bound, after them
     let limits: Vec<f64> = patch.iter().map(|&t| area_limit(ctx, t)).collect();
     let least = limits.iter().copied().fold(f64::INFINITY, f64::min);
-    let model_area =
-        |ps: [P2; 3]| crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() / (frame.k * frame.k);
-    let too_big = |ps: [P2; 3]| {
-        let a = model_area(ps);
-        a > least && a > limits[host(&old, frame.from((ps[0] + ps[1] + ps[2]) * (1.0 / 3.0)))]
+    // (on the model positions `pm`, as the check of the new triangles below measures them)
+    let model_area = |pm: [P2; 3]| crate::geometry::tri_area(pm[0], pm[1], pm[2]).abs();
+    let too_big = |pm: [P2; 3]| {
+        let a = model_area(pm);
+        a > least && a > limits[host(&old, (pm[0] + pm[1] + pm[2]) * (1.0 / 3.0))]
     };
     'scan: while steiner + splits < cap {
         // the triangles of the patch below the bound not set aside, worst first; each is
@@ -1034,7 +1034,8 @@ fn remesh(
             }
             let idx = f.vertices().map(|v| v.fix().index());
             let ps = idx.map(|i| pts[i].q);
-            let big = too_big(ps);
+            let pm = idx.map(|i| pts[i].p);
+            let big = too_big(pm);
             if !big && !below_at(ps, cos_theta) {
                 continue;
             }
@@ -1046,7 +1047,7 @@ fn remesh(
                 let order = if ang < theta {
                     ang
                 } else {
-                    theta + least / model_area(ps)
+                    theta + least / model_area(pm)
                 };
                 bad.push((order, key, idx, ps));
             }
@@ -1069,7 +1070,7 @@ fn remesh(
                 segs.iter()
                     .any(|s| (s.a == u && s.b == v) || (s.a == v && s.b == u))
             };
-            if is_seg(ia, ib) && is_seg(ia, ic) && !too_big(ps) {
+            if is_seg(ia, ib) && is_seg(ia, ic) && !too_big(idx.map(|i| pts[i].p)) {
                 skip.insert(tk);
                 continue;
             }

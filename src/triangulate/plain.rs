@@ -1,8 +1,9 @@
 //! Triangulation and refinement of plain leaves, remembered: a leaf with no chord and no
-//! interior node (a cell inside one region) is triangulated ([`super::triangulate_leaf`])
-//! and refined ([`super::refine`]) in its own frame, its lower-left corner the origin, and
-//! the outcome is kept for the next leaf whose perimeter is the same (thesis §2.1.2.2: the
-//! Delaunay refinement of the cells).
+//! interior node (a cell inside one region) is triangulated ([`super::triangulate_leaf`],
+//! in the unit frame, by exact comparisons and predicates only, then taken relative to its
+//! lower-left corner) and refined ([`super::refine`]) in its own frame, that corner the
+//! origin, and the outcome is kept for the next leaf whose perimeter is the same (thesis
+//! §2.1.2.2: the Delaunay refinement of the cells).
 //!
 //! Under an area bound most leaves are such cells, and most of them are alike: equal
 //! sides, split at the same places (the sides are halved to the bound's length, and a
@@ -10,10 +11,12 @@
 //! plain leaf depends only on the positions of its perimeter nodes relative to its corner,
 //! its side, the angle bound and its area bound: those, as exact bits, are the key (its
 //! label is not: every triangle takes the leaf's own). Only leaves whose perimeter nodes
-//! lie on a fine dyadic grid ([`DYADIC_BITS`]: grid lines and halvings, not nodes moved
-//! onto a curve by merging) take this path: their relative positions and every difference
-//! of them are exact, so two leaves with the same key compute on the same numbers, the
-//! unrefined triangulation as the refinement.
+//! lie on the sides of their box and on a fine dyadic grid ([`DYADIC_BITS`]: grid lines and
+//! halvings, not nodes moved onto a curve by merging) take this path: their relative
+//! positions and every difference of them are exact, so two leaves with the same key
+//! compute on the same numbers, and their polygon is their box (convex), whose unrefined
+//! triangulation (a template or the convex polygon's) takes exact comparisons and
+//! predicates only.
 //!
 //! Guarantee: the outcome of a plain leaf (its unrefined mesh, its refined one, the sides
 //! it asks to be split) is a function of its key alone, computed in the leaf's frame,
@@ -31,8 +34,8 @@ use qdconvert_geom::P2;
 use std::cell::RefCell;
 use std::rc::Rc;
 
-/// What each thread remembers, in words (a key's, a Steiner point's and a triangle's
-/// count one each; some 16 bytes a word): past this it forgets everything and starts
+/// What each thread remembers, in words (a key's words, and a point or a triangle of its
+/// meshes, one each; at most 16 bytes a word): past this it forgets everything and starts
 /// again.
 pub const REMEMBERED: usize = 1 << 20;
 
@@ -64,10 +67,11 @@ thread_local! {
 }
 
 /// Triangulates and refines leaf `c` at position `pos` when it is plain (no chords, no
-/// interior nodes, its label kept, refinement on): its unrefined mesh (when `keep_base`),
-/// and its mesh, splits and what the refinement did, as
-/// [`super::refine::refine_leaf`] gives them from [`super::triangulate_leaf`]'s mesh;
-/// `None` for any other leaf (module doc).
+/// interior nodes, its label kept, its perimeter on its box's sides and the grid,
+/// refinement on): its unrefined mesh (when `keep_base`), and its mesh, splits and what the
+/// refinement did, as [`super::refine::refine_leaf`] gives them from
+/// [`super::triangulate_leaf`]'s mesh but for the rounding of the leaf's frame; `None` for
+/// any other leaf (module doc).
 #[allow(clippy::type_complexity)]
 pub(crate) fn triangulate_and_refine(
     tree: &Tree,
@@ -88,10 +92,14 @@ pub(crate) fn triangulate_and_refine(
     let amax = AreaBound::unit(opts, tree).for_leaf(tree, c);
     let mut slots: Vec<Slot> = Vec::with_capacity(16);
     tree.perimeter_slots(c, &mut slots);
-    if !slots.iter().all(|s| dyadic(s.pos)) {
+    let bb = tree.cell_box(c);
+    // on the grid and on the box's sides: the polygon is the box, and its unrefined
+    // triangulation (a template or the convex polygon's, by exact comparisons and
+    // predicates) is the same in any frame
+    let on_side = |p: P2| p.x == bb.min.x || p.x == bb.max.x || p.y == bb.min.y || p.y == bb.max.y;
+    if !slots.iter().all(|s| dyadic(s.pos) && on_side(s.pos)) {
         return None;
     }
-    let bb = tree.cell_box(c);
     let origin = bb.min;
     let mut key: Vec<u64> = Vec::with_capacity(4 + 2 * slots.len());
     key.extend([
@@ -196,7 +204,7 @@ pub(crate) fn triangulate_and_refine(
 }
 
 /// Finest grid the positions of a plain leaf's perimeter must lie on: multiples of
-/// `2^-DYADIC_BITS` in the unit square (the tree is at most 24 levels deep, and sides are
+/// `2^-DYADIC_BITS` in the unit square (the tree is at most 29 levels deep, and sides are
 /// split down to 1/32 of a leaf).
 const DYADIC_BITS: i32 = 48;
 

@@ -31,10 +31,10 @@
 //!
 //! # Plain leaves
 //!
-//! A leaf with no chord and no interior node is triangulated and refined in its own frame
-//! (its lower-left corner the origin), and its outcome is remembered for the next leaf with
-//! the same perimeter ([`super::plain`]); every other leaf is refined here, in the unit
-//! frame.
+//! A leaf with no chord and no interior node, its label kept and its perimeter nodes on its
+//! box's sides and on a fine dyadic grid, is refined in its own frame (its lower-left
+//! corner the origin), and its outcome is remembered for the next leaf with the same
+//! perimeter ([`super::plain`]); every other leaf is refined here, in the unit frame.
 //!
 //! # Rounds
 //!
@@ -382,9 +382,10 @@ pub(crate) fn to_refine(
     (bad, below)
 }
 
-/// A leaf to refine and what it holds, its points taken relative to `origin` (the
-/// origin of the unit frame, or the leaf's lower-left corner for a plain leaf: see
-/// [`plain`]).
+/// A leaf to refine and what it holds, its points taken relative to `origin`: the origin
+/// of the unit frame, or the lower-left corner of a leaf without chords and interior nodes
+/// ([`super::plain`]; chords and interior nodes are read from the tree in the unit frame,
+/// so no other leaf may take another origin).
 pub(crate) struct Leaf<'a> {
     /// The tree.
     pub tree: &'a Tree,
@@ -447,7 +448,8 @@ impl Refined {
 
 impl Leaf<'_> {
     /// The refinement of the leaf's mesh `base` (module doc): the refined mesh, or `None`
-    /// when `base` stands, and the splits asked for.
+    /// when `base` stands, and the splits asked for (their `pos` relative to the origin,
+    /// their keys and grid places those of the tree).
     #[allow(clippy::type_complexity)]
     pub(crate) fn refine(
         &self,
@@ -465,6 +467,10 @@ impl Leaf<'_> {
             theta,
             amax,
         } = *self;
+        debug_assert!(
+            origin == P2::new(0.0, 0.0) || (chords.is_empty() && interior.is_empty()),
+            "only a leaf without chords and interior nodes is refined in its own frame"
+        );
         let mut stats = LeafRefinement::default();
         let sin2_theta = theta.to_radians().sin().powi(2);
         // the region (label) of a point of the leaf, from the unrefined triangulation
