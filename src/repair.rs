@@ -1049,7 +1049,7 @@ fn remesh(
                 } else {
                     theta + least / model_area(pm)
                 };
-                bad.push((order, key, idx, ps));
+                bad.push((order, key, idx, ps, big));
             }
         }
         if bad.is_empty() {
@@ -1057,7 +1057,7 @@ fn remesh(
         }
         bad.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
         let mut progressed = false;
-        for (_, tk, idx, ps) in bad {
+        for (_, tk, idx, ps, big) in bad {
             if steiner + splits >= cap {
                 break 'scan;
             }
@@ -1070,7 +1070,7 @@ fn remesh(
                 segs.iter()
                     .any(|s| (s.a == u && s.b == v) || (s.a == v && s.b == u))
             };
-            if is_seg(ia, ib) && is_seg(ia, ic) && !too_big(idx.map(|i| pts[i].p)) {
+            if is_seg(ia, ib) && is_seg(ia, ic) && !big {
                 skip.insert(tk);
                 continue;
             }
@@ -1359,9 +1359,10 @@ fn better(old: (f64, usize), new: (f64, usize), theta: f64) -> bool {
     new.0 > old.0 && (new.1 <= old.1 || lifted)
 }
 
-/// A patch triangle below the bound: smallest angle, sorted and face-order points,
-/// positions in the patch's frame.
-type Worst = (f64, [usize; 3], [usize; 3], [P2; 3]);
+/// A patch triangle to refine: its order (its smallest angle below the bound, or past the
+/// bound for one only above the area bound, the largest first), sorted and face-order
+/// points, positions in the patch's frame, and whether it is above the area bound.
+type Worst = (f64, [usize; 3], [usize; 3], [P2; 3], bool);
 
 /// The surface of every face of `cdt` (≥ 0), or −1 outside the patch: the surfaces beside
 /// each constraint, spread across the other edges. `None` when they contradict each other

@@ -229,33 +229,32 @@ fn outcome_of(
     kept: &(dyn Fn(Label) -> bool + Sync),
 ) -> Result<Outcome, TriangulateError> {
     let n = leaf.slots.len();
-    // the unrefined mesh by point index (perimeter nodes, then its own nodes), in the
-    // leaf's frame
-    let index = |k: crate::quadtree::Key| match crate::quadtree::key_kind(k) {
-        crate::quadtree::KeyKind::Local(p, i) if p == pos => Some(n as u32 + i),
-        crate::quadtree::KeyKind::Local(..) => None,
-        _ => (0..n).find(|&i| leaf.slots[i].key == k).map(|i| i as u32),
-    };
-    let base_tris = base
-        .tris
-        .iter()
-        .map(|t| Some([index(t[0])?, index(t[1])?, index(t[2])?]))
-        .collect::<Option<Vec<_>>>()
-        .filter(|_| base.labels.iter().all(|&l| l == leaf.label))
-        .ok_or_else(|| {
-            super::cell_error(
-                leaf.tree,
-                leaf.c,
-                "the triangulation of a plain cell is not of its nodes",
-            )
-        })?;
-    let base_mesh = (
-        base.extra
-            .iter()
-            .map(|&p| p - leaf.origin)
-            .collect::<Vec<P2>>(),
-        base_tris,
-    );
+    // a mesh of the leaf by point index (perimeter nodes, then its own points), its own
+    // points less `shift`
+    let by_index =
+        |m: &CellMesh, shift: P2| -> Result<(Vec<P2>, Vec<[u32; 3]>), TriangulateError> {
+            let index = |k: crate::quadtree::Key| match crate::quadtree::key_kind(k) {
+                crate::quadtree::KeyKind::Local(p, i) if p == pos => Some(n as u32 + i),
+                crate::quadtree::KeyKind::Local(..) => None,
+                _ => (0..n).find(|&i| leaf.slots[i].key == k).map(|i| i as u32),
+            };
+            let tris = m
+                .tris
+                .iter()
+                .map(|t| Some([index(t[0])?, index(t[1])?, index(t[2])?]))
+                .collect::<Option<Vec<_>>>()
+                .filter(|_| m.labels.iter().all(|&l| l == leaf.label))
+                .ok_or_else(|| {
+                    super::cell_error(
+                        leaf.tree,
+                        leaf.c,
+                        "a triangulation of a plain cell is not of its nodes and region",
+                    )
+                })?;
+            Ok((m.extra.iter().map(|&p| p - shift).collect(), tris))
+        };
+    // the unrefined mesh is in the unit frame, the refined one in the leaf's
+    let base_mesh = by_index(base, leaf.origin)?;
     let (bad, below) = to_refine(leaf.tree, base, leaf.origin, leaf.theta, leaf.amax, kept);
     if !bad {
         return Ok(Outcome {
@@ -268,7 +267,7 @@ fn outcome_of(
             },
         });
     }
-    let (refined, splits, mut stats) = leaf.refine(base, kept)?;
+    let (refined, splits, mut stats) = leaf.refine(base, pos, kept)?;
     stats.below = below;
     let splits = splits
         .iter()
@@ -286,27 +285,29 @@ fn outcome_of(
                 "a split of a plain cell is not one of its sides",
             )
         })?;
-    let mesh = refined.map(|r| {
-        let (steiner, tris, labels) = r.parts();
-        // the triangles below the bound, in the leaf's frame
-        let at = |i: u32| {
-            let i = i as usize;
-            if i < n {
-                leaf.slots[i].pos - leaf.origin
-            } else {
-                steiner[i - n]
-            }
-        };
-        stats.below = tris
-            .iter()
-            .zip(&labels)
-            .filter(|(t, &l)| {
-                let [a, b, c] = t.map(at);
-                kept(l) && min_angle(a, b, c) < leaf.theta
-            })
-            .count() as u32;
-        (steiner, tris)
-    });
+    let mesh = match refined {
+        Some(r) => {
+            let (steiner, tris) = by_index(&r, P2::new(0.0, 0.0))?;
+            // the triangles below the bound, in the leaf's frame
+            let at = |i: u32| {
+                let i = i as usize;
+                if i < n {
+                    leaf.slots[i].pos - leaf.origin
+                } else {
+                    steiner[i - n]
+                }
+            };
+            stats.below = tris
+                .iter()
+                .filter(|t| {
+                    let [a, b, c] = t.map(at);
+                    min_angle(a, b, c) < leaf.theta
+                })
+                .count() as u32;
+            Some((steiner, tris))
+        }
+        None => None,
+    };
     Ok(Outcome {
         base: base_mesh,
         mesh,

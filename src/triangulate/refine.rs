@@ -339,23 +339,13 @@ pub(crate) fn refine_leaf(
         theta,
         amax,
     };
-    let (mesh, splits, mut st) = leaf.refine(&base, kept)?;
+    let (mesh, splits, mut st) = leaf.refine(&base, pos, kept)?;
     st.below = stats.below;
-    let Some(mesh) = mesh.map(|m| m.named(pos)).transpose()? else {
+    let Some(mesh) = mesh else {
         return Ok((base, splits, st));
     };
     st.below = super::angle_score(tree, std::iter::once(&mesh), theta, kept).0 as u32;
     Ok((mesh, splits, st))
-}
-
-/// Triangle `ps` is to be refined: an angle below `theta` (it is below, the second),
-/// or an area above `amax`.
-fn bad_triangle(ps: [P2; 3], theta: f64, sin2_theta: f64, amax: f64) -> (bool, bool) {
-    let below = !surely_not_below(ps, sin2_theta) && min_angle(ps[0], ps[1], ps[2]) < theta;
-    (
-        below || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax,
-        below,
-    )
 }
 
 /// Whether the leaf mesh `base` has a kept triangle to refine, and how many are below the
@@ -375,8 +365,9 @@ pub(crate) fn to_refine(
             continue;
         }
         let ps = t.map(|k| super::key_pos_in(tree, base, k) - origin);
-        let (b, low) = bad_triangle(ps, theta, sin2_theta, amax);
-        bad |= b;
+        // an angle below the bound, or an area above it
+        let low = !surely_not_below(ps, sin2_theta) && min_angle(ps[0], ps[1], ps[2]) < theta;
+        bad |= low || crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs() > amax;
         below += low as u32;
     }
     (bad, below)
@@ -407,55 +398,18 @@ pub(crate) struct Leaf<'a> {
     pub amax: f64,
 }
 
-/// A refined leaf mesh before its Steiner points are named: triangles by point (the
-/// perimeter's `m`, the interior nodes, then the Steiner points), Steiner points relative
-/// to the leaf's origin.
-pub(crate) struct Refined {
-    /// Keys of the perimeter and interior nodes, in point order.
-    keys: Vec<Key>,
-    /// Steiner points, relative to the origin.
-    steiner: Vec<P2>,
-    /// The triangles, counter-clockwise, by point index.
-    tris: Vec<[u32; 3]>,
-    /// Label of every triangle.
-    labels: Vec<crate::quadtree::Label>,
-}
-
-impl Refined {
-    /// The Steiner points, the triangles by point and their labels.
-    pub(crate) fn parts(self) -> (Vec<P2>, Vec<[u32; 3]>, Vec<crate::quadtree::Label>) {
-        (self.steiner, self.tris, self.labels)
-    }
-
-    /// The leaf mesh with the Steiner points named after the leaf at position `pos`,
-    /// still relative to the origin.
-    fn named(self, pos: u32) -> Result<CellMesh, TriangulateError> {
-        let n = self.keys.len() as u32;
-        let key = |i: u32| {
-            if i < n {
-                self.keys[i as usize]
-            } else {
-                crate::quadtree::local_key(pos, i - n)
-            }
-        };
-        Ok(CellMesh {
-            tris: self.tris.iter().map(|t| t.map(key)).collect(),
-            labels: self.labels,
-            extra: self.steiner,
-        })
-    }
-}
-
 impl Leaf<'_> {
-    /// The refinement of the leaf's mesh `base` (module doc): the refined mesh, or `None`
-    /// when `base` stands, and the splits asked for (their `pos` relative to the origin,
-    /// their keys and grid places those of the tree).
+    /// The refinement of the leaf's mesh `base` (module doc), the leaf at position `pos`
+    /// (which names its Steiner points): the refined mesh, its Steiner points relative to
+    /// the origin, or `None` when `base` stands, and the splits asked for (their `pos`
+    /// relative to the origin, their keys and grid places those of the tree).
     #[allow(clippy::type_complexity)]
     pub(crate) fn refine(
         &self,
         base: &CellMesh,
+        pos: u32,
         kept: &(dyn Fn(crate::quadtree::Label) -> bool + Sync),
-    ) -> Result<(Option<Refined>, Vec<Split>, LeafRefinement), TriangulateError> {
+    ) -> Result<(Option<CellMesh>, Vec<Split>, LeafRefinement), TriangulateError> {
         let Leaf {
             tree,
             c,
@@ -710,33 +664,9 @@ impl Leaf<'_> {
         if steiner.is_empty() {
             return Ok((None, splits, stats));
         }
-        // the final triangulation, its Steiner points named after leaf 0 for now
-        let mesh = cdt_leaf(tree, 0, c, &perim, interior, chords, label, &steiner)?;
-        let mut keys: Vec<Key> = perim.iter().map(|e| e.0).collect();
-        keys.extend(interior.iter().map(|&n| special_key(n)));
-        let n = keys.len() as u32;
-        let index = |k: Key| match crate::quadtree::key_kind(k) {
-            crate::quadtree::KeyKind::Local(_, i) => Some(n + i),
-            _ => keys.iter().position(|&x| x == k).map(|i| i as u32),
-        };
-        let tris = mesh
-            .tris
-            .iter()
-            .map(|t| Some([index(t[0])?, index(t[1])?, index(t[2])?]))
-            .collect::<Option<Vec<_>>>()
-            .ok_or_else(|| {
-                super::cell_error(tree, c, "a triangle corner is not a point of the cell")
-            })?;
-        Ok((
-            Some(Refined {
-                keys,
-                steiner: mesh.extra,
-                tris,
-                labels: mesh.labels,
-            }),
-            splits,
-            stats,
-        ))
+        // the final triangulation, its Steiner points named after the leaf at `pos`
+        let mesh = cdt_leaf(tree, pos, c, &perim, interior, chords, label, &steiner)?;
+        Ok((Some(mesh), splits, stats))
     }
 }
 
