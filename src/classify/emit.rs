@@ -285,18 +285,34 @@ pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
         let mut out = seam_out;
         let depth = ctx.tree.cells[ctx.leaves[pos] as usize].depth;
         let part = ctx.part_of(plan.tri_base);
+        // the id and model position of each distinct corner, found once (a leaf's
+        // triangles share their corners), then read per corner from this short table
+        let mut keys: Vec<Key> = Vec::with_capacity(3 * cm.tris.len());
+        for (t, &l) in cm.tris.iter().zip(&cm.labels) {
+            if ctx.tags.surface(l) != 0 {
+                keys.extend_from_slice(t);
+            }
+        }
+        keys.sort_unstable();
+        keys.dedup();
+        let found: Vec<(u32, [f64; 2])> = keys
+            .iter()
+            .map(|&k| {
+                let id = ctx
+                    .node_id_near(k, ctx.leaves[pos])
+                    .expect("every used node is numbered");
+                (id, ctx.model(key_pos_in(ctx.tree, cm, k)))
+            })
+            .collect();
+        let corner = |k: Key| found[keys.binary_search(&k).expect("a listed corner")];
         let mut at = 0;
         for (t, &l) in cm.tris.iter().zip(&cm.labels) {
             let s = ctx.tags.surface(l);
             if s == 0 {
                 continue;
             }
-            let ids = t.map(|k| {
-                ctx.node_id_near(k, ctx.leaves[pos])
-                    .expect("every used node is numbered")
-            });
-            let p = t.map(|k| ctx.model(key_pos_in(ctx.tree, cm, k)));
-            out.tri(at, ids, p, s, depth, part);
+            let c = t.map(corner);
+            out.tri(at, c.map(|x| x.0), c.map(|x| x.1), s, depth, part);
             at += 1;
         }
     }

@@ -16,21 +16,26 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
         .map(|p| {
             let mut v = Vec::new();
             if let Some(cm) = &ctx.meshes[p] {
+                // each corner key once, at its first triangle (a key's owner depends on the
+                // key alone, so it is sought once per key, not once per corner)
+                let mut first: Vec<(Key, u32, u32)> = Vec::with_capacity(3 * cm.tris.len());
                 for (ti, (t, &l)) in cm.tris.iter().zip(&cm.labels).enumerate() {
                     let s = tags.surface(l);
-                    if s == 0 {
-                        continue;
+                    if s != 0 {
+                        first.extend(t.iter().map(|&k| (k, ti as u32, s)));
                     }
-                    for &k in t {
-                        let owner = ctx.owner_near(k, leaves[p]);
-                        if !ctx.kept_block(owner) {
-                            v.push(Seam {
-                                key: k,
-                                owner,
-                                rank: ((p as u64) << 32) | ti as u64,
-                                surface: s,
-                            });
-                        }
+                }
+                first.sort_unstable_by_key(|u| (u.0, u.1));
+                first.dedup_by_key(|u| u.0);
+                for (k, ti, s) in first {
+                    let owner = ctx.owner_near(k, leaves[p]);
+                    if !ctx.kept_block(owner) {
+                        v.push(Seam {
+                            key: k,
+                            owner,
+                            rank: ((p as u64) << 32) | ti as u64,
+                            surface: s,
+                        });
                     }
                 }
                 // line elements and points
