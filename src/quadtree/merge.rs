@@ -639,8 +639,14 @@ impl Tree {
 
     /// Expands uniform blocks until the leaf holding `p` is an ordinary leaf.
     pub(crate) fn materialise_at(&mut self, p: P2) -> u32 {
+        self.materialise_near(0, p)
+    }
+
+    /// [`Tree::materialise_at`], the leaf sought from cell `near`
+    /// ([`Tree::find_leaf_near`]: the same leaf, in fewer steps when `p` is near `near`).
+    pub(crate) fn materialise_near(&mut self, near: u32, p: P2) -> u32 {
         loop {
-            let c = self.find_leaf(p);
+            let c = self.find_leaf_near(near, p);
             let cell = &self.cells[c as usize];
             if cell.target > cell.depth {
                 self.expand(c);
@@ -779,12 +785,18 @@ impl Tree {
 
     /// The leaves whose closed box holds `p` (unit frame).
     pub(crate) fn leaves_touching(&self, p: P2) -> Vec<u32> {
+        self.leaves_touching_near(0, p)
+    }
+
+    /// [`Tree::leaves_touching`], the leaves sought from cell `near`
+    /// ([`Tree::find_leaf_near`]).
+    pub(crate) fn leaves_touching_near(&self, near: u32, p: P2) -> Vec<u32> {
         let h = 0.5 * cell_side(self.opts.max_depth);
-        let mut out = vec![self.find_leaf(p)];
+        let mut out = vec![self.find_leaf_near(near, p)];
         for (dx, dy) in [(-h, -h), (h, -h), (-h, h), (h, h)] {
             let q = P2::new(p.x + dx, p.y + dy);
             if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
-                out.push(self.find_leaf(q));
+                out.push(self.find_leaf_near(near, q));
             }
         }
         out.sort_unstable();

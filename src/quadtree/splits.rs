@@ -16,13 +16,14 @@ impl Tree {
         for s in splits {
             match *s {
                 Split::Side {
+                    leaf,
                     axis,
                     line,
                     along,
                     ends,
                     pos,
                 } => {
-                    if self.split_side(axis, line, along, ends, pos, &mut dirty) {
+                    if self.split_side(leaf, axis, line, along, ends, pos, &mut dirty) {
                         sides += 1;
                     }
                 }
@@ -57,8 +58,13 @@ impl Tree {
         }
     }
 
+    /// Splits the perimeter edge of [`Split::Side`] (asked for by leaf `leaf`, from which
+    /// the leaves at the new node are sought) at its middle, for both leaves sharing it;
+    /// false when it no longer applies or would make a leaf invalid.
+    #[allow(clippy::too_many_arguments)] // the fields of a `Split::Side`
     fn split_side(
         &mut self,
+        leaf: u32,
         axis: u8,
         line: f64,
         along: [f64; 2],
@@ -87,7 +93,7 @@ impl Tree {
         for (dx, dy) in [(-h, 0.0), (h, 0.0), (0.0, -h), (0.0, h)] {
             let q = P2::new(on_line.x + dx, on_line.y + dy);
             if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
-                self.materialise_at(q);
+                self.materialise_near(leaf, q);
             }
         }
         // a block expanded: the leaves beside it may have new hanging midpoints
@@ -105,7 +111,7 @@ impl Tree {
                 }
             }
         }
-        let leaves = self.leaves_touching(on_line);
+        let leaves = self.leaves_touching_near(leaf, on_line);
         let saved: Vec<(u32, Option<Box<Content>>)> = leaves
             .iter()
             .map(|&l| (l, self.cells[l as usize].content.clone()))
@@ -160,8 +166,12 @@ impl Tree {
         // set with one more vertex on a straight side, so the leaves are valid after the
         // split exactly when they were before ([`ValidityCache`]). The ends are next to
         // each other on both perimeters: no registered node lies between them (above),
-        // and no corner or side midpoint of either leaf (the split may have been asked
-        // for before a block beside the leaf was expanded)
+        // no corner of either leaf does (both leaves' sides span the edge), and no side
+        // midpoint either: a leaf's perimeter holds its side's midpoint only when the
+        // leaves across are finer, and the one leaf across spans the edge, so where the
+        // edge holds the midpoint that leaf is not finer (a block beside the leaf
+        // expanded since the split was asked for puts two leaves across instead, and
+        // three leaves or a leaf not spanning the edge at the new node)
         let ends_adjacent = |l: u32| {
             let bb = self.cell_box(l);
             let (on, s0, s1) = if axis == 0 {
@@ -169,8 +179,7 @@ impl Tree {
             } else {
                 (bb.min.y == line || bb.max.y == line, bb.min.x, bb.max.x)
             };
-            let mid = 0.5 * (s0 + s1);
-            on && s0 <= lo && hi <= s1 && !(mid > lo && mid < hi)
+            on && s0 <= lo && hi <= s1
         };
         let straight = piece.is_none()
             && n as usize >= nodes_before

@@ -245,7 +245,12 @@ pub(crate) fn triangulate_tree(
                 .par_iter()
                 .map(|&c| {
                     let mut out = Vec::new();
-                    if !t.cells[c as usize].empty {
+                    // a leaf of a region that is not meshed asks for nothing: its sides
+                    // beside meshed leaves are split for those, and asking for its others
+                    // would carry the splits into the unmeshed region a ring of cells a
+                    // pass (a split beside it makes it a leaf that is not empty)
+                    let cell = &t.cells[c as usize];
+                    if !cell.empty && (cell.content.is_some() || kept(cell.label)) {
                         refine::long_segments(t, c, &bound, &mut out);
                     }
                     out

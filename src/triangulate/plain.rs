@@ -173,6 +173,7 @@ pub(crate) fn triangulate_and_refine(
             let (i, j) = (i as usize, (i as usize + 1) % n);
             let s = &slots[i];
             Split::Side {
+                leaf: c,
                 axis: s.axis,
                 line: s.line,
                 along: [s.along, s.next_along],

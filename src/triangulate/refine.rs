@@ -231,6 +231,8 @@ pub(crate) enum Split {
     /// `axis = line`, from place `along[0]` to `along[1]` on it; `pos` are the ends'
     /// positions.
     Side {
+        /// The leaf that asks (cell index).
+        leaf: u32,
         axis: u8,
         line: f64,
         along: [f64; 2],
@@ -625,6 +627,7 @@ impl Leaf<'_> {
                             let j = (i + 1) % m;
                             let s = &slots[i];
                             Split::Side {
+                                leaf: c,
                                 axis: s.axis,
                                 line: s.line,
                                 along: [s.along, s.next_along],
@@ -710,6 +713,7 @@ pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Ve
         let (s, t) = (&slots[i], &slots[(i + 1) % m]);
         if s.pos.dist(t.pos) > lt {
             out.push(Split::Side {
+                leaf: c,
                 axis: s.axis,
                 line: s.line,
                 along: [s.along, s.next_along],
