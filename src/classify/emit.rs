@@ -15,6 +15,59 @@ pub(super) struct Seam {
     pub(super) surface: u32,
 }
 
+/// The corners of a leaf mesh's triangles that have a surface, each once, with the first
+/// such triangle using it and that triangle's surface: the leaf's own nodes (local keys) by
+/// their index, the others sorted by key. Found in one pass and a sort of the perimeter
+/// nodes only (a refined leaf's corners are mostly its own Steiner points).
+pub(super) struct Corners {
+    /// Per local node index: (first triangle, surface), `u32::MAX` as the triangle when no
+    /// such triangle uses it.
+    pub(super) locals: Vec<(u32, u32)>,
+    /// The other keys, sorted, with (first triangle, surface).
+    pub(super) others: Vec<(Key, u32, u32)>,
+}
+
+impl Corners {
+    /// The corners of `cm`'s triangles whose label has a surface in `tags` (`cm` is the
+    /// mesh of the leaf at position `pos`, whose local keys name it).
+    pub(super) fn of(cm: &CellMesh, tags: &Tags, pos: u32) -> Corners {
+        let mut locals = vec![(u32::MAX, 0u32); cm.extra.len()];
+        let mut others: Vec<(Key, u32, u32)> = Vec::new();
+        for (ti, (t, &l)) in cm.tris.iter().zip(&cm.labels).enumerate() {
+            let s = tags.surface(l);
+            if s == 0 {
+                continue;
+            }
+            for &k in t {
+                match key_kind(k) {
+                    KeyKind::Local(leaf, i) => {
+                        debug_assert_eq!(leaf, pos, "a local key of another leaf");
+                        let u = &mut locals[i as usize];
+                        if u.0 == u32::MAX {
+                            *u = (ti as u32, s);
+                        }
+                    }
+                    _ => others.push((k, ti as u32, s)),
+                }
+            }
+        }
+        others.sort_unstable_by_key(|u| (u.0, u.1));
+        others.dedup_by_key(|u| u.0);
+        Corners { locals, others }
+    }
+
+    /// Each corner once as (key, first triangle, surface): the local nodes in index order,
+    /// then the others by key.
+    pub(super) fn iter(&self, pos: u32) -> impl Iterator<Item = (Key, u32, u32)> + '_ {
+        self.locals
+            .iter()
+            .enumerate()
+            .filter(|(_, u)| u.0 != u32::MAX)
+            .map(move |(i, u)| (local_key(pos, i as u32), u.0, u.1))
+            .chain(self.others.iter().copied())
+    }
+}
+
 /// Per materialised leaf: its place in the output.
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct LeafPlan {
@@ -286,25 +339,36 @@ pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
         let depth = ctx.tree.cells[ctx.leaves[pos] as usize].depth;
         let part = ctx.part_of(plan.tri_base);
         // the id and model position of each distinct corner, found once (a leaf's
-        // triangles share their corners), then read per corner from this short table
-        let mut keys: Vec<Key> = Vec::with_capacity(3 * cm.tris.len());
-        for (t, &l) in cm.tris.iter().zip(&cm.labels) {
-            if ctx.tags.surface(l) != 0 {
-                keys.extend_from_slice(t);
-            }
-        }
-        keys.sort_unstable();
-        keys.dedup();
-        let found: Vec<(u32, [f64; 2])> = keys
+        // triangles share their corners), then read per corner from these short tables
+        let corners = Corners::of(cm, ctx.tags, pos as u32);
+        let find = |k: Key| {
+            let id = ctx
+                .node_id_near(k, ctx.leaves[pos])
+                .expect("every used node is numbered");
+            (id, ctx.model(key_pos_in(ctx.tree, cm, k)))
+        };
+        let locals: Vec<(u32, [f64; 2])> = corners
+            .locals
             .iter()
-            .map(|&k| {
-                let id = ctx
-                    .node_id_near(k, ctx.leaves[pos])
-                    .expect("every used node is numbered");
-                (id, ctx.model(key_pos_in(ctx.tree, cm, k)))
+            .enumerate()
+            .map(|(i, u)| {
+                if u.0 == u32::MAX {
+                    (NONE, [0.0; 2])
+                } else {
+                    find(local_key(pos as u32, i as u32))
+                }
             })
             .collect();
-        let corner = |k: Key| found[keys.binary_search(&k).expect("a listed corner")];
+        let others: Vec<(u32, [f64; 2])> = corners.others.iter().map(|u| find(u.0)).collect();
+        let corner = |k: Key| match key_kind(k) {
+            KeyKind::Local(_, i) => locals[i as usize],
+            _ => {
+                others[corners
+                    .others
+                    .binary_search_by_key(&k, |u| u.0)
+                    .expect("a listed corner")]
+            }
+        };
         let mut at = 0;
         for (t, &l) in cm.tris.iter().zip(&cm.labels) {
             let s = ctx.tags.surface(l);

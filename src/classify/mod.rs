@@ -60,7 +60,7 @@ pub(crate) use zorder::{demorton, morton};
 
 use crate::model::{Model, Side};
 use crate::quadtree::{
-    corner_key, key_kind, special_key, Dir, Key, KeyKind, Label, NodeKind, Tree, NONE,
+    corner_key, key_kind, local_key, special_key, Dir, Key, KeyKind, Label, NodeKind, Tree, NONE,
 };
 use crate::triangulate::{
     chord_regions, key_pos_in, template, template_count, template_ring, CellMesh,

@@ -18,16 +18,8 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
             if let Some(cm) = &ctx.meshes[p] {
                 // each corner key once, at its first triangle (a key's owner depends on the
                 // key alone, so it is sought once per key, not once per corner)
-                let mut first: Vec<(Key, u32, u32)> = Vec::with_capacity(3 * cm.tris.len());
-                for (ti, (t, &l)) in cm.tris.iter().zip(&cm.labels).enumerate() {
-                    let s = tags.surface(l);
-                    if s != 0 {
-                        first.extend(t.iter().map(|&k| (k, ti as u32, s)));
-                    }
-                }
-                first.sort_unstable_by_key(|u| (u.0, u.1));
-                first.dedup_by_key(|u| u.0);
-                for (k, ti, s) in first {
+                let corners = Corners::of(cm, tags, p as u32);
+                for (k, ti, s) in corners.iter(p as u32) {
                     let owner = ctx.owner_near(k, leaves[p]);
                     if !ctx.kept_block(owner) {
                         v.push(Seam {
