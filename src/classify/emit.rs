@@ -347,16 +347,26 @@ pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
                 .expect("every used node is numbered");
             (id, ctx.model(key_pos_in(ctx.tree, cm, k)))
         };
+        // the leaf owns its own nodes, which sort last in its seam range (local keys are the
+        // largest), in index order: their ids follow without a search
+        let used = corners.locals.iter().filter(|u| u.0 != u32::MAX).count() as u32;
+        let mut next = plan.node_base + plan.block_nodes + (plan.seam_end - plan.seam_start) - used;
         let locals: Vec<(u32, [f64; 2])> = corners
             .locals
             .iter()
             .enumerate()
             .map(|(i, u)| {
                 if u.0 == u32::MAX {
-                    (NONE, [0.0; 2])
-                } else {
-                    find(local_key(pos as u32, i as u32))
+                    return (NONE, [0.0; 2]);
                 }
+                let id = next;
+                next += 1;
+                debug_assert_eq!(
+                    Some(id),
+                    ctx.node_id_near(local_key(pos as u32, i as u32), ctx.leaves[pos]),
+                    "a leaf's own nodes end its seam range"
+                );
+                (id, ctx.model(cm.extra[i]))
             })
             .collect();
         let others: Vec<(u32, [f64; 2])> = corners.others.iter().map(|u| find(u.0)).collect();
