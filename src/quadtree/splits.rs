@@ -112,10 +112,6 @@ impl Tree {
             }
         }
         let leaves = self.leaves_touching_near(leaf, on_line);
-        let saved: Vec<(u32, Option<Box<Content>>)> = leaves
-            .iter()
-            .map(|&l| (l, self.cells[l as usize].content.clone()))
-            .collect();
         // a model edge along the perimeter edge: the new node is on it
         let specials = ends.map(|k| match key_kind(k) {
             KeyKind::Special(n) => Some(n),
@@ -135,6 +131,15 @@ impl Tree {
                 }
             }
         }
+        // the contents change only where the edge is a piece of a model edge (split below)
+        let saved: Vec<(u32, Option<Box<Content>>)> = if piece.is_some() {
+            leaves
+                .iter()
+                .map(|&l| (l, self.cells[l as usize].content.clone()))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let pair = (ends[0].min(ends[1]), ends[0].max(ends[1]));
         let nodes_before = self.nodes.len();
         let n = match (piece, self.split_at.get(&pair).copied()) {
