@@ -5,6 +5,7 @@
 //! entity), so writers can reproduce the model topology (Gmsh `$Entities`), physical groups
 //! and per-element fields without knowing anything of meshing.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// A model entity: dimension (0 vertex, 1 curve, 2 surface) and its tag, 1-based within its
@@ -219,18 +220,20 @@ impl Mesh {
         let surf = TagSet::new(self.surfaces.iter().map(|s| s.tag));
         let curv = TagSet::new(self.curves.iter().map(|c| c.tag));
         let pts = TagSet::new(self.points.iter().map(|p| p.tag));
-        for (i, t) in self.triangles.iter().enumerate() {
+        // what is wrong with triangle i, if anything (the first fault found in order)
+        let triangle_fault = |i: usize| -> Option<String> {
+            let t = &self.triangles[i];
             if t.iter().any(|&v| v as usize >= n) {
-                return e(format!("triangle {i} has a node out of range: {t:?}"));
+                return Some(format!("triangle {i} has a node out of range: {t:?}"));
             }
             if !surf.contains(&self.triangle_surface[i]) {
-                return e(format!(
+                return Some(format!(
                     "triangle {i} on unknown surface {}",
                     self.triangle_surface[i]
                 ));
             }
             if self.triangle_partition[i] >= self.num_partitions {
-                return e(format!(
+                return Some(format!(
                     "triangle {i} in partition {} of {}",
                     self.triangle_partition[i], self.num_partitions
                 ));
@@ -240,10 +243,19 @@ impl Mesh {
             // Written so that a NaN area fails too.
             #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(area2 > 0.0) {
-                return e(format!(
+                return Some(format!(
                     "triangle {i} {t:?} at {a:?}, {b:?}, {c:?} is not counter-clockwise (2A = {area2})"
                 ));
             }
+            None
+        };
+        // searched in parallel; the error names the first faulty triangle, as one loop would
+        if let Some(i) = (0..nt)
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .find_first(|&i| triangle_fault(i).is_some())
+        {
+            return e(triangle_fault(i).expect("a faulty triangle"));
         }
         for (i, l) in self.lines.iter().enumerate() {
             if l.iter().any(|&v| v as usize >= n) {

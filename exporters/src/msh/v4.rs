@@ -1,5 +1,6 @@
 //! MSH 4.1 sections (see the module documentation of `msh`).
 
+use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::io;
 
@@ -288,14 +289,31 @@ fn model_boxes(index: &MeshIndex) -> (Vec<[f64; 6]>, Vec<[f64; 6]>) {
             }
         }
     }
-    let mut surfaces = vec![empty; index.surfaces.len()];
-    for (t, tri) in m.triangles.iter().enumerate() {
-        if let Some(r) = index.surfaces.rank(m.triangle_surface[t]) {
-            for &v in tri {
-                grow(&mut surfaces[r], index.xyz(v as usize));
-            }
-        }
-    }
+    // the triangles' boxes by chunks in parallel, then joined (minima and maxima are exact,
+    // so the boxes are those of one loop)
+    let mut surfaces = (0..m.triangles.len())
+        .into_par_iter()
+        .with_min_len(1 << 15)
+        .fold(
+            || vec![empty; index.surfaces.len()],
+            |mut boxes, t| {
+                if let Some(r) = index.surfaces.rank(m.triangle_surface[t]) {
+                    for &v in &m.triangles[t] {
+                        grow(&mut boxes[r], index.xyz(v as usize));
+                    }
+                }
+                boxes
+            },
+        )
+        .reduce(
+            || vec![empty; index.surfaces.len()],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    union(x, y);
+                }
+                a
+            },
+        );
     for (r, b) in surfaces.iter_mut().enumerate() {
         for &c in &m.surfaces[index.surfaces.index[r]].boundary {
             if let Some(cr) = index.curves.rank(c.unsigned_abs() as u32) {
