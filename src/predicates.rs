@@ -26,6 +26,20 @@ pub fn incircle(a: P2, b: P2, p: P2, d: P2) -> f64 {
 /// True when closed segments `ab` and `cd` intersect at a point other than a common end
 /// point (proper crossing, T-contact, or collinear overlap).
 pub fn segments_conflict(a: P2, b: P2, cc: P2, d: P2) -> bool {
+    // closed segments whose closed boxes are apart share no point (exact comparisons; most
+    // pairs a leaf's checks test are apart, and need no orientation)
+    if a.x.max(b.x) < cc.x.min(d.x)
+        || cc.x.max(d.x) < a.x.min(b.x)
+        || a.y.max(b.y) < cc.y.min(d.y)
+        || cc.y.max(d.y) < a.y.min(b.y)
+    {
+        return false;
+    }
+    conflict_by_orientation(a, b, cc, d)
+}
+
+/// [`segments_conflict`] from the orientations alone.
+fn conflict_by_orientation(a: P2, b: P2, cc: P2, d: P2) -> bool {
     let o1 = orient(a, b, cc);
     let o2 = orient(a, b, d);
     let o3 = orient(cc, d, a);
@@ -71,6 +85,33 @@ mod tests {
         let p = P2::new(0.7, 0.7);
         assert_eq!(orient(a, b, p), 0.0);
         assert!(orient(a, b, P2::new(0.7, 0.7000000000000001)) > 0.0);
+    }
+
+    /// The box test only answers what the orientations would: every pair of segments
+    /// between points of a 4 × 4 grid (degenerate ones, shared ends, collinear overlaps and
+    /// boxes that touch included).
+    #[test]
+    fn apart_boxes_answer_as_the_orientations() {
+        let pts: Vec<P2> = (0..16)
+            .map(|k| P2::new(f64::from(k % 4), f64::from(k / 4)))
+            .collect();
+        let mut apart = 0;
+        for &a in &pts {
+            for &b in &pts {
+                for &cc in &pts {
+                    for &d in &pts {
+                        let want = conflict_by_orientation(a, b, cc, d);
+                        assert_eq!(
+                            segments_conflict(a, b, cc, d),
+                            want,
+                            "{a:?} {b:?} {cc:?} {d:?}"
+                        );
+                        apart += usize::from(a.x.max(b.x) < cc.x.min(d.x));
+                    }
+                }
+            }
+        }
+        assert!(apart > 0, "the grid has segments with apart boxes");
     }
 
     #[test]
