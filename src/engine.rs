@@ -286,15 +286,25 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     };
     let t4 = Instant::now();
     let quality = QualityStats::of_mesh(&mesh);
-    let meshed_area: f64 = mesh
-        .triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] =
-                t.map(|v| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]));
-            crate::geometry::tri_area(a, b, c)
-        })
-        .sum();
+    // summed by chunks of a fixed size in parallel, the chunks in order: the same sum for
+    // any number of threads
+    let meshed_area: f64 = {
+        use rayon::prelude::*;
+        let parts: Vec<f64> = mesh
+            .triangles
+            .par_chunks(1 << 16)
+            .map(|ts| {
+                ts.iter()
+                    .map(|t| {
+                        let [a, b, c] = t
+                            .map(|v| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]));
+                        crate::geometry::tri_area(a, b, c)
+                    })
+                    .sum::<f64>()
+            })
+            .collect();
+        parts.iter().sum()
+    };
     let geometric_error = crate::certify::geometric_error(&tree, meshed_area);
     let t5 = Instant::now();
     let stats = MeshStats {

@@ -784,40 +784,74 @@ fn surface_stats(mesh: &Mesh) -> Vec<SurfaceStats> {
     // their (surface, node) pairs
     const NONE: u32 = u32::MAX;
     const MANY: u32 = u32::MAX - 1;
-    let mut owner = vec![NONE; mesh.nodes.len()];
-    for (t, &s) in mesh.triangles.iter().zip(&mesh.triangle_surface) {
-        if let Some(i) = pos(s) {
-            out[i].triangles += 1;
-            let [a, b, c] =
-                t.map(|v| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]));
-            out[i].area += 0.5 * (b - a).cross(c - a);
-            for &v in t {
-                let o = &mut owner[v as usize];
-                if *o == NONE {
-                    *o = i as u32;
-                } else if *o != i as u32 {
-                    *o = MANY;
+    // in parallel by chunks of a fixed size, the chunks' sums added in order (the same
+    // figures for any number of threads); a node's owner (none, one surface, or many) does
+    // not depend on the order its triangles are seen in
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
+    const CHUNK: usize = 1 << 16;
+    let owner: Vec<AtomicU32> = (0..mesh.nodes.len())
+        .map(|_| AtomicU32::new(NONE))
+        .collect();
+    let parts: Vec<Vec<(usize, f64)>> = mesh
+        .triangles
+        .par_chunks(CHUNK)
+        .zip(mesh.triangle_surface.par_chunks(CHUNK))
+        .map(|(ts, ss)| {
+            let mut part = vec![(0usize, 0.0f64); out.len()];
+            for (t, &s) in ts.iter().zip(ss) {
+                let Some(i) = pos(s) else { continue };
+                part[i].0 += 1;
+                let [a, b, c] =
+                    t.map(|v| P2::new(mesh.nodes[v as usize][0], mesh.nodes[v as usize][1]));
+                part[i].1 += 0.5 * (b - a).cross(c - a);
+                for &v in t {
+                    let o = &owner[v as usize];
+                    let now = o.load(Relaxed);
+                    if now == i as u32 || now == MANY {
+                        continue;
+                    }
+                    if now != NONE
+                        || o.compare_exchange(NONE, i as u32, Relaxed, Relaxed)
+                            .is_err_and(|x| x != i as u32)
+                    {
+                        o.store(MANY, Relaxed);
+                    }
                 }
             }
+            part
+        })
+        .collect();
+    for part in parts {
+        for (s, (n, a)) in out.iter_mut().zip(part) {
+            s.triangles += n;
+            s.area += a;
         }
     }
+    let owner: Vec<u32> = owner.into_iter().map(AtomicU32::into_inner).collect();
     let mut node_counts = vec![0usize; out.len()];
     for &o in &owner {
         if o < MANY {
             node_counts[o as usize] += 1;
         }
     }
-    let mut shared: Vec<(u32, u32)> = Vec::new();
-    for (t, &s) in mesh.triangles.iter().zip(&mesh.triangle_surface) {
-        if let Some(i) = pos(s) {
-            shared.extend(
-                t.iter()
-                    .filter(|&&v| owner[v as usize] == MANY)
-                    .map(|&v| (i as u32, v)),
-            );
-        }
-    }
-    shared.sort_unstable();
+    let mut shared: Vec<(u32, u32)> = mesh
+        .triangles
+        .par_chunks(CHUNK)
+        .zip(mesh.triangle_surface.par_chunks(CHUNK))
+        .flat_map_iter(|(ts, ss)| {
+            ts.iter()
+                .zip(ss)
+                .filter_map(|(t, &s)| pos(s).map(|i| (t, i as u32)))
+                .flat_map(|(t, i)| {
+                    t.iter()
+                        .filter(|&&v| owner[v as usize] == MANY)
+                        .map(move |&v| (i, v))
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    shared.par_sort_unstable();
     shared.dedup();
     for &(i, _) in &shared {
         node_counts[i as usize] += 1;
