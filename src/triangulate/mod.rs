@@ -237,6 +237,8 @@ pub(crate) fn triangulate_tree(
         tree.leaf_order = tree.leaves();
         // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
         let bound = refine::AreaBound::unit(opts, tree);
+        // one bound for every leaf (absolute, no face's own): see below
+        let one_bound = opts.rel_area.is_none() && !tree.has_face_area();
         for _ in 0..PRESPLIT_PASSES {
             // found in parallel, listed in leaf order
             let t: &Tree = tree;
@@ -245,12 +247,16 @@ pub(crate) fn triangulate_tree(
                 .par_iter()
                 .map(|&c| {
                     let mut out = Vec::new();
-                    // a leaf of a region that is not meshed asks for nothing: its sides
-                    // beside meshed leaves are split for those, and asking for its others
+                    // under one bound for every leaf, a leaf of a region that is not
+                    // meshed asks for nothing: its sides beside meshed leaves are split for
+                    // those (the same edges, the same `l_t`), and asking for its others
                     // would carry the splits into the unmeshed region a ring of cells a
-                    // pass (a split beside it makes it a leaf that is not empty)
+                    // pass (a split beside it makes it a leaf that is not empty); a bound
+                    // relative to the cell or a face's own can be tighter in it than in its
+                    // meshed neighbour, which would then not ask for its side's splits
                     let cell = &t.cells[c as usize];
-                    if !cell.empty && (cell.content.is_some() || kept(cell.label)) {
+                    let asks = !one_bound || cell.content.is_some() || kept(cell.label);
+                    if !cell.empty && asks {
                         refine::long_segments(t, c, &bound, &mut out);
                     }
                     out
