@@ -25,6 +25,8 @@ pub(super) struct Corners {
     pub(super) locals: Vec<(u32, u32)>,
     /// The other keys, sorted, with (first triangle, surface).
     pub(super) others: Vec<(Key, u32, u32)>,
+    /// The leaf's position (its local keys name it).
+    pos: u32,
 }
 
 impl Corners {
@@ -53,12 +55,22 @@ impl Corners {
         }
         others.sort_unstable_by_key(|u| (u.0, u.1));
         others.dedup_by_key(|u| u.0);
-        Corners { locals, others }
+        Corners {
+            locals,
+            others,
+            pos,
+        }
+    }
+
+    /// How many of the leaf's own nodes a triangle uses.
+    pub(super) fn used_locals(&self) -> u32 {
+        self.locals.iter().filter(|u| u.0 != u32::MAX).count() as u32
     }
 
     /// Each corner once as (key, first triangle, surface): the local nodes in index order,
     /// then the others by key.
-    pub(super) fn iter(&self, pos: u32) -> impl Iterator<Item = (Key, u32, u32)> + '_ {
+    pub(super) fn iter(&self) -> impl Iterator<Item = (Key, u32, u32)> + '_ {
+        let pos = self.pos;
         self.locals
             .iter()
             .enumerate()
@@ -349,8 +361,8 @@ pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
         };
         // the leaf owns its own nodes, which sort last in its seam range (local keys are the
         // largest), in index order: their ids follow without a search
-        let used = corners.locals.iter().filter(|u| u.0 != u32::MAX).count() as u32;
-        let mut next = plan.node_base + plan.block_nodes + (plan.seam_end - plan.seam_start) - used;
+        let mut next = plan.node_base + plan.block_nodes + (plan.seam_end - plan.seam_start)
+            - corners.used_locals();
         let locals: Vec<(u32, [f64; 2])> = corners
             .locals
             .iter()

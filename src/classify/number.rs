@@ -19,7 +19,7 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
                 // each corner key once, at its first triangle (a key's owner depends on the
                 // key alone, so it is sought once per key, not once per corner)
                 let corners = Corners::of(cm, tags, p as u32);
-                for (k, ti, s) in corners.iter(p as u32) {
+                for (k, ti, s) in corners.iter() {
                     let owner = ctx.owner_near(k, leaves[p]);
                     if !ctx.kept_block(owner) {
                         v.push(Seam {
