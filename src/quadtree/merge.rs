@@ -147,15 +147,42 @@ impl MergeOptions {
 }
 
 /// The smallest triangle quality of leaves whose current state has been triangulated
-/// during merging, by cell.
+/// during merging, by cell: a table indexed by cell, NaN where no value is held (a
+/// quality is never NaN: it is a number in [0, 1], or -1 for a leaf that cannot be
+/// triangulated). A table rather than a map: merging a large board looks up and inserts
+/// a value for millions of leaves.
 #[derive(Default)]
-struct QualityCache(FastMap<u32, f64>);
+struct QualityCache(Vec<f64>);
 
 impl QualityCache {
+    /// The value held for leaf `c`.
+    fn get(&self, c: u32) -> Option<f64> {
+        self.0.get(c as usize).copied().filter(|q| !q.is_nan())
+    }
+
+    /// Holds `q` for leaf `c`.
+    fn insert(&mut self, c: u32, q: f64) {
+        debug_assert!(!q.is_nan());
+        let i = c as usize;
+        if i >= self.0.len() {
+            self.0.resize((i + 1).next_power_of_two(), f64::NAN);
+        }
+        self.0[i] = q;
+    }
+
+    /// Holds every value of `values`.
+    fn extend(&mut self, values: impl IntoIterator<Item = (u32, f64)>) {
+        for (c, q) in values {
+            self.insert(c, q);
+        }
+    }
+
     /// Drops the values of leaves that changed without being measured.
     fn forget(&mut self, cells: &[u32]) {
-        for c in cells {
-            self.0.remove(c);
+        for &c in cells {
+            if let Some(q) = self.0.get_mut(c as usize) {
+                *q = f64::NAN;
+            }
         }
     }
 }
@@ -313,6 +340,7 @@ impl Tree {
     /// edges leave the cell, and collapses into it as a short piece), then by distance
     /// relative to the side, lattice key and node index.
     fn sorted_candidates(&self, mode: MergeMode) -> Vec<Candidate> {
+        use rayon::prelude::*;
         let mut cands = self.merge_candidates(mode);
         let rank = |c: &Candidate| {
             u8::from(
@@ -320,7 +348,8 @@ impl Tree {
                     && !matches!(self.kinds[c.node as usize], NodeKind::Vertex(_)),
             )
         };
-        cands.sort_by(|a, b| {
+        // (the key is unique: a special node lists a lattice node once)
+        cands.par_sort_unstable_by(|a, b| {
             rank(a)
                 .cmp(&rank(b))
                 .then(a.r.total_cmp(&b.r))
@@ -437,13 +466,13 @@ impl Tree {
     /// candidates that wait for it).
     fn warp_lattice(&mut self, cands: Vec<Candidate>, qc: &mut QualityCache) -> Vec<Candidate> {
         use rayon::prelude::*;
-        self.measure_ahead(&cands, qc);
         let check = self.check_of(MergeMode::Warp);
         let n = cands.len();
         let mut leaves: Vec<[u32; 4]> = cands
             .par_iter()
             .map(|cd| self.leaves_around(cd.i, cd.j))
             .collect();
+        self.measure_ahead(&leaves, qc);
         // who waits for whom: (earlier, later) pairs in order of the later one, then as
         // rows by the earlier one
         let mut waits = vec![0u32; n];
@@ -539,7 +568,7 @@ impl Tree {
                 let cd = cands[ci as usize];
                 // (none: one of its nodes is merged already)
                 let Some(v) = turn else { continue };
-                qc.0.extend(v.measured);
+                qc.extend(v.measured);
                 match v.now {
                     Some(now) => {
                         let key = corner_key(cd.i, cd.j);
@@ -548,7 +577,7 @@ impl Tree {
                         self.merge_report.merged += 1;
                         for (&c, q) in live(&leaves[ci as usize]).iter().zip(now) {
                             self.cells[c as usize].empty = false;
-                            qc.0.insert(c, q);
+                            qc.insert(c, q);
                         }
                     }
                     None => refused.push(ci as usize),
@@ -593,8 +622,8 @@ impl Tree {
         let mut measured = Vec::new();
         let mut before = f64::INFINITY;
         for &c in cells {
-            let q = match qc.0.get(&c) {
-                Some(&q) => q,
+            let q = match qc.get(c) {
+                Some(q) => q,
                 None => {
                     let q = self.leaf_quality(c);
                     measured.push((c, q));
@@ -609,32 +638,38 @@ impl Tree {
     }
 
     /// Puts into the cache, measured in parallel, the qualities of the ordinary leaves
-    /// around the candidates' lattice nodes that it does not hold. The values are those the
-    /// merges would measure when they first need them: a leaf changes only by an accepted
-    /// merge around it, which puts its new value into the cache, and the uniform blocks
-    /// that merges expand (left out here) do not change the leaves beside them.
-    fn measure_ahead(&self, cands: &[Candidate], qc: &mut QualityCache) {
-        let cells = cands
-            .iter()
-            .flat_map(|cd| self.around(cd.i, cd.j))
-            .flatten();
+    /// around the candidates' lattice nodes (`leaves`, [`Tree::leaves_around`] of each)
+    /// that it does not hold. The values are those the merges would measure when they
+    /// first need them: a leaf changes only by an accepted merge around it, which puts its
+    /// new value into the cache, and the uniform blocks that merges expand (left out here)
+    /// do not change the leaves beside them.
+    fn measure_ahead(&self, leaves: &[[u32; 4]], qc: &mut QualityCache) {
+        use rayon::prelude::*;
+        let cells = leaves
+            .par_iter()
+            .flat_map_iter(|l| live(l).iter().copied())
+            .collect();
         self.measure_into(cells, qc);
     }
 
     /// Puts into the cache, measured in parallel, the qualities of the ordinary leaves of
     /// `cells` (repeats allowed) that it does not hold.
-    fn measure_into(&self, cells: impl Iterator<Item = u32>, qc: &mut QualityCache) {
+    fn measure_into(&self, mut cells: Vec<u32>, qc: &mut QualityCache) {
         use rayon::prelude::*;
-        let mut cells: Vec<u32> = cells
-            .filter(|&c| {
-                let cell = &self.cells[c as usize];
-                cell.target == cell.depth && !qc.0.contains_key(&c)
-            })
-            .collect();
         cells.par_sort_unstable();
         cells.dedup();
-        let qs: Vec<f64> = cells.par_iter().map(|&c| self.leaf_quality(c)).collect();
-        qc.0.extend(cells.into_iter().zip(qs));
+        let measured: Vec<(u32, f64)> = {
+            let qc: &QualityCache = qc;
+            cells
+                .par_iter()
+                .filter(|&&c| {
+                    let cell = &self.cells[c as usize];
+                    cell.target == cell.depth && qc.get(c).is_none()
+                })
+                .map(|&c| (c, self.leaf_quality(c)))
+                .collect()
+        };
+        qc.extend(measured);
     }
 
     /// Expands uniform blocks until the leaf holding `p` is an ordinary leaf.
@@ -883,7 +918,13 @@ impl Tree {
             .par_iter()
             .map(|&(_, p, _, _)| self.leaves_touching(self.nodes[p as usize]))
             .collect();
-        self.measure_into(touching.iter().flatten().copied(), qc);
+        self.measure_into(
+            touching
+                .par_iter()
+                .flat_map_iter(|t| t.iter().copied())
+                .collect(),
+            qc,
+        );
         // distinct pieces per edge (a piece along a side is held by both leaves)
         let mut pieces: Vec<(u32, u32, u32)> = Vec::new();
         for c in self.leaves() {
@@ -1273,7 +1314,13 @@ impl Tree {
     fn cached_min_quality(&self, cells: &[u32], qc: &mut QualityCache) -> f64 {
         cells
             .iter()
-            .map(|&c| *qc.0.entry(c).or_insert_with(|| self.leaf_quality(c)))
+            .map(|&c| {
+                qc.get(c).unwrap_or_else(|| {
+                    let q = self.leaf_quality(c);
+                    qc.insert(c, q);
+                    q
+                })
+            })
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -1294,7 +1341,7 @@ impl Tree {
             return false;
         };
         for (&c, q) in cells.iter().zip(now) {
-            qc.0.insert(c, q);
+            qc.insert(c, q);
         }
         true
     }
