@@ -10,8 +10,10 @@
 //!   the vertex seeing the base under the largest angle among those visible from it forms a
 //!   valid triangle, so the largest angle among valid apexes is that vertex. The result is
 //!   the constrained Delaunay triangulation a general solver gives the cell with its sides
-//!   as constraints, without building one: `O(n³)` for `n` vertices, for the few vertices
-//!   a cell side holds.
+//!   as constraints, without building one. The diagonal test (`O(n)`) is asked only of
+//!   the best apex not yet refused, so a sub-polygon costs `O(n)` in-circle tests and one
+//!   diagonal test in the usual case, `O(n³)` at worst for `n` vertices: for the few
+//!   vertices a cell side holds.
 //!
 //! Both use exact predicates; ties between cocircular apexes go to the first vertex in
 //! counter-clockwise order, so the result depends only on the polygon.
@@ -65,7 +67,8 @@ pub(crate) fn polygon_cdt(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>) -> 
 /// base `poly[hi] → poly[lo]`, gets the triangle on its base whose apex sees the base under
 /// the largest angle (exact in-circle test, ties to the first vertex counter-clockwise)
 /// among the vertices left of the base that `valid(sub, k)` accepts (`k`: the apex's place
-/// in `sub`), and the two sub-polygons beside the triangle go on. On a sub-polygon without
+/// in `sub`; asked only of the best vertex not yet refused, so a costly test runs about
+/// once a triangle), and the two sub-polygons beside the triangle go on. On a sub-polygon without
 /// such an apex, `out` is left as it was and the result is false.
 fn apex_recursion(
     poly: &[u32],
@@ -75,30 +78,44 @@ fn apex_recursion(
 ) -> bool {
     let start = out.len();
     let mut stack: Vec<(usize, usize)> = vec![(0, poly.len().saturating_sub(1))];
+    let mut left_out: Vec<bool> = Vec::new();
     while let Some((lo, hi)) = stack.pop() {
         if hi < lo + 2 {
             continue;
         }
         let sub = &poly[lo..=hi];
         let (a, b) = (pts[poly[hi] as usize], pts[poly[lo] as usize]);
-        let mut best: Option<usize> = None;
-        for k in 1..sub.len() - 1 {
-            let v = pts[sub[k] as usize];
-            if orient(a, b, v) <= 0.0 || !valid(sub, k) {
-                continue;
-            }
-            match best {
-                None => best = Some(k),
-                Some(bk) => {
-                    if incircle(a, b, pts[sub[bk] as usize], v) > 0.0 {
-                        best = Some(k);
+        // the first vertex seeing the base under the largest angle among those left of it,
+        // then tested with `valid`; one that fails is left out and the search repeated. The
+        // angles are a total preorder (exact in-circle test), so the first valid vertex met
+        // this way is the first valid vertex of the largest angle: the apex of testing
+        // every vertex's validity, for one test in the usual case
+        left_out.clear();
+        left_out.resize(sub.len(), false);
+        let k = loop {
+            let mut best: Option<usize> = None;
+            for k in 1..sub.len() - 1 {
+                let v = pts[sub[k] as usize];
+                if left_out[k] || orient(a, b, v) <= 0.0 {
+                    continue;
+                }
+                match best {
+                    None => best = Some(k),
+                    Some(bk) => {
+                        if incircle(a, b, pts[sub[bk] as usize], v) > 0.0 {
+                            best = Some(k);
+                        }
                     }
                 }
             }
-        }
-        let Some(k) = best else {
-            out.truncate(start);
-            return false;
+            let Some(k) = best else {
+                out.truncate(start);
+                return false;
+            };
+            if valid(sub, k) {
+                break k;
+            }
+            left_out[k] = true;
         };
         out.push([poly[hi], poly[lo], sub[k]]);
         stack.push((lo + k, hi));
