@@ -299,7 +299,9 @@ pub(crate) fn triangulate_tree(
         // (with an area bound the unrefined mesh is never fallen back to: it breaks the bound)
         let keep_base = round == 0 && !area_bounded;
         type Fresh = Option<(Option<CellMesh>, Outcome)>;
-        let fresh: Vec<Fresh> = todo
+        // (collected by place, then the first error in leaf order is the one reported:
+        // a parallel collect into a `Result` would gather pieces and report any error)
+        let fresh: Vec<Result<Fresh, TriangulateError>> = todo
             .par_iter()
             .map(|&(p, c)| {
                 if t.cells[c as usize].empty {
@@ -312,9 +314,17 @@ pub(crate) fn triangulate_tree(
                 let copy = keep_base.then(|| base.clone());
                 refine::refine_leaf(t, p, c, base, opts, kept).map(|r| Some((copy, r)))
             })
-            .collect::<Result<_, _>>()?;
+            .collect();
+        if let Some(k) = fresh.iter().position(Result::is_err) {
+            return Err(fresh
+                .into_iter()
+                .nth(k)
+                .and_then(Result::err)
+                .expect("the error found"));
+        }
         by_cell.resize_with(t.cells.len(), || None);
-        for (&(p, c), f) in todo.iter().zip(fresh) {
+        // (every entry is `Ok` here)
+        for (&(p, c), f) in todo.iter().zip(fresh.into_iter().flatten()) {
             let outcome = f.map(|(copy, r)| {
                 if keep_base {
                     plain.push(copy);
