@@ -15,7 +15,7 @@ use crate::classify::{assemble, prepare, ClassifyOptions};
 use crate::model::Model;
 use crate::quadtree::{PartitionError, PartitionOptions, Tree};
 use crate::quality::QualityStats;
-use crate::triangulate::TriangulateError;
+use crate::triangulate::{TriangulateError, Triangulated};
 use qdconvert_exporters::Mesh;
 use qdconvert_geom::P2;
 use serde::{Deserialize, Serialize};
@@ -243,13 +243,38 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
     let mut tree = Tree::build(model, &budgeted(opts, limit), opts.exterior)?;
     check_budget(model, &tree, opts, limit)?;
     let t1 = Instant::now();
+    // (a rollback below builds the tree again: its time counts as triangulation's)
+    let merge_seconds = tree.merge_seconds;
     let copts = ClassifyOptions {
         exterior: opts.exterior,
         partitions: opts.partitions.max(1),
     };
     let tags = crate::classify::Tags::new(model, opts.exterior);
     let kept = |l: crate::quadtree::Label| tags.surface(l) != 0;
-    let (meshes, refine) = crate::triangulate::triangulate_tree(&mut tree, &opts.refine, &kept)?;
+    let (meshes, refine) =
+        match crate::triangulate::triangulate_tree(&mut tree, &opts.refine, &kept)? {
+            Triangulated::Meshes(meshes, report) => (meshes, report),
+            Triangulated::RolledBack(report) => {
+                // the tree again, as it was before the refinement's splits, triangulated
+                // without refinement
+                free_later(std::mem::replace(
+                    &mut tree,
+                    Tree::build(model, &budgeted(opts, limit), opts.exterior)?,
+                ));
+                let unrefined = crate::triangulate::RefineOptions {
+                    min_angle: 0.0,
+                    max_area: None,
+                    rel_area: None,
+                    ..opts.refine
+                };
+                match crate::triangulate::triangulate_tree(&mut tree, &unrefined, &kept)? {
+                    Triangulated::Meshes(meshes, _) => (meshes, report),
+                    Triangulated::RolledBack(_) => {
+                        unreachable!("a triangulation without refinement has nothing to roll back")
+                    }
+                }
+            }
+        };
     let m_t = match opts.partition.merge.mode {
         crate::quadtree::MergeMode::Off => 0.0,
         _ => opts.partition.merge.tolerance,
@@ -321,8 +346,8 @@ pub fn mesh_model(model: &Model, opts: &MeshOptions) -> Result<Meshed, EngineErr
         geometric_error,
         second_order,
         timings: Timings {
-            partition: (t1 - t0).as_secs_f64() - tree.merge_seconds,
-            merge: tree.merge_seconds,
+            partition: (t1 - t0).as_secs_f64() - merge_seconds,
+            merge: merge_seconds,
             triangulate: (t2 - t1).as_secs_f64(),
             repair: (t3 - t_rep).as_secs_f64(),
             cleanup: (t4 - t3).as_secs_f64(),

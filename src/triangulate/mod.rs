@@ -55,9 +55,33 @@ pub(crate) struct CellMesh {
     pub labels: Vec<Label>,
 }
 
-/// The tree and leaf meshes before any split of the refinement, their angle score and the
-/// refinement's budget of splits.
-type Unrefined = (Tree, Vec<Option<CellMesh>>, (usize, f64), usize);
+/// The angle score of the leaf meshes before any split of the refinement (see
+/// [`angle_score`]) and the refinement's budget of splits.
+type Unrefined = ((usize, f64), usize);
+
+/// What [`triangulate_tree`] made.
+pub(crate) enum Triangulated {
+    /// The mesh of every leaf in leaf order (`None` for empty leaves), and what the
+    /// refinement did.
+    Meshes(Vec<Option<CellMesh>>, RefineReport),
+    /// The refinement made the mesh worse than the unrefined one, so it is not kept: the
+    /// caller builds the tree again (the partition is deterministic: the same tree as before
+    /// the refinement's splits) and triangulates it without refinement. Neither that tree
+    /// nor its meshes are kept meanwhile: copying them cost a board 6–8 % of its time, and a
+    /// rollback is rare (3 of 54 corpus drawings at default options). The report to give.
+    RolledBack(RefineReport),
+}
+
+/// The angle score ([`angle_score`]) of one leaf mesh, and its triangle count.
+fn leaf_score(
+    tree: &Tree,
+    m: &CellMesh,
+    theta: f64,
+    kept: &(dyn Fn(Label) -> bool + Sync),
+) -> (usize, f64, usize) {
+    let (below, min) = angle_score(tree, std::iter::once(m), theta, kept);
+    (below, min, m.tris.len())
+}
 
 /// Triangles with an angle below `theta` (degrees) and the smallest angle, over the
 /// triangles of the given leaf meshes that are `kept` in the output.
@@ -211,12 +235,13 @@ const PRESPLIT_PASSES: usize = 8;
 /// order, so the result does not depend on the number of threads. With an area bound, the
 /// empty leaves and blocks of meshed regions are made ordinary leaves first (their
 /// templates would break the bound), and the sides and chords longer than `l_t` (eq. 2.2)
-/// are split before the rounds ([`refine::long_segments`]).
+/// are split before the rounds ([`refine::long_segments`]). Without an area bound, a
+/// refined mesh worse than the unrefined one is not kept ([`Triangulated::RolledBack`]).
 pub(crate) fn triangulate_tree(
     tree: &mut Tree,
     opts: &RefineOptions,
     kept: &(dyn Fn(Label) -> bool + Sync),
-) -> Result<(Vec<Option<CellMesh>>, RefineReport), TriangulateError> {
+) -> Result<Triangulated, TriangulateError> {
     use rayon::prelude::*;
     let mut report = RefineReport {
         min_angle: opts.min_angle,
@@ -291,14 +316,15 @@ pub(crate) fn triangulate_tree(
     let mut round = 0u32;
     // kept triangles below the bound over the leaves after the last round
     let mut below_before = u64::MAX;
-    // the tree and triangulation before any split, kept to fall back to
+    // the score of the triangulation before any split, to compare the refined one with
     let mut first: Option<Unrefined> = None;
-    let mut plain: Vec<Option<CellMesh>> = Vec::new();
+    // the round-0 leaves' unrefined scores and triangle counts, summed
+    let mut plain = (0usize, f64::INFINITY, 0usize);
     loop {
         let t: &Tree = tree;
         // (with an area bound the unrefined mesh is never fallen back to: it breaks the bound)
         let keep_base = round == 0 && !area_bounded;
-        type Fresh = Option<(Option<CellMesh>, Outcome)>;
+        type Fresh = Option<(Option<(usize, f64, usize)>, Outcome)>;
         // (collected by place, then the first error in leaf order is the one reported:
         // a parallel collect into a `Result` would gather pieces and report any error)
         let fresh: Vec<Result<Fresh, TriangulateError>> = todo
@@ -307,12 +333,14 @@ pub(crate) fn triangulate_tree(
                 if t.cells[c as usize].empty {
                     return Ok(None);
                 }
+                let theta = opts.min_angle;
                 if let Some(r) = plain::triangulate_and_refine(t, p, c, opts, kept, keep_base) {
-                    return r.map(Some);
+                    return r
+                        .map(|(copy, r)| Some((copy.map(|m| leaf_score(t, &m, theta, kept)), r)));
                 }
                 let base = triangulate_leaf(t, p, c)?;
-                let copy = keep_base.then(|| base.clone());
-                refine::refine_leaf(t, p, c, base, opts, kept).map(|r| Some((copy, r)))
+                let score = keep_base.then(|| leaf_score(t, &base, theta, kept));
+                refine::refine_leaf(t, p, c, base, opts, kept).map(|r| Some((score, r)))
             })
             .collect();
         if let Some(k) = fresh.iter().position(Result::is_err) {
@@ -325,9 +353,11 @@ pub(crate) fn triangulate_tree(
         by_cell.resize_with(t.cells.len(), || None);
         // (every entry is `Ok` here)
         for (&(p, c), f) in todo.iter().zip(fresh.into_iter().flatten()) {
-            let outcome = f.map(|(copy, r)| {
-                if keep_base {
-                    plain.push(copy);
+            let outcome = f.map(|(score, r)| {
+                if let Some((below, min, tris)) = score {
+                    plain.0 += below;
+                    plain.1 = plain.1.min(min);
+                    plain.2 += tris;
                 }
                 r
             });
@@ -335,20 +365,6 @@ pub(crate) fn triangulate_tree(
                 asking.push(c);
             }
             by_cell[c as usize] = outcome.map(|r| (p, r));
-        }
-        if keep_base {
-            // `plain` lists the non-empty leaves of round 0 in leaf order; put the empty
-            // ones back in their places
-            let mut it = std::mem::take(&mut plain).into_iter();
-            plain = t
-                .leaf_order
-                .iter()
-                .map(|&c| {
-                    by_cell[c as usize]
-                        .as_ref()
-                        .and_then(|_| it.next().flatten())
-                })
-                .collect();
         }
         // the splits in leaf order (the Z order of the leaves' lower-left corners)
         asking.retain(|&c| {
@@ -407,25 +423,21 @@ pub(crate) fn triangulate_tree(
                 kept,
             );
             crate::engine::free_later(std::mem::take(&mut by_cell));
-            if let Some((base_tree, base_meshes, base_score, _)) = first {
+            if let Some((base_score, _)) = first {
                 // refinement must not make the mesh worse: with more triangles below the
                 // bound, or a smallest angle less than half the unrefined one, the leaves
                 // are left as merging made them (not with an area bound: the unrefined
                 // leaves would break it)
                 if !area_bounded && (score.0 > base_score.0 || score.1 < 0.5 * base_score.1) {
-                    *tree = base_tree;
-                    return Ok((
-                        base_meshes,
-                        RefineReport {
-                            min_angle: opts.min_angle,
-                            rounds: round,
-                            rolled_back: true,
-                            left_at_limit: base_score.0,
-                            ..RefineReport::default()
-                        },
-                    ));
+                    crate::engine::free_later(results);
+                    return Ok(Triangulated::RolledBack(RefineReport {
+                        min_angle: opts.min_angle,
+                        rounds: round,
+                        rolled_back: true,
+                        left_at_limit: base_score.0,
+                        ..RefineReport::default()
+                    }));
                 }
-                crate::engine::free_later((base_tree, base_meshes));
             }
             for (_, _, st) in results.iter().flatten() {
                 report.leaves += (st.steiner > 0) as usize;
@@ -447,20 +459,18 @@ pub(crate) fn triangulate_tree(
                     }
                 }
             }
-            return Ok((
+            return Ok(Triangulated::Meshes(
                 results.into_iter().map(|r| r.map(|x| x.0)).collect(),
                 report,
             ));
         }
         if first.is_none() && !area_bounded {
             // the round-0 triangulation without refinement, for the comparison at the end
-            let plain = std::mem::take(&mut plain);
-            let score = angle_score_par(t, plain.par_iter().flatten(), opts.min_angle, kept);
             // (four splits a triangle: `triangle_double_hex.poly` at 28° needs some 900
             // splits for its 730 unrefined triangles; at one a triangle it stopped after
             // 816 with 75 triangles below the bound, and the repair left one of 27.3°)
-            let budget = 64 + 4 * plain.iter().flatten().map(|m| m.tris.len()).sum::<usize>();
-            first = Some((t.clone(), plain, score, budget));
+            let budget = 64 + 4 * plain.2;
+            first = Some(((plain.0, plain.1), budget));
         }
         let cells_before = tree.cells.len();
         let (sides, chords, dirty) = tree.apply_splits(&splits);
@@ -473,7 +483,7 @@ pub(crate) fn triangulate_tree(
         let budget = if area_bounded {
             usize::MAX
         } else {
-            first.as_ref().map_or(usize::MAX, |f| f.3)
+            first.as_ref().map_or(usize::MAX, |f| f.1)
         };
         let over_budget = report.side_splits + report.chord_splits > budget;
         // next round: the leaves the splits changed and the ones materialised for them
