@@ -319,11 +319,12 @@ pub(crate) fn triangulate_tree(
     // the score of the triangulation before any split, to compare the refined one with
     let mut first: Option<Unrefined> = None;
     // the round-0 leaves' unrefined scores and triangle counts, summed
-    let mut plain = (0usize, f64::INFINITY, 0usize);
+    let mut unrefined = (0usize, f64::INFINITY, 0usize);
     loop {
         let t: &Tree = tree;
-        // (with an area bound the unrefined mesh is never fallen back to: it breaks the bound)
-        let keep_base = round == 0 && !area_bounded;
+        // (with an area bound the unrefined mesh is never fallen back to: it breaks the
+        // bound; without refinement there is nothing to fall back from)
+        let keep_base = round == 0 && !area_bounded && opts.active();
         type Fresh = Option<(Option<(usize, f64, usize)>, Outcome)>;
         // (collected by place, then the first error in leaf order is the one reported:
         // a parallel collect into a `Result` would gather pieces and report any error)
@@ -355,9 +356,9 @@ pub(crate) fn triangulate_tree(
         for (&(p, c), f) in todo.iter().zip(fresh.into_iter().flatten()) {
             let outcome = f.map(|(score, r)| {
                 if let Some((below, min, tris)) = score {
-                    plain.0 += below;
-                    plain.1 = plain.1.min(min);
-                    plain.2 += tris;
+                    unrefined.0 += below;
+                    unrefined.1 = unrefined.1.min(min);
+                    unrefined.2 += tris;
                 }
                 r
             });
@@ -469,8 +470,8 @@ pub(crate) fn triangulate_tree(
             // (four splits a triangle: `triangle_double_hex.poly` at 28° needs some 900
             // splits for its 730 unrefined triangles; at one a triangle it stopped after
             // 816 with 75 triangles below the bound, and the repair left one of 27.3°)
-            let budget = 64 + 4 * plain.2;
-            first = Some(((plain.0, plain.1), budget));
+            let budget = 64 + 4 * unrefined.2;
+            first = Some(((unrefined.0, unrefined.1), budget));
         }
         let cells_before = tree.cells.len();
         let (sides, chords, dirty) = tree.apply_splits(&splits);

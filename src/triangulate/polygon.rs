@@ -68,8 +68,8 @@ pub(crate) fn polygon_cdt(poly: &[u32], pts: &[P2], out: &mut Vec<[u32; 3]>) -> 
 /// the largest angle (exact in-circle test, ties to the first vertex counter-clockwise)
 /// among the vertices left of the base that `valid(sub, k)` accepts (`k`: the apex's place
 /// in `sub`; asked only of the best vertex not yet refused, so a costly test runs about
-/// once a triangle), and the two sub-polygons beside the triangle go on. On a sub-polygon without
-/// such an apex, `out` is left as it was and the result is false.
+/// once a triangle), and the two sub-polygons beside the triangle go on. On a sub-polygon
+/// without such an apex, `out` is left as it was and the result is false.
 fn apex_recursion(
     poly: &[u32],
     pts: &[P2],
@@ -89,14 +89,14 @@ fn apex_recursion(
         // then tested with `valid`; one that fails is left out and the search repeated. The
         // angles are a total preorder (exact in-circle test), so the first valid vertex met
         // this way is the first valid vertex of the largest angle: the apex of testing
-        // every vertex's validity, for one test in the usual case
+        // every vertex's validity, for one test in the usual case (`left_out` is sized at
+        // the first refusal: a convex polygon has none)
         left_out.clear();
-        left_out.resize(sub.len(), false);
         let k = loop {
             let mut best: Option<usize> = None;
             for k in 1..sub.len() - 1 {
                 let v = pts[sub[k] as usize];
-                if left_out[k] || orient(a, b, v) <= 0.0 {
+                if left_out.get(k) == Some(&true) || orient(a, b, v) <= 0.0 {
                     continue;
                 }
                 match best {
@@ -115,6 +115,7 @@ fn apex_recursion(
             if valid(sub, k) {
                 break k;
             }
+            left_out.resize(sub.len(), false);
             left_out[k] = true;
         };
         out.push([poly[hi], poly[lo], sub[k]]);
