@@ -6,28 +6,49 @@ use super::*;
 /// The seam nodes (see the module doc): every node used by an element or a line element
 /// that no meshed block numbers, once, sorted by owner leaf then key; each with the surface
 /// of the first triangle using it.
+///
+/// A leaf's own nodes (local keys: a template's centre, Steiner points) are used by that
+/// leaf alone and owned by it, so they are set aside per leaf, already in key order, and
+/// only the shared nodes go through the sorts over all leaves; each leaf's own nodes are
+/// then put in place in their owner's range, where their keys (all under one tag and leaf
+/// position) make one run. Under an area bound most nodes are Steiner points: the disk at
+/// `--max-area 1e-6` has some 575 000 of them.
 pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
     let tree = ctx.tree;
     let tags = ctx.tags;
     let leaves = ctx.leaves;
     let md = tree.opts.max_depth;
-    let uses: Vec<Vec<Seam>> = (0..leaves.len())
+    // per leaf: its own nodes in key order, and the other nodes it uses
+    let uses: Vec<(Vec<Seam>, Vec<Seam>)> = (0..leaves.len())
         .into_par_iter()
         .map(|p| {
+            let mut own = Vec::new();
             let mut v = Vec::new();
             if let Some(cm) = &ctx.meshes[p] {
                 // each corner key once, at its first triangle (a key's owner depends on the
                 // key alone, so it is sought once per key, not once per corner)
                 let corners = Corners::of(cm, tags, p as u32);
+                own.reserve(corners.used_locals() as usize);
+                let pieces = tree.cells[leaves[p] as usize]
+                    .content
+                    .as_ref()
+                    .map_or(0, |ct| ct.pieces.len());
+                v.reserve(corners.others.len() + 2 * pieces);
                 for (k, ti, s) in corners.iter() {
+                    let local = matches!(key_kind(k), KeyKind::Local(..));
                     let owner = ctx.owner_near(k, leaves[p]);
                     if !ctx.kept_block(owner) {
-                        v.push(Seam {
+                        let seam = Seam {
                             key: k,
                             owner,
                             rank: ((p as u64) << 32) | ti as u64,
                             surface: s,
-                        });
+                        };
+                        if local {
+                            own.push(seam);
+                        } else {
+                            v.push(seam);
+                        }
                     }
                 }
                 // line elements and points
@@ -99,12 +120,12 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
             // only one that can be the first over all leaves
             v.sort_unstable_by_key(|s| (s.key, s.rank));
             v.dedup_by_key(|s| s.key);
-            v
+            (own, v)
         })
         .collect();
-    let mut seams: Vec<Seam> = Vec::with_capacity(uses.iter().map(Vec::len).sum());
-    for v in uses {
-        seams.extend(v);
+    let mut seams: Vec<Seam> = Vec::with_capacity(uses.iter().map(|u| u.1.len()).sum());
+    for u in &uses {
+        seams.extend_from_slice(&u.1);
     }
     for (v, &tag) in tags.vertex_tag.iter().enumerate() {
         if tag != 0 {
@@ -120,7 +141,36 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
     seams.par_sort_unstable_by_key(|s| (s.key, s.rank));
     seams.dedup_by_key(|s| s.key);
     seams.par_sort_unstable_by_key(|s| (s.owner, s.key));
-    seams
+    with_own_nodes(seams, uses.into_iter().map(|u| u.0).collect())
+}
+
+/// The shared seam nodes `shared` (sorted by owner, then key) with every leaf's own nodes
+/// `own` (by leaf position, each in key order, owned by that leaf) put in place: the same
+/// list as sorting them all together, in one pass.
+fn with_own_nodes(shared: Vec<Seam>, own: Vec<Vec<Seam>>) -> Vec<Seam> {
+    let total = shared.len() + own.iter().map(Vec::len).sum::<usize>();
+    if total == shared.len() {
+        return shared;
+    }
+    let mut out: Vec<Seam> = Vec::with_capacity(total);
+    let mut i = 0usize;
+    for (p, mine) in own.iter().enumerate() {
+        let Some(first) = mine.first() else {
+            continue;
+        };
+        debug_assert!(mine.iter().all(|s| s.owner as usize == p));
+        debug_assert!(mine.windows(2).all(|w| w[0].key < w[1].key));
+        // the shared nodes of earlier owners, and this owner's with smaller keys
+        let at = i + shared[i..].partition_point(|s| (s.owner, s.key) < (p as u32, first.key));
+        out.extend_from_slice(&shared[i..at]);
+        debug_assert!(shared[at..]
+            .first()
+            .is_none_or(|s| (s.owner as usize, s.key) > (p, mine[mine.len() - 1].key)));
+        out.extend_from_slice(mine);
+        i = at;
+    }
+    out.extend_from_slice(&shared[i..]);
+    out
 }
 
 /// Gives every leaf its place in the output: the ranges of its seam nodes, its node and

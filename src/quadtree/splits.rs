@@ -13,6 +13,12 @@ impl Tree {
     pub(crate) fn apply_splits(&mut self, splits: &[Split]) -> (usize, usize, Vec<u32>) {
         let (mut sides, mut chords) = (0, 0);
         let mut dirty = Vec::new();
+        // at most a node each: the tables grow once, not by doubling through the splits
+        // (an area bound's first splits make some 100 000 nodes on a fine mesh)
+        self.node_index.reserve(splits.len());
+        self.nodes.reserve(splits.len());
+        self.kinds.reserve(splits.len());
+        self.split_at.reserve(splits.len());
         for s in splits {
             match *s {
                 Split::Side {

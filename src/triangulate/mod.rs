@@ -91,34 +91,70 @@ fn angle_score<'a>(
     theta: f64,
     kept: &(dyn Fn(Label) -> bool + Sync),
 ) -> (usize, f64) {
-    let mut below = 0usize;
-    let mut min = f64::INFINITY;
+    let mut tally = AngleTally::new(theta);
     for m in meshes {
         for (tr, &l) in m.tris.iter().zip(&m.labels) {
-            if !kept(l) {
-                continue;
+            if kept(l) {
+                tally.add(tr.map(|k| key_pos_in(tree, m, k)));
             }
-            let [a, b, c] = tr.map(|k| key_pos_in(tree, m, k));
-            let ang = crate::quality::min_angle(a, b, c);
-            below += (ang < theta) as usize;
-            min = min.min(ang);
         }
     }
-    (below, min)
+    (tally.below, tally.min)
 }
 
-/// [`angle_score`] of many leaf meshes, in parallel (the same sums and minimum for any
-/// number of threads).
-fn angle_score_par<'a>(
-    tree: &Tree,
-    meshes: impl rayon::iter::ParallelIterator<Item = &'a CellMesh>,
+/// The count of triangles with an angle below a bound and the smallest angle, as triangles
+/// are added. The angle is measured only where the sine of the smallest angle does not
+/// tell ([`refine::smallest_sin2`]): near the bound, or near the smallest angle so far.
+/// Every triangle not measured has an angle surely above the bound and above one measured,
+/// so the count and the minimum are those of measuring every triangle (trigonometry for
+/// every triangle was a sixth of the triangulation of a fine mesh under an area bound).
+struct AngleTally {
+    /// The bound, degrees, and its sine squared.
     theta: f64,
-    kept: &(dyn Fn(Label) -> bool + Sync),
-) -> (usize, f64) {
-    use rayon::iter::ParallelIterator;
-    meshes
-        .map(|m| angle_score(tree, std::iter::once(m), theta, kept))
-        .reduce(|| (0, f64::INFINITY), |a, b| (a.0 + b.0, a.1.min(b.1)))
+    sin2_theta: f64,
+    /// Triangles below the bound.
+    below: usize,
+    /// Smallest angle measured, degrees, and the smallest sine squared of one measured.
+    min: f64,
+    min_sin2: f64,
+}
+
+impl AngleTally {
+    /// No triangle yet, bound `theta` degrees.
+    fn new(theta: f64) -> AngleTally {
+        AngleTally {
+            theta,
+            sin2_theta: theta.to_radians().sin().powi(2),
+            below: 0,
+            min: f64::INFINITY,
+            min_sin2: f64::INFINITY,
+        }
+    }
+
+    /// The tally of the triangles of both.
+    fn merge(mut self, other: AngleTally) -> AngleTally {
+        self.below += other.below;
+        self.min = self.min.min(other.min);
+        self.min_sin2 = self.min_sin2.min(other.min_sin2);
+        self
+    }
+
+    /// Adds triangle `ps`.
+    fn add(&mut self, ps: [P2; 3]) {
+        let s2 = refine::smallest_sin2(ps);
+        let near_bound = !(s2 > self.sin2_theta * (1.0 + refine::SIN2_MARGIN));
+        // (below a sine of 1e-6 the rounding of a flat triangle's sine is not surely
+        // within the margin: every triangle is measured)
+        let near_min = !(self.min_sin2 > 1e-12 && s2 > self.min_sin2 * (1.0 + refine::SIN2_MARGIN));
+        if near_bound || near_min {
+            let ang = crate::quality::min_angle(ps[0], ps[1], ps[2]);
+            self.below += (ang < self.theta) as usize;
+            if ang < self.min {
+                self.min = ang;
+            }
+            self.min_sin2 = self.min_sin2.min(s2);
+        }
+    }
 }
 
 impl CellMesh {
@@ -417,12 +453,39 @@ pub(crate) fn triangulate_tree(
                     })
                 })
                 .collect();
-            let score = angle_score_par(
-                t,
-                results.par_iter().flatten().map(|r| &r.0),
-                opts.min_angle,
-                kept,
-            );
+            // the angle score and, with an area bound, the kept triangles above it, in one
+            // pass (in parallel: sums and a minimum, the same for any number of threads)
+            let bound = area_bounded.then(|| refine::AreaBound::unit(opts, t));
+            let (tally, above) = results
+                .par_iter()
+                .zip(t.leaf_order.par_iter())
+                .fold(
+                    || (AngleTally::new(opts.min_angle), 0usize),
+                    |(mut tally, mut above), (r, &c)| {
+                        let Some((m, _, _)) = r else {
+                            return (tally, above);
+                        };
+                        let a = bound.map_or(f64::INFINITY, |b| b.for_side(t.cell_box(c).size().x));
+                        for (tr, &l) in m.tris.iter().zip(&m.labels) {
+                            if !kept(l) {
+                                continue;
+                            }
+                            let ps = tr.map(|k| key_pos_in(t, m, k));
+                            tally.add(ps);
+                            if bound.is_some() {
+                                let a = a.min(t.face_max_area(l));
+                                let area = crate::geometry::tri_area(ps[0], ps[1], ps[2]).abs();
+                                above += (area > a) as usize;
+                            }
+                        }
+                        (tally, above)
+                    },
+                )
+                .reduce(
+                    || (AngleTally::new(opts.min_angle), 0),
+                    |(a, x), (b, y)| (a.merge(b), x + y),
+                );
+            let score = (tally.below, tally.min);
             crate::engine::free_later(std::mem::take(&mut by_cell));
             if let Some((base_score, _)) = first {
                 // refinement must not make the mesh worse: with more triangles below the
@@ -446,20 +509,7 @@ pub(crate) fn triangulate_tree(
                 report.left_input_angle += st.input_angle as usize;
             }
             report.left_at_limit = score.0.saturating_sub(report.left_input_angle);
-            if area_bounded {
-                let bound = refine::AreaBound::unit(opts, t);
-                for (r, &c) in results.iter().zip(&t.leaf_order) {
-                    let Some((m, _, _)) = r else { continue };
-                    let a = bound.for_side(t.cell_box(c).size().x);
-                    for (tr, &l) in m.tris.iter().zip(&m.labels) {
-                        let [p, q, r] = tr.map(|k| key_pos_in(t, m, k));
-                        let a = a.min(t.face_max_area(l));
-                        if kept(l) && crate::geometry::tri_area(p, q, r).abs() > a {
-                            report.left_above_area += 1;
-                        }
-                    }
-                }
-            }
+            report.left_above_area = above;
             return Ok(Triangulated::Meshes(
                 results.into_iter().map(|r| r.map(|x| x.0)).collect(),
                 report,

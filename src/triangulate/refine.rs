@@ -680,6 +680,18 @@ impl Leaf<'_> {
 /// cannot tell (then [`min_angle`] decides): the scan of a leaf's triangles takes no
 /// trigonometry for the triangles that are fine.
 fn surely_not_below(ps: [P2; 3], sin2_theta: f64) -> bool {
+    smallest_sin2(ps) > sin2_theta * (1.0 + SIN2_MARGIN)
+}
+
+/// The relative margin by which the sines squared of two smallest angles
+/// ([`smallest_sin2`]) must differ for their order to be that of the angles as
+/// [`min_angle`] measures them: far wider than the rounding of either computation.
+pub(crate) const SIN2_MARGIN: f64 = 1e-6;
+
+/// The sine squared of the smallest angle of triangle `ps`, between its two longer sides:
+/// it grows with the angle (the smallest angle is at most 60°), and takes no trigonometry.
+/// Not a number for a triangle with a side of length zero.
+pub(crate) fn smallest_sin2(ps: [P2; 3]) -> f64 {
     let e = [ps[1] - ps[0], ps[2] - ps[1], ps[0] - ps[2]];
     let l = e.map(|v| v.dot(v));
     // the shortest side is opposite the smallest angle
@@ -692,8 +704,7 @@ fn surely_not_below(ps: [P2; 3], sin2_theta: f64) -> bool {
     };
     let cross = e[0].cross(e[1]);
     let (l1, l2) = (l[(k + 1) % 3], l[(k + 2) % 3]);
-    let sin2 = cross * cross / (l1 * l2);
-    sin2 > sin2_theta * (1.0 + 1e-6)
+    cross * cross / (l1 * l2)
 }
 
 /// With an area bound, the perimeter edges and chords (straight or curved) of leaf `c`
