@@ -4,7 +4,7 @@
 //! free node); a chord split at its curve's parameter midpoint by a node on the curve.
 
 use super::*;
-use crate::triangulate::refine::Split;
+use crate::triangulate::refine::{SideEdge, Split};
 
 impl Tree {
     /// Carries out `splits` in order; returns the numbers of side and chord splits made,
@@ -21,15 +21,14 @@ impl Tree {
         self.split_at.reserve(splits.len());
         for s in splits {
             match *s {
-                Split::Side {
-                    leaf,
-                    axis,
-                    line,
-                    along,
-                    ends,
-                    pos,
-                } => {
-                    if self.split_side(leaf, axis, line, along, ends, pos, &mut dirty) {
+                Split::Side { edge: e, parts } => {
+                    if parts > 2 {
+                        if let Some(k) = self.subdivide_side(&e, parts, &mut dirty) {
+                            sides += k;
+                            continue;
+                        }
+                    }
+                    if self.split_side(&e, &mut dirty) {
                         sides += 1;
                     }
                 }
@@ -67,56 +66,22 @@ impl Tree {
     /// Splits the perimeter edge of [`Split::Side`] (asked for by leaf `leaf`, from which
     /// the leaves at the new node are sought) at its middle, for both leaves sharing it;
     /// false when it no longer applies or would make a leaf invalid.
-    #[allow(clippy::too_many_arguments)] // the fields of a `Split::Side`
-    fn split_side(
-        &mut self,
-        leaf: u32,
-        axis: u8,
-        line: f64,
-        along: [f64; 2],
-        ends: [Key; 2],
-        pos: [P2; 2],
-        dirty: &mut Vec<u32>,
-    ) -> bool {
-        let (lo, hi) = (along[0].min(along[1]), along[0].max(along[1]));
+    fn split_side(&mut self, e: &SideEdge, dirty: &mut Vec<u32>) -> bool {
+        let (leaf, axis, line, ends, pos) = (e.leaf, e.axis, e.line, e.ends, e.pos);
+        let (lo, hi) = e.span();
         let am = 0.5 * (lo + hi);
         if !(am > lo && am < hi) {
             return false;
         }
-        if let Some(reg) = self.lines.get(&(axis, line.to_bits())) {
-            let k = reg.partition_point(|e| e.0 <= lo);
-            if reg.get(k).is_some_and(|e| e.0 < hi) {
-                return false; // split already (the other leaf asked too)
-            }
+        if self.split_already(e) {
+            return false; // (the other leaf asked too)
         }
         let on_line = if axis == 0 {
             P2::new(line, am)
         } else {
             P2::new(am, line)
         };
-        let h = 0.5 * cell_side(self.opts.max_depth);
-        let cells_before = self.cells.len();
-        for (dx, dy) in [(-h, 0.0), (h, 0.0), (0.0, -h), (0.0, h)] {
-            let q = P2::new(on_line.x + dx, on_line.y + dy);
-            if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
-                self.materialise_near(leaf, q);
-            }
-        }
-        // a block expanded: the leaves beside it may have new hanging midpoints
-        let mut expanded: Vec<u32> = (cells_before..self.cells.len())
-            .map(|k| self.cells[k].parent)
-            .collect();
-        expanded.dedup();
-        let mut beside = Vec::new();
-        for b in expanded {
-            for dir in DIRS {
-                beside.clear();
-                self.across_leaves(b, dir, &mut beside);
-                for &l in &beside {
-                    self.split_check.forget(l);
-                }
-            }
-        }
+        self.materialise_at_split(leaf, on_line);
         let leaves = self.leaves_touching_near(leaf, on_line);
         // a model edge along the perimeter edge: the new node is on it
         let specials = ends.map(|k| match key_kind(k) {
@@ -183,15 +148,7 @@ impl Tree {
         // edge holds the midpoint that leaf is not finer (a block beside the leaf
         // expanded since the split was asked for puts two leaves across instead, and
         // three leaves or a leaf not spanning the edge at the new node)
-        let ends_adjacent = |l: u32| {
-            let bb = self.cell_box(l);
-            let (on, s0, s1) = if axis == 0 {
-                (bb.min.x == line || bb.max.x == line, bb.min.y, bb.max.y)
-            } else {
-                (bb.min.y == line || bb.max.y == line, bb.min.x, bb.max.x)
-            };
-            on && s0 <= lo && hi <= s1
-        };
+        let ends_adjacent = |l: u32| self.spans(l, e);
         let straight = piece.is_none()
             && n as usize >= nodes_before
             && leaves.len() == 2
@@ -231,6 +188,178 @@ impl Tree {
         }
         self.split_at.insert(pair, n);
         true
+    }
+
+    /// Whether the registry holds a node strictly inside side edge `e` (it was split).
+    fn split_already(&self, e: &SideEdge) -> bool {
+        let (lo, hi) = e.span();
+        self.lines
+            .get(&(e.axis, e.line.to_bits()))
+            .is_some_and(|reg| {
+                let k = reg.partition_point(|x| x.0 <= lo);
+                reg.get(k).is_some_and(|x| x.0 < hi)
+            })
+    }
+
+    /// Whether a side of cell `l` lies on the grid line of side edge `e` and spans it.
+    fn spans(&self, l: u32, e: &SideEdge) -> bool {
+        let bb = self.cell_box(l);
+        let (lo, hi) = e.span();
+        let (on, s0, s1) = if e.axis == 0 {
+            (bb.min.x == e.line || bb.max.x == e.line, bb.min.y, bb.max.y)
+        } else {
+            (bb.min.y == e.line || bb.max.y == e.line, bb.min.x, bb.max.x)
+        };
+        on && s0 <= lo && hi <= s1
+    }
+
+    /// Makes the cells around the point `on_line` of a grid line leaves (expanding the
+    /// uniform blocks there, searched from leaf `leaf`), so that a node there lies on the
+    /// sides of leaves; returns whether a block was expanded. The leaves beside an expanded
+    /// block may have new hanging midpoints: their validity is no longer known.
+    fn materialise_at_split(&mut self, leaf: u32, on_line: P2) -> bool {
+        let h = 0.5 * cell_side(self.opts.max_depth);
+        let cells_before = self.cells.len();
+        for (dx, dy) in [(-h, 0.0), (h, 0.0), (0.0, -h), (0.0, h)] {
+            let q = P2::new(on_line.x + dx, on_line.y + dy);
+            if q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0 {
+                self.materialise_near(leaf, q);
+            }
+        }
+        if self.cells.len() == cells_before {
+            return false;
+        }
+        let mut expanded: Vec<u32> = (cells_before..self.cells.len())
+            .map(|k| self.cells[k].parent)
+            .collect();
+        expanded.dedup();
+        let mut beside = Vec::new();
+        for b in expanded {
+            for dir in DIRS {
+                beside.clear();
+                self.across_leaves(b, dir, &mut beside);
+                for &l in &beside {
+                    self.split_check.forget(l);
+                }
+            }
+        }
+        true
+    }
+
+    /// Splits the straight perimeter edge of a [`Split::Side`] into `parts` equal pieces
+    /// (a power of two) at once, for both leaves sharing it: the nodes that halving it
+    /// `log2(parts)` times would make, at the same places (each the midpoint of its two
+    /// neighbours, in place along the line and in position), made in order along the
+    /// edge. Returns how many, or `None` (nothing changed but the cells around its
+    /// midpoint made leaves, as a split there makes them) where a split of the edge is not
+    /// the plain case: split already, an end of a model edge at both ends (the edge may be
+    /// a piece of it, whose nodes go on its curve), a point not strictly inside the edge,
+    /// a node there already, a block around the midpoint expanded, or other than two leaves
+    /// spanning the edge beside it; the caller then splits it once
+    /// ([`Tree::split_side`]), and the next pass splits its halves.
+    fn subdivide_side(&mut self, e: &SideEdge, parts: u32, dirty: &mut Vec<u32>) -> Option<usize> {
+        debug_assert!(parts.is_power_of_two() && parts > 2);
+        let (leaf, axis, line, ends, pos) = (e.leaf, e.axis, e.line, e.ends, e.pos);
+        let along = e.along;
+        let (lo, hi) = e.span();
+        if self.split_already(e) {
+            return None;
+        }
+        let pair = (ends[0].min(ends[1]), ends[0].max(ends[1]));
+        let special = |k: Key| matches!(key_kind(k), KeyKind::Special(_));
+        if (special(ends[0]) && special(ends[1])) || self.split_at.contains_key(&pair) {
+            return None;
+        }
+        // the places along the line and positions of the pieces' ends, each the midpoint of
+        // the two it halves (in the order the halvings would make them)
+        let n = parts as usize;
+        let mut at = vec![(along[0], pos[0]); n + 1];
+        at[n] = (along[1], pos[1]);
+        let mut halves = Vec::with_capacity(n - 1);
+        let mut step = n;
+        while step > 1 {
+            for l in (0..n).step_by(step) {
+                let (r, m) = (l + step, l + step / 2);
+                let (a, b) = (at[l], at[r]);
+                let (s0, s1) = (a.0.min(b.0), a.0.max(b.0));
+                at[m] = (0.5 * (s0 + s1), a.1.mid(b.1));
+                halves.push((l, m, r));
+            }
+            step /= 2;
+        }
+        let h = 0.5 * cell_side(self.opts.max_depth);
+        let fits = at.windows(2).all(|w| {
+            let (a, b) = (w[0], w[1]);
+            (a.0 - b.0).abs() > 2.0 * h && a.0.min(b.0) >= lo && a.0.max(b.0) <= hi
+        }) && at[1..n].iter().all(|&(am, p)| {
+            am > lo
+                && am < hi
+                && crate::predicates::orient(pos[0], pos[1], p) == 0.0
+                && (p - pos[0]).dot(pos[1] - p) > 0.0
+                && !self
+                    .node_index
+                    .contains_key(&((p.x + 0.0).to_bits(), (p.y + 0.0).to_bits()))
+        });
+        if !fits {
+            return None;
+        }
+        let mid = if axis == 0 {
+            P2::new(line, at[n / 2].0)
+        } else {
+            P2::new(at[n / 2].0, line)
+        };
+        if self.materialise_at_split(leaf, mid) {
+            return None;
+        }
+        let leaves = self.leaves_touching_near(leaf, mid);
+        // the two leaves beside the edge span it (no registered node, corner or midpoint
+        // of either lies inside it, as in a split at its middle, see `split_side`) and are
+        // leaves, not blocks: every node of the pieces lies on their sides alone, and the
+        // cells around each are those leaves
+        let spans = |l: u32| {
+            let cell = &self.cells[l as usize];
+            self.spans(l, e) && cell.target == cell.depth
+        };
+        if leaves.len() != 2 || !leaves.iter().all(|&l| spans(l)) {
+            return None;
+        }
+        // nodes on a straight edge between its ends: the leaves are as valid as before
+        // (see `split_side`)
+        let valid = leaves.iter().all(|&l| self.valid_before_split(l));
+        if !valid {
+            return None;
+        }
+        let nodes: Vec<u32> = at[1..n]
+            .iter()
+            .map(|&(_, p)| self.node(p, NodeKind::Side))
+            .collect();
+        let key_at = |i: usize| match i {
+            0 => ends[0],
+            i if i == n => ends[1],
+            i => special_key(nodes[i - 1]),
+        };
+        for &(l, m, r) in &halves {
+            let (a, b) = (key_at(l), key_at(r));
+            self.split_at.insert((a.min(b), a.max(b)), nodes[m - 1]);
+        }
+        let mut new: Vec<(f64, u32)> = at[1..n].iter().map(|e| e.0).zip(nodes).collect();
+        if along[0] > along[1] {
+            new.reverse();
+        }
+        let reg = self.lines.entry((axis, line.to_bits())).or_default();
+        // (no registered node lies strictly between the ends, above)
+        let k = reg.partition_point(|e| e.0 < new[0].0);
+        reg.splice(k..k, new);
+        debug_assert!(
+            leaves.iter().all(|&l| self.split_valid(l)),
+            "a straight subdivision changed the leaves' validity"
+        );
+        for l in leaves {
+            self.cells[l as usize].empty = false;
+            self.split_check.set(l, true);
+            dirty.push(l);
+        }
+        Some(n - 1)
     }
 
     /// Whether leaf `c` passes the check of a split ([`Tree::split_valid`]) as it is now,

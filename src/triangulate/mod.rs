@@ -263,6 +263,73 @@ pub(crate) fn template_count(mids: u32) -> u32 {
 /// longest segments; the refinement's size floor stops a side at 1/32 of its cell).
 const PRESPLIT_PASSES: usize = 8;
 
+/// With an area bound, splits the perimeter edges and chords of the leaves longer than
+/// `l_t` (eq. 2.2, [`refine::long_segments`]), for both neighbours, in leaf order, pass after
+/// pass until none is left (at most [`PRESPLIT_PASSES`]); a side edge is cut into up to
+/// `max_parts` equal pieces at once, the same nodes as halving it pass after pass. Returns
+/// the side and chord splits made.
+fn presplit(
+    tree: &mut Tree,
+    opts: &RefineOptions,
+    kept: &(dyn Fn(Label) -> bool + Sync),
+    max_parts: u32,
+) -> (usize, usize) {
+    use rayon::prelude::*;
+    let mut made = (0, 0);
+    let bound = refine::AreaBound::unit(opts, tree);
+    // one bound for every leaf (absolute, no face's own): see below
+    let one_bound = opts.rel_area.is_none() && !tree.has_face_area();
+    // the leaves to look at: all of them first, then those the last pass changed, made,
+    // or had ask (a leaf that asked for nothing and was not changed asks for nothing)
+    let mut scan: Vec<u32> = tree.leaves();
+    for _ in 0..PRESPLIT_PASSES {
+        // found in parallel, listed in leaf order
+        let t: &Tree = tree;
+        let splits: Vec<refine::Split> = scan
+            .par_iter()
+            .map(|&c| {
+                let mut out = Vec::new();
+                // under one bound for every leaf, a leaf of a region that is not
+                // meshed asks for nothing: its sides beside meshed leaves are split for
+                // those (the same edges, the same `l_t`), and asking for its others
+                // would carry the splits into the unmeshed region a ring of cells a
+                // pass (a split beside it makes it a leaf that is not empty); a bound
+                // relative to the cell or a face's own can be tighter in it than in its
+                // meshed neighbour, which would then not ask for its side's splits
+                let cell = &t.cells[c as usize];
+                let asks = !one_bound || cell.content.is_some() || kept(cell.label);
+                if !cell.empty && asks {
+                    refine::long_segments(t, c, &bound, max_parts, &mut out);
+                }
+                out
+            })
+            .collect::<Vec<_>>()
+            .concat();
+        if splits.is_empty() {
+            break;
+        }
+        let cells_before = tree.cells.len() as u32;
+        let (sides, chords, dirty) = tree.apply_splits(&splits);
+        made.0 += sides;
+        made.1 += chords;
+        if sides + chords == 0 {
+            break;
+        }
+        let t: &Tree = tree;
+        scan = dirty;
+        scan.extend(splits.iter().map(|s| match *s {
+            refine::Split::Side { edge, .. } => edge.leaf,
+            refine::Split::Chord { leaf, .. } => leaf,
+        }));
+        scan.extend(cells_before..t.cells.len() as u32);
+        scan.retain(|&c| t.cells[c as usize].is_leaf());
+        scan.sort_unstable_by_key(|&c| (zorder(t, c), c));
+        scan.dedup();
+    }
+    tree.leaf_order = tree.leaves();
+    made
+}
+
 /// Triangulates every materialised leaf that is not empty (empty leaves and uniform blocks
 /// are meshed from templates during classification), in parallel, with the quality
 /// refinement of [`refine`] in rounds: the sides and chords the leaves ask to split are
@@ -297,44 +364,9 @@ pub(crate) fn triangulate_tree(
         tree.materialise_meshed_blocks(kept);
         tree.leaf_order = tree.leaves();
         // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
-        let bound = refine::AreaBound::unit(opts, tree);
-        // one bound for every leaf (absolute, no face's own): see below
-        let one_bound = opts.rel_area.is_none() && !tree.has_face_area();
-        for _ in 0..PRESPLIT_PASSES {
-            // found in parallel, listed in leaf order
-            let t: &Tree = tree;
-            let splits: Vec<refine::Split> = t
-                .leaf_order
-                .par_iter()
-                .map(|&c| {
-                    let mut out = Vec::new();
-                    // under one bound for every leaf, a leaf of a region that is not
-                    // meshed asks for nothing: its sides beside meshed leaves are split for
-                    // those (the same edges, the same `l_t`), and asking for its others
-                    // would carry the splits into the unmeshed region a ring of cells a
-                    // pass (a split beside it makes it a leaf that is not empty); a bound
-                    // relative to the cell or a face's own can be tighter in it than in its
-                    // meshed neighbour, which would then not ask for its side's splits
-                    let cell = &t.cells[c as usize];
-                    let asks = !one_bound || cell.content.is_some() || kept(cell.label);
-                    if !cell.empty && asks {
-                        refine::long_segments(t, c, &bound, &mut out);
-                    }
-                    out
-                })
-                .collect::<Vec<_>>()
-                .concat();
-            if splits.is_empty() {
-                break;
-            }
-            let (sides, chords, _) = tree.apply_splits(&splits);
-            report.side_splits += sides;
-            report.chord_splits += chords;
-            tree.leaf_order = tree.leaves();
-            if sides + chords == 0 {
-                break;
-            }
-        }
+        let (sides, chords) = presplit(tree, opts, kept, refine::MAX_PARTS);
+        report.side_splits += sides;
+        report.chord_splits += chords;
     }
     type Outcome = (CellMesh, Vec<refine::Split>, refine::LeafRefinement);
     // the latest outcome of every leaf, by cell, with the leaf position its local nodes are
@@ -1032,6 +1064,51 @@ pub(crate) fn key_pos_in(tree: &Tree, cm: &CellMesh, k: Key) -> P2 {
 mod tests {
     use super::polygon::tests::area;
     use super::*;
+
+    /// Side edges cut into many pieces at once give the tree that halving them pass after
+    /// pass gives: the same splits, leaves and perimeter nodes, at the same places (a disk
+    /// in a square, both meshed, under an area bound that cuts the cell sides into eight:
+    /// sides with curve crossings at their ends, chords split on the curve, leaves of four
+    /// sizes).
+    #[test]
+    fn sides_cut_at_once_are_those_halved_pass_after_pass() {
+        use crate::model::{Mcp, ModelBuilder};
+        use crate::quadtree::PartitionOptions;
+        let mut b = ModelBuilder::new();
+        let (outer, vs) = crate::testutil::square(&mut b, 0.0, 1.0);
+        let disk = b.circle(P2::new(0.45, 0.55), 0.27);
+        b.face(outer, vec![disk.clone()]);
+        b.face(disk, vec![]);
+        b.vertex_attrs(vs[0]).mcp = Some(Mcp::Depth(6));
+        let m = b.build().unwrap();
+        let popts = PartitionOptions {
+            default_face_mcp: Some(Mcp::Depth(3)),
+            default_edge_mcp: Some(Mcp::Depth(5)),
+            ..Default::default()
+        };
+        let mut at_once = Tree::build(&m, &popts, false).unwrap();
+        let kept = |_: Label| true;
+        at_once.materialise_meshed_blocks(&kept);
+        let mut halved = at_once.clone();
+        let ropts = RefineOptions {
+            max_area: Some(1e-5),
+            ..RefineOptions::default()
+        };
+        let made = presplit(&mut at_once, &ropts, &kept, refine::MAX_PARTS);
+        let made_halving = presplit(&mut halved, &ropts, &kept, 2);
+        assert!(made.0 > 2000 && made.1 > 50, "{made:?} splits");
+        assert_eq!(made, made_halving);
+        let leaves = at_once.leaves();
+        assert_eq!(leaves, halved.leaves());
+        let perimeter = |t: &Tree, c: u32| {
+            let mut s = Vec::new();
+            t.perimeter_slots(c, &mut s);
+            s.iter().map(|s| (s.pos, s.along)).collect::<Vec<_>>()
+        };
+        for c in leaves {
+            assert_eq!(perimeter(&at_once, c), perimeter(&halved, c), "leaf {c}");
+        }
+    }
 
     #[test]
     fn templates_cover_the_cell() {

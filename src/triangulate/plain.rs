@@ -26,7 +26,7 @@
 //! the triangles' topology is that of the leaf's frame. Debug builds check every
 //! remembered outcome against a fresh one.
 
-use super::refine::{to_refine, AreaBound, Leaf, LeafRefinement, RefineOptions, Split};
+use super::refine::{to_refine, AreaBound, Leaf, LeafRefinement, RefineOptions, SideEdge, Split};
 use super::{CellMesh, TriangulateError};
 use crate::quadtree::{local_key, FastMap, Label, Slot, Tree};
 use crate::quality::min_angle;
@@ -173,12 +173,8 @@ pub(crate) fn triangulate_and_refine(
             let (i, j) = (i as usize, (i as usize + 1) % n);
             let s = &slots[i];
             Split::Side {
-                leaf: c,
-                axis: s.axis,
-                line: s.line,
-                along: [s.along, s.next_along],
-                ends: [s.key, slots[j].key],
-                pos: [s.pos, slots[j].pos],
+                edge: SideEdge::of(c, s, &slots[j]),
+                parts: 2,
             }
         })
         .collect();
@@ -273,8 +269,10 @@ fn outcome_of(
     let splits = splits
         .iter()
         .map(|s| match s {
-            Split::Side { ends, .. } => (0..n)
-                .find(|&i| leaf.slots[i].key == ends[0] && leaf.slots[(i + 1) % n].key == ends[1])
+            Split::Side { edge, .. } => (0..n)
+                .find(|&i| {
+                    leaf.slots[i].key == edge.ends[0] && leaf.slots[(i + 1) % n].key == edge.ends[1]
+                })
                 .map(|i| i as u32),
             Split::Chord { .. } => None,
         })

@@ -227,18 +227,10 @@ impl RefineOptions {
 /// A split a leaf asks for, carried out between rounds (module doc).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Split {
-    /// The perimeter edge between two consecutive perimeter nodes `ends`, on the grid line
-    /// `axis = line`, from place `along[0]` to `along[1]` on it; `pos` are the ends'
-    /// positions.
-    Side {
-        /// The leaf that asks (cell index).
-        leaf: u32,
-        axis: u8,
-        line: f64,
-        along: [f64; 2],
-        ends: [Key; 2],
-        pos: [P2; 2],
-    },
+    /// The perimeter edge `edge`, cut into `parts` equal pieces (a power of two: 2 for a
+    /// split at its middle, more for the splits to `l_t` made at once before the
+    /// refinement).
+    Side { edge: SideEdge, parts: u32 },
     /// The chord of edge `edge` from special node `a` to `b` in leaf `leaf` (cell index).
     Chord {
         leaf: u32,
@@ -246,6 +238,48 @@ pub(crate) enum Split {
         a: u32,
         b: u32,
     },
+}
+
+/// A perimeter edge on a grid line, as a split names it: between two consecutive perimeter
+/// nodes `ends` at `pos` of leaf `leaf` (the leaf that asks; from it the leaves at the new
+/// nodes are sought), on the grid line `axis = line`, from place `along[0]` to `along[1]`
+/// on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SideEdge {
+    /// The leaf that asks (cell index).
+    pub leaf: u32,
+    /// The grid line: 0 for `x = line`, 1 for `y = line`.
+    pub axis: u8,
+    /// Its coordinate.
+    pub line: f64,
+    /// The ends' places along it.
+    pub along: [f64; 2],
+    /// The ends.
+    pub ends: [Key; 2],
+    /// Their positions.
+    pub pos: [P2; 2],
+}
+
+impl SideEdge {
+    /// The edge of leaf `leaf` from perimeter slot `s` to the next one, `t`.
+    pub fn of(leaf: u32, s: &Slot, t: &Slot) -> SideEdge {
+        SideEdge {
+            leaf,
+            axis: s.axis,
+            line: s.line,
+            along: [s.along, s.next_along],
+            ends: [s.key, t.key],
+            pos: [s.pos, t.pos],
+        }
+    }
+
+    /// The places along the line it spans, smaller first.
+    pub fn span(&self) -> (f64, f64) {
+        (
+            self.along[0].min(self.along[1]),
+            self.along[0].max(self.along[1]),
+        )
+    }
 }
 
 /// What the refinement did in one leaf.
@@ -627,12 +661,15 @@ impl Leaf<'_> {
                             let j = (i + 1) % m;
                             let s = &slots[i];
                             Split::Side {
-                                leaf: c,
-                                axis: s.axis,
-                                line: s.line,
-                                along: [s.along, s.next_along],
-                                ends: [perim[i].0, perim[j].0],
-                                pos: [poly[i], poly[j]],
+                                edge: SideEdge {
+                                    leaf: c,
+                                    axis: s.axis,
+                                    line: s.line,
+                                    along: [s.along, s.next_along],
+                                    ends: [perim[i].0, perim[j].0],
+                                    pos: [poly[i], poly[j]],
+                                },
+                                parts: 2,
                             }
                         } else {
                             let ch = &chords[seg_chord[i - m]];
@@ -707,12 +744,24 @@ pub(crate) fn smallest_sin2(ps: [P2; 3]) -> f64 {
     cross * cross / (l1 * l2)
 }
 
+/// Most pieces [`long_segments`] cuts a perimeter edge into at once before the refinement
+/// (as many as eight passes of halvings make).
+pub(crate) const MAX_PARTS: u32 = 256;
+
 /// With an area bound, the perimeter edges and chords (straight or curved) of leaf `c`
 /// longer than the side `l_t` of the equilateral triangle of the leaf's largest area (eq.
 /// 2.2), as splits: the refinement's Steiner points then fall inside the leaf instead of
 /// encroaching its segments round after round. A side is split for both leaves that share
-/// it; a chord that is a side of the leaf's polygon only as that side.
-pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Vec<Split>) {
+/// it, into as many equal pieces (a power of two, at most `max_parts`) as bring them to
+/// `l_t`; a chord at its middle (its halves are asked for again in the next pass); a chord
+/// that is a side of the leaf's polygon only as that side.
+pub(crate) fn long_segments(
+    tree: &Tree,
+    c: u32,
+    bound: &AreaBound,
+    max_parts: u32,
+    out: &mut Vec<Split>,
+) {
     let lt = equilateral_side(bound.for_leaf(tree, c));
     if !lt.is_finite() {
         return;
@@ -722,14 +771,16 @@ pub(crate) fn long_segments(tree: &Tree, c: u32, bound: &AreaBound, out: &mut Ve
     let m = slots.len();
     for i in 0..m {
         let (s, t) = (&slots[i], &slots[(i + 1) % m]);
-        if s.pos.dist(t.pos) > lt {
+        let len = s.pos.dist(t.pos);
+        if len > lt {
+            // as many halvings as bring the pieces to `l_t`, at once
+            let mut parts = 2u32;
+            while len / f64::from(parts) > lt && parts < max_parts {
+                parts *= 2;
+            }
             out.push(Split::Side {
-                leaf: c,
-                axis: s.axis,
-                line: s.line,
-                along: [s.along, s.next_along],
-                ends: [s.key, t.key],
-                pos: [s.pos, t.pos],
+                edge: SideEdge::of(c, s, t),
+                parts,
             });
         }
     }
