@@ -902,6 +902,31 @@ pub(crate) fn cdt_leaf(
     if conflict || cdt.num_vertices() != pts.len() {
         return Err(cell_error(tree, c, "chords conflict or nodes coincide"));
     }
+    let keys: Vec<Key> = pts.iter().map(|e| e.0).collect();
+    cdt_mesh(tree, c, &cdt, &keys, perim, chords, &edges, label, steiner)
+}
+
+/// The mesh of leaf `c` from `cdt`, a constrained Delaunay triangulation of its perimeter
+/// `perim` (its first vertices, in order), its interior nodes and its Steiner points
+/// `steiner` (vertex `i` named `keys[i]`), with the perimeter's edges and the chords not on
+/// it as constraints; `edges` are the ends of each chord of `chords` as vertex indices. The
+/// triangles outside the perimeter are dropped, and the others take the label of the
+/// region they lie in: `label` without chords, else the sides of the chords (and of the
+/// pieces along the perimeter) spread across the edges that are not constraints.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn cdt_mesh(
+    tree: &Tree,
+    c: u32,
+    cdt: &ConstrainedDelaunayTriangulation<Point2<f64>>,
+    keys: &[Key],
+    perim: &[(Key, P2)],
+    chords: &[Piece],
+    edges: &[[usize; 2]],
+    label: Label,
+    steiner: &[P2],
+) -> Result<CellMesh, TriangulateError> {
+    let m = perim.len();
+    let is_side = |a: usize, b: usize| a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
     let handles: Vec<_> = cdt.vertices().map(|v| v.fix()).collect();
     let nf = cdt.all_faces().len();
     let mut face_tri = vec![usize::MAX; nf];
@@ -909,7 +934,7 @@ pub(crate) fn cdt_leaf(
     for f in cdt.inner_faces() {
         face_tri[f.fix().index()] = tris.len();
         let vs = f.vertices();
-        tris.push(vs.map(|v| pts[v.fix().index()].0));
+        tris.push(vs.map(|v| keys[v.fix().index()]));
     }
     let faces: Vec<_> = cdt.inner_faces().collect();
     let edge_ends = |e: &spade::handles::DirectedEdgeHandle<'_, _, _, _, _>| {
@@ -964,7 +989,7 @@ pub(crate) fn cdt_leaf(
                 None => false,
             }
         };
-    for (ch, &[a, b]) in chords.iter().zip(&edges) {
+    for (ch, &[a, b]) in chords.iter().zip(edges) {
         let s = tree.sides(ch);
         if !seed_edge(a, b, s[0], s[1], &mut seeds) {
             return Err(cell_error(

@@ -48,9 +48,9 @@
 //! counted reasons has all angles at least `min_angle`; the mesh stays conforming (sides
 //! are split for both neighbours), and every node on a model curve lies on the curve.
 
-use super::{cdt_leaf, CellMesh, TriangulateError};
+use super::{cdt_mesh, CellMesh, TriangulateError};
 use crate::geometry::point_in_polygon;
-use crate::quadtree::{special_key, Key, Slot, Tree};
+use crate::quadtree::{local_key, special_key, Key, Slot, Tree};
 use crate::quality::min_angle;
 use qdconvert_geom::P2;
 use serde::{Deserialize, Serialize};
@@ -470,13 +470,17 @@ impl Leaf<'_> {
             .zip(&base.labels)
             .map(|(t, &l)| (t.map(|k| super::key_pos_in(tree, base, k) - origin), l))
             .collect();
+        // (a point the scan asks about is inside the leaf's polygon, which the unrefined
+        // triangles cover: where all of them are kept, so is it)
+        let all_kept = base.labels.iter().all(|&l| kept(l));
         let kept_at = |p: P2| {
-            base_tris.iter().any(|(t, l)| {
-                kept(*l)
-                    && crate::predicates::orient(t[0], t[1], p) >= 0.0
-                    && crate::predicates::orient(t[1], t[2], p) >= 0.0
-                    && crate::predicates::orient(t[2], t[0], p) >= 0.0
-            })
+            all_kept
+                || base_tris.iter().any(|(t, l)| {
+                    kept(*l)
+                        && crate::predicates::orient(t[0], t[1], p) >= 0.0
+                        && crate::predicates::orient(t[1], t[2], p) >= 0.0
+                        && crate::predicates::orient(t[2], t[0], p) >= 0.0
+                })
         };
         let perim: Vec<(Key, P2)> = slots.iter().map(|s| (s.key, s.pos - origin)).collect();
         let poly: Vec<P2> = perim.iter().map(|e| e.1).collect();
@@ -704,8 +708,38 @@ impl Leaf<'_> {
         if steiner.is_empty() {
             return Ok((None, splits, stats));
         }
-        // the final triangulation, its Steiner points named after the leaf at `pos`
-        let mesh = cdt_leaf(tree, pos, c, &perim, interior, chords, label, &steiner)?;
+        // the mesh of the refined triangulation, its Steiner points named after the leaf at
+        // `pos` (spade numbers the vertices in the order they went in: the perimeter, the
+        // interior nodes, then the Steiner points, only those it took)
+        debug_assert_eq!(cdt.num_vertices(), pts.len() + steiner.len());
+        let keys: Vec<Key> = perim
+            .iter()
+            .map(|e| e.0)
+            .chain(interior.iter().map(|&n| special_key(n)))
+            .chain((0..steiner.len() as u32).map(|k| local_key(pos, k)))
+            .collect();
+        let chord_ends: Vec<[usize; 2]> = chords
+            .iter()
+            .map(|ch| match (index(ch.a), index(ch.b)) {
+                (Some(a), Some(b)) => Ok([a, b]),
+                _ => Err(super::cell_error(
+                    tree,
+                    c,
+                    "a chord ends at a node that is not in the cell",
+                )),
+            })
+            .collect::<Result<_, _>>()?;
+        let mesh = cdt_mesh(
+            tree,
+            c,
+            &cdt,
+            &keys,
+            &perim,
+            chords,
+            &chord_ends,
+            label,
+            &steiner,
+        )?;
         Ok((Some(mesh), splits, stats))
     }
 }
