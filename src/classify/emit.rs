@@ -25,6 +25,9 @@ pub(super) struct Corners {
     pub(super) locals: Vec<(u32, u32)>,
     /// The other keys, sorted, with (first triangle, surface).
     pub(super) others: Vec<(Key, u32, u32)>,
+    /// The position of the leaf owning each of `others` (filled in when the seam nodes
+    /// are collected, [`super::number::collect_seams`], and read when the leaf is emitted).
+    pub(super) owners: Vec<u32>,
     /// The leaf's position (its local keys name it).
     pos: u32,
 }
@@ -58,6 +61,7 @@ impl Corners {
         Corners {
             locals,
             others,
+            owners: Vec::new(),
             pos,
         }
     }
@@ -106,6 +110,8 @@ pub(super) struct Ctx<'a> {
     pub(super) blocks: Vec<Option<BlockPlan>>,
     pub(super) links: Vec<Option<Links>>,
     pub(super) meshes: Vec<Option<CellMesh>>,
+    /// The corners of each leaf mesh (`None` without one), with their owners.
+    pub(super) corners: Vec<Option<Corners>>,
     /// Seam nodes sorted by owner then key (a leaf's seam node has the id of its place in
     /// the leaf's range, after the leaf's block nodes).
     pub(super) seams: Vec<Seam>,
@@ -144,7 +150,11 @@ impl Ctx<'_> {
     /// [`Ctx::node_id`], with the key's owner searched from cell `near` (see
     /// [`Ctx::owner_near`]).
     pub(super) fn node_id_near(&self, k: Key, near: u32) -> Option<u32> {
-        let pos = self.owner_near(k, near);
+        self.node_id_owned(k, self.owner_near(k, near))
+    }
+
+    /// [`Ctx::node_id`] of a key owned by the leaf at position `pos`.
+    pub(super) fn node_id_owned(&self, k: Key, pos: u32) -> Option<u32> {
         if let KeyKind::Corner(i, j) = key_kind(k) {
             if let Some(b) = &self.blocks[pos as usize] {
                 let base = self.plans[pos as usize].node_base;
@@ -352,10 +362,12 @@ pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
         let part = ctx.part_of(plan.tri_base);
         // the id and model position of each distinct corner, found once (a leaf's
         // triangles share their corners), then read per corner from these short tables
-        let corners = Corners::of(cm, ctx.tags, pos as u32);
-        let find = |k: Key| {
+        let corners = ctx.corners[pos]
+            .as_ref()
+            .expect("a leaf mesh's corners are listed");
+        let find = |(k, owner): (Key, u32)| {
             let id = ctx
-                .node_id_near(k, ctx.leaves[pos])
+                .node_id_owned(k, owner)
                 .expect("every used node is numbered");
             (id, ctx.model(key_pos_in(ctx.tree, cm, k)))
         };
@@ -381,7 +393,13 @@ pub(super) fn emit_leaf(ctx: &Ctx, pos: usize, out: Out) {
                 (id, ctx.model(cm.extra[i]))
             })
             .collect();
-        let others: Vec<(u32, [f64; 2])> = corners.others.iter().map(|u| find(u.0)).collect();
+        debug_assert_eq!(corners.owners.len(), corners.others.len());
+        let others: Vec<(u32, [f64; 2])> = corners
+            .others
+            .iter()
+            .zip(&corners.owners)
+            .map(|(u, &owner)| find((u.0, owner)))
+            .collect();
         let corner = |k: Key| match key_kind(k) {
             KeyKind::Local(_, i) => locals[i as usize],
             _ => {

@@ -148,11 +148,13 @@ pub(crate) fn assemble(
         blocks,
         links: Vec::new(),
         meshes,
+        corners: Vec::new(),
         seams: Vec::new(),
         total_tris: 0,
         parts: opts.partitions.max(1),
     };
-    let seams = collect_seams(&ctx);
+    let (seams, corners) = collect_seams(&ctx);
+    ctx.corners = corners;
     place_leaves(&mut ctx, seams);
     ctx.links = block_links(&ctx);
     // 5. emission

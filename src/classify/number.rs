@@ -13,21 +13,26 @@ use super::*;
 /// then put in place in their owner's range, where their keys (all under one tag and leaf
 /// position) make one run. Under an area bound most nodes are Steiner points: the disk at
 /// `--max-area 1e-6` has some 575 000 of them.
-pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
+///
+/// Also returns the corners of each leaf mesh with their owners, for the emission.
+pub(super) fn collect_seams(ctx: &Ctx) -> (Vec<Seam>, Vec<Option<Corners>>) {
     let tree = ctx.tree;
     let tags = ctx.tags;
     let leaves = ctx.leaves;
     let md = tree.opts.max_depth;
     // per leaf: its own nodes in key order, and the other nodes it uses
-    let uses: Vec<(Vec<Seam>, Vec<Seam>)> = (0..leaves.len())
+    type Uses = (Vec<Seam>, Vec<Seam>, Option<Corners>);
+    let uses: Vec<Uses> = (0..leaves.len())
         .into_par_iter()
         .map(|p| {
             let mut own = Vec::new();
             let mut v = Vec::new();
+            let mut listed = None;
             if let Some(cm) = &ctx.meshes[p] {
                 // each corner key once, at its first triangle (a key's owner depends on the
                 // key alone, so it is sought once per key, not once per corner)
-                let corners = Corners::of(cm, tags, p as u32);
+                let mut corners = Corners::of(cm, tags, p as u32);
+                let mut owners = Vec::with_capacity(corners.others.len());
                 own.reserve(corners.used_locals() as usize);
                 let pieces = tree.cells[leaves[p] as usize]
                     .content
@@ -37,6 +42,9 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
                 for (k, ti, s) in corners.iter() {
                     let local = matches!(key_kind(k), KeyKind::Local(..));
                     let owner = ctx.owner_near(k, leaves[p]);
+                    if !local {
+                        owners.push(owner);
+                    }
                     if !ctx.kept_block(owner) {
                         let seam = Seam {
                             key: k,
@@ -51,6 +59,8 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
                         }
                     }
                 }
+                corners.owners = owners;
+                listed = Some(corners);
                 // line elements and points
                 let c = leaves[p];
                 if let Some(ct) = &tree.cells[c as usize].content {
@@ -120,7 +130,7 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
             // only one that can be the first over all leaves
             v.sort_unstable_by_key(|s| (s.key, s.rank));
             v.dedup_by_key(|s| s.key);
-            (own, v)
+            (own, v, listed)
         })
         .collect();
     let mut seams: Vec<Seam> = Vec::with_capacity(uses.iter().map(|u| u.1.len()).sum());
@@ -141,7 +151,9 @@ pub(super) fn collect_seams(ctx: &Ctx) -> Vec<Seam> {
     seams.par_sort_unstable_by_key(|s| (s.key, s.rank));
     seams.dedup_by_key(|s| s.key);
     seams.par_sort_unstable_by_key(|s| (s.owner, s.key));
-    with_own_nodes(seams, uses.into_iter().map(|u| u.0).collect())
+    let (own, corners): (Vec<Vec<Seam>>, Vec<Option<Corners>>) =
+        uses.into_iter().map(|u| (u.0, u.2)).unzip();
+    (with_own_nodes(seams, own), corners)
 }
 
 /// The shared seam nodes `shared` (sorted by owner, then key) with every leaf's own nodes
