@@ -21,6 +21,9 @@
 //!   it, and a chord's new node is an ordinary node on its curve;
 //! * otherwise the circumcentre is inserted as a Steiner point (a node local to the leaf).
 //!
+//! The leaf's mesh and its labels are then read from the refined triangulation itself
+//! ([`super::cdt_mesh`]), not from a second one of the same points.
+//!
 //! # Limits
 //!
 //! A leaf inserts at most `64 + 8 n` points per round (`n` the nodes it starts with), and
