@@ -11,8 +11,8 @@ use super::*;
 /// leaf alone and owned by it, so they are set aside per leaf, already in key order, and
 /// only the shared nodes go through the sorts over all leaves; each leaf's own nodes are
 /// then put in place in their owner's range, where their keys (all under one tag and leaf
-/// position) make one run. Under an area bound most nodes are Steiner points: the disk at
-/// `--max-area 1e-6` has some 575 000 of them.
+/// position) make one run. Under an area bound most nodes are Steiner points: 399 249 of
+/// the 579 232 nodes of the disk at `--max-area 1e-6`.
 ///
 /// Also returns the corners of each leaf mesh with their owners, for the emission.
 pub(super) fn collect_seams(ctx: &Ctx) -> (Vec<Seam>, Vec<Option<Corners>>) {
