@@ -36,8 +36,24 @@ impl Corners {
     /// The corners of `cm`'s triangles whose label has a surface in `tags` (`cm` is the
     /// mesh of the leaf at position `pos`, whose local keys name it).
     pub(super) fn of(cm: &CellMesh, tags: &Tags, pos: u32) -> Corners {
+        thread_local! {
+            // the corners of one leaf before their sort, reused from leaf to leaf: the
+            // corners are kept until the leaf is emitted, so only the distinct ones take
+            // memory of their own (growing a list per leaf took fresh memory from the
+            // system for every refined leaf)
+            static SCRATCH: std::cell::RefCell<Vec<(Key, u32, u32)>> =
+                const { std::cell::RefCell::new(Vec::new()) };
+        }
+        SCRATCH.with(|scratch| {
+            let mut scratch = scratch.borrow_mut();
+            scratch.clear();
+            Corners::of_into(cm, tags, pos, &mut scratch)
+        })
+    }
+
+    /// [`Corners::of`], the corners gathered in `others` first.
+    fn of_into(cm: &CellMesh, tags: &Tags, pos: u32, others: &mut Vec<(Key, u32, u32)>) -> Corners {
         let mut locals = vec![(u32::MAX, 0u32); cm.extra.len()];
-        let mut others: Vec<(Key, u32, u32)> = Vec::new();
         for (ti, (t, &l)) in cm.tris.iter().zip(&cm.labels).enumerate() {
             let s = tags.surface(l);
             if s == 0 {
@@ -60,7 +76,7 @@ impl Corners {
         others.dedup_by_key(|u| u.0);
         Corners {
             locals,
-            others,
+            others: others.as_slice().to_vec(),
             owners: Vec::new(),
             pos,
         }
