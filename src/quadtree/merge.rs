@@ -1274,10 +1274,7 @@ impl Tree {
         }
         for (i, j, d, shared) in near {
             let q = self.lattice_pos(i, j);
-            if self
-                .node_index
-                .contains_key(&(q.x.to_bits(), q.y.to_bits()))
-            {
+            if self.node_at(q).is_some() {
                 continue; // a special node sits on it: it is no plain lattice node
             }
             // the root's corners never move, nodes on its sides only along them

@@ -228,6 +228,13 @@ pub enum PartitionError {
     Options(String),
 }
 
+/// The key of position `p` in the table of special nodes: the bits of its coordinates,
+/// -0.0 taken as +0.0 (`-0.0 + 0.0` is `+0.0`: one bit pattern per coordinate, so lookups
+/// by bits agree).
+fn node_bits(p: P2) -> (u64, u64) {
+    ((p.x + 0.0).to_bits(), (p.y + 0.0).to_bits())
+}
+
 /// The partitioned model: the tree, its special nodes and the per-leaf geometry.
 #[derive(Clone)]
 pub struct Tree {
@@ -500,9 +507,8 @@ impl Tree {
     /// The special node at exactly `p`, created with `kind` if new; an existing node is
     /// upgraded to `kind` when that has priority.
     pub(crate) fn node(&mut self, p: P2, kind: NodeKind) -> u32 {
-        // -0.0 + 0.0 is +0.0: one bit pattern per coordinate, so lookups by bits agree
+        let key = node_bits(p);
         let p = P2::new(p.x + 0.0, p.y + 0.0);
-        let key = (p.x.to_bits(), p.y.to_bits());
         if let Some(&n) = self.node_index.get(&key) {
             let k = &mut self.kinds[n as usize];
             let upgrade = matches!((&*k, kind), (NodeKind::OnEdge(..), NodeKind::Vertex(_)));
@@ -516,6 +522,11 @@ impl Tree {
         self.kinds.push(kind);
         self.node_index.insert(key, n);
         n
+    }
+
+    /// The special node at `p`, if there is one.
+    pub(crate) fn node_at(&self, p: P2) -> Option<u32> {
+        self.node_index.get(&node_bits(p)).copied()
     }
 
     /// A piece of edge `edge` over `[ta, tb]` from special node `a` to `b`, with its

@@ -13,12 +13,19 @@ impl Tree {
     pub(crate) fn apply_splits(&mut self, splits: &[Split]) -> (usize, usize, Vec<u32>) {
         let (mut sides, mut chords) = (0, 0);
         let mut dirty = Vec::new();
-        // at most a node each: the tables grow once, not by doubling through the splits
-        // (an area bound's first splits make some 100 000 nodes on a fine mesh)
-        self.node_index.reserve(splits.len());
-        self.nodes.reserve(splits.len());
-        self.kinds.reserve(splits.len());
-        self.split_at.reserve(splits.len());
+        // the most nodes the splits make: the tables grow once, not by doubling through the
+        // splits (an area bound's first splits make some 100 000 nodes on a fine mesh)
+        let most: usize = splits
+            .iter()
+            .map(|s| match s {
+                Split::Side { parts, .. } => *parts as usize - 1,
+                Split::Chord { .. } => 1,
+            })
+            .sum();
+        self.node_index.reserve(most);
+        self.nodes.reserve(most);
+        self.kinds.reserve(most);
+        self.split_at.reserve(most);
         for s in splits {
             match *s {
                 Split::Side { edge: e, parts } => {
@@ -259,8 +266,7 @@ impl Tree {
     /// ([`Tree::split_side`]), and the next pass splits its halves.
     fn subdivide_side(&mut self, e: &SideEdge, parts: u32, dirty: &mut Vec<u32>) -> Option<usize> {
         debug_assert!(parts.is_power_of_two() && parts > 2);
-        let (leaf, axis, line, ends, pos) = (e.leaf, e.axis, e.line, e.ends, e.pos);
-        let along = e.along;
+        let (leaf, axis, line, along, ends, pos) = (e.leaf, e.axis, e.line, e.along, e.ends, e.pos);
         let (lo, hi) = e.span();
         if self.split_already(e) {
             return None;
@@ -288,18 +294,14 @@ impl Tree {
             step /= 2;
         }
         let h = 0.5 * cell_side(self.opts.max_depth);
-        let fits = at.windows(2).all(|w| {
-            let (a, b) = (w[0], w[1]);
-            (a.0 - b.0).abs() > 2.0 * h && a.0.min(b.0) >= lo && a.0.max(b.0) <= hi
-        }) && at[1..n].iter().all(|&(am, p)| {
-            am > lo
-                && am < hi
-                && crate::predicates::orient(pos[0], pos[1], p) == 0.0
-                && (p - pos[0]).dot(pos[1] - p) > 0.0
-                && !self
-                    .node_index
-                    .contains_key(&((p.x + 0.0).to_bits(), (p.y + 0.0).to_bits()))
-        });
+        let fits = at.windows(2).all(|w| (w[0].0 - w[1].0).abs() > 2.0 * h)
+            && at[1..n].iter().all(|&(am, p)| {
+                am > lo
+                    && am < hi
+                    && crate::predicates::orient(pos[0], pos[1], p) == 0.0
+                    && (p - pos[0]).dot(pos[1] - p) > 0.0
+                    && self.node_at(p).is_none()
+            });
         if !fits {
             return None;
         }

@@ -362,7 +362,6 @@ pub(crate) fn triangulate_tree(
     if area_bounded {
         // empty cells are meshed and refined too (their templates would break the bound)
         tree.materialise_meshed_blocks(kept);
-        tree.leaf_order = tree.leaves();
         // sides and chords split to l_t first (eq. 2.2), for both neighbours, in leaf order
         let (sides, chords) = presplit(tree, opts, kept, refine::MAX_PARTS);
         report.side_splits += sides;
@@ -875,7 +874,7 @@ pub(crate) fn cdt_leaf(
         pts.iter().position(|e| e.0 == k)
     };
     let m = perim.len();
-    let is_side = |a: usize, b: usize| a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
+    let is_side = |a: usize, b: usize| perimeter_edge(m, a, b);
     let mut constraints: Vec<[usize; 2]> = (0..m).map(|i| [i, (i + 1) % m]).collect();
     let mut edges = Vec::with_capacity(chords.len());
     for ch in chords {
@@ -926,7 +925,7 @@ pub(crate) fn cdt_mesh(
     steiner: &[P2],
 ) -> Result<CellMesh, TriangulateError> {
     let m = perim.len();
-    let is_side = |a: usize, b: usize| a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
+    let is_side = |a: usize, b: usize| perimeter_edge(m, a, b);
     let handles: Vec<_> = cdt.vertices().map(|v| v.fix()).collect();
     let nf = cdt.all_faces().len();
     let mut face_tri = vec![usize::MAX; nf];
@@ -1074,6 +1073,12 @@ fn keep_inside(
         tris,
         labels,
     }
+}
+
+/// Whether points `a` and `b` of a leaf whose first `m` points are its perimeter, in order,
+/// are the ends of one of its perimeter edges.
+pub(crate) fn perimeter_edge(m: usize, a: usize, b: usize) -> bool {
+    a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a)
 }
 
 /// Position (unit frame) of a key used by leaf mesh `cm`.

@@ -506,12 +506,14 @@ impl Leaf<'_> {
         // chord that became the side between two leaves is split as that side, for both)
         let mut segs: Vec<[usize; 2]> = (0..m).map(|i| [i, (i + 1) % m]).collect();
         let mut seg_chord: Vec<usize> = Vec::new();
+        // each chord's ends as point indices (for the mesh at the end)
+        let mut chord_ends: Vec<[usize; 2]> = Vec::with_capacity(chords.len());
         for (ci, ch) in chords.iter().enumerate() {
             let (Some(a), Some(b)) = (index(ch.a), index(ch.b)) else {
                 return Ok((None, Vec::new(), stats));
             };
-            let on_side = a < m && b < m && ((a + 1) % m == b || (b + 1) % m == a);
-            if !on_side {
+            chord_ends.push([a, b]);
+            if !super::perimeter_edge(m, a, b) {
                 segs.push([a, b]);
                 seg_chord.push(ci);
             }
@@ -668,13 +670,10 @@ impl Leaf<'_> {
                             let j = (i + 1) % m;
                             let s = &slots[i];
                             Split::Side {
+                                // (the positions relative to the origin)
                                 edge: SideEdge {
-                                    leaf: c,
-                                    axis: s.axis,
-                                    line: s.line,
-                                    along: [s.along, s.next_along],
-                                    ends: [perim[i].0, perim[j].0],
                                     pos: [poly[i], poly[j]],
+                                    ..SideEdge::of(c, s, &slots[j])
                                 },
                                 parts: 2,
                             }
@@ -721,17 +720,6 @@ impl Leaf<'_> {
             .chain(interior.iter().map(|&n| special_key(n)))
             .chain((0..steiner.len() as u32).map(|k| local_key(pos, k)))
             .collect();
-        let chord_ends: Vec<[usize; 2]> = chords
-            .iter()
-            .map(|ch| match (index(ch.a), index(ch.b)) {
-                (Some(a), Some(b)) => Ok([a, b]),
-                _ => Err(super::cell_error(
-                    tree,
-                    c,
-                    "a chord ends at a node that is not in the cell",
-                )),
-            })
-            .collect::<Result<_, _>>()?;
         let mesh = cdt_mesh(
             tree,
             c,
